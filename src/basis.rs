@@ -1,0 +1,166 @@
+//! Cardinal B-spline partition-of-unity bases on uniform periodic grids.
+//!
+//! The basis function of node $k$ is the tensor product
+//! $\psi_k(x) = \prod_a B_p\big((x_a - x_{k,a}) / h_a\big)$ of centred cardinal B-splines of
+//! degree $p$ (order $p = 1$ is the hat, $p = 3$ the paper's cubic). They form a partition of
+//! unity, $\sum_k \psi_k(x) = 1$, and reproduce linear functions.
+//!
+//! A particle touches $p + 1$ nodes per axis. The weights are evaluated by the Cox–de Boor
+//! recursion on the fractional offset $s$, which for the cubic gives
+//! $\big((1-s)^3, 4 - 6s^2 + 3s^3, 1 + 3s + 3s^2 - 3s^3, s^3\big)/6$.
+
+/// Most nodes one particle touches along one axis (degree 4).
+pub const MAX_WIDTH: usize = 5;
+
+/// The 1D weights of one particle along one axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Weights1d {
+    /// Index of the first node touched (not wrapped: may be negative or $\ge n$).
+    pub base: i64,
+    /// $B_p(x - (\text{base} + r))$ for $r = 0..\text{WIDTH}$.
+    pub w: [f64; MAX_WIDTH],
+    /// First derivative with respect to $x$ (grid units).
+    pub dw: [f64; MAX_WIDTH],
+    /// Second derivative with respect to $x$ (grid units).
+    pub d2w: [f64; MAX_WIDTH],
+}
+
+/// A 1D partition-of-unity basis, centred on the nodes, used along every axis.
+pub trait Basis1d: Copy + Send + Sync + Default + 'static {
+    /// Nodes touched per axis.
+    const WIDTH: usize;
+    /// Polynomial degree.
+    const DEGREE: usize;
+    /// Name used in scene files (`"bspline3"`).
+    const NAME: &'static str;
+    /// Weights and derivatives at position `x` in grid units (node $k$ at $x = k$).
+    fn weights(x: f64) -> Weights1d;
+}
+
+/// Centred cardinal B-spline of degree `P` (1 ≤ P ≤ 4).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BSpline<const P: usize>;
+
+/// The hat function.
+pub type BSpline1 = BSpline<1>;
+/// Quadratic B-spline.
+pub type BSpline2 = BSpline<2>;
+/// Cubic B-spline (the paper's choice).
+pub type BSpline3 = BSpline<3>;
+/// Quartic B-spline.
+pub type BSpline4 = BSpline<4>;
+
+impl<const P: usize> BSpline<P> {
+    const VALID: () = assert!(P >= 1 && P <= 4, "BSpline degree must be 1..=4");
+}
+
+/// Cox–de Boor triangle for uniform knots: `n[k][r]` is the degree-`k` basis function with
+/// index `m - k + r` at fractional offset `s` inside knot interval `[m, m+1)`.
+#[inline(always)]
+fn de_boor_triangle(s: f64, p: usize) -> [[f64; MAX_WIDTH]; MAX_WIDTH] {
+    let mut n = [[0.0; MAX_WIDTH]; MAX_WIDTH];
+    n[0][0] = 1.0;
+    for k in 1..=p {
+        let inv_k = 1.0 / k as f64;
+        for r in 0..=k {
+            let left = if r >= 1 { n[k - 1][r - 1] } else { 0.0 };
+            let right = if r < k { n[k - 1][r] } else { 0.0 };
+            n[k][r] = ((s + (k - r) as f64) * left + ((r + 1) as f64 - s) * right) * inv_k;
+        }
+    }
+    n
+}
+
+impl<const P: usize> Basis1d for BSpline<P> {
+    const WIDTH: usize = P + 1;
+    const DEGREE: usize = P;
+    const NAME: &'static str = match P {
+        1 => "bspline1",
+        2 => "bspline2",
+        3 => "bspline3",
+        _ => "bspline4",
+    };
+
+    #[inline(always)]
+    fn weights(x: f64) -> Weights1d {
+        #[allow(clippy::let_unit_value)]
+        let _ = Self::VALID;
+        // Odd degree: knots on the integers; even degree: knots on the half integers.
+        let shift = if P % 2 == 0 { 0.5 } else { 0.0 };
+        let xs = x + shift;
+        let m = xs.floor();
+        let s = xs - m;
+        let n = de_boor_triangle(s, P);
+        let mut out = Weights1d {
+            base: m as i64 - (P / 2) as i64,
+            w: [0.0; MAX_WIDTH],
+            dw: [0.0; MAX_WIDTH],
+            d2w: [0.0; MAX_WIDTH],
+        };
+        for r in 0..=P {
+            out.w[r] = n[P][r];
+            // N'_{i,p} = N_{i,p-1} - N_{i+1,p-1}
+            let a = if r >= 1 { n[P - 1][r - 1] } else { 0.0 };
+            let b = if r < P { n[P - 1][r] } else { 0.0 };
+            out.dw[r] = a - b;
+            if P >= 2 {
+                // N''_{i,p} = N_{i,p-2} - 2 N_{i+1,p-2} + N_{i+2,p-2}
+                let get = |j: isize| {
+                    if j >= 0 && (j as usize) <= P - 2 {
+                        n[P - 2][j as usize]
+                    } else {
+                        0.0
+                    }
+                };
+                let r = r as isize;
+                out.d2w[r as usize] = get(r - 2) - 2.0 * get(r - 1) + get(r);
+            }
+        }
+        out
+    }
+}
+
+/// The basis kinds available at run time, for dispatch from scene files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BasisKind {
+    /// Degree 1 (hat).
+    BSpline1,
+    /// Degree 2.
+    BSpline2,
+    /// Degree 3 (cubic).
+    BSpline3,
+    /// Degree 4.
+    BSpline4,
+}
+
+impl BasisKind {
+    /// Every kind, in degree order.
+    pub const ALL: [BasisKind; 4] =
+        [BasisKind::BSpline1, BasisKind::BSpline2, BasisKind::BSpline3, BasisKind::BSpline4];
+    /// Name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            BasisKind::BSpline1 => BSpline1::NAME,
+            BasisKind::BSpline2 => BSpline2::NAME,
+            BasisKind::BSpline3 => BSpline3::NAME,
+            BasisKind::BSpline4 => BSpline4::NAME,
+        }
+    }
+    /// Nodes touched per axis.
+    pub fn width(self) -> usize {
+        self.degree() + 1
+    }
+    /// Polynomial degree.
+    pub fn degree(self) -> usize {
+        match self {
+            BasisKind::BSpline1 => 1,
+            BasisKind::BSpline2 => 2,
+            BasisKind::BSpline3 => 3,
+            BasisKind::BSpline4 => 4,
+        }
+    }
+    /// Parse a scene-file name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+}

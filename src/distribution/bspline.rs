@@ -1,0 +1,478 @@
+//! The B-spline VPM distribution: stencils computed once per `locate`, fused parallel passes.
+
+use std::marker::PhantomData;
+
+use rayon::prelude::*;
+
+use super::kernels::{visit, visit_hessian, Stencil};
+use super::VpmDistribution;
+use crate::basis::Basis1d;
+use crate::grid::{Grid, GridField};
+
+/// Particles per chunk below which spreading runs in one chunk.
+const PARTICLES_PER_CHUNK: usize = 16_384;
+/// Most scatter chunks. The chunking depends only on the particle count, never on the thread
+/// count, so results are bit-identical on any number of threads.
+const MAX_CHUNKS: usize = 16;
+/// Smallest rayon task in particle loops.
+const MIN_TASK: usize = 512;
+
+/// Tensor-product B-spline distribution of basis `K` on a periodic grid.
+///
+/// `locate` stores, per particle, the first node of its stencil on a padded grid and the
+/// 1D weights and derivatives per axis; every later pass only reads them. Spreading runs on
+/// per-chunk padded buffers that are then summed in a fixed order and folded periodically,
+/// so it is race-free and deterministic.
+#[derive(Clone, Debug)]
+pub struct BSplineDistribution<const D: usize, K: Basis1d> {
+    grid: Grid<D>,
+    padded: Padded<D>,
+    st: Stencils,
+    /// One padded buffer (component-major) per scatter chunk.
+    chunks: Vec<Vec<f64>>,
+    /// Padded copy of the field being gathered.
+    gathered: Vec<f64>,
+    _basis: PhantomData<K>,
+}
+
+/// Geometry of the padded grid: `n_a + W - 1` nodes per axis.
+#[derive(Clone, Debug)]
+struct Padded<const D: usize> {
+    strides: [usize; D],
+    len: usize,
+    /// Periodic (unpadded) flat node of each padded node.
+    to_periodic: Vec<u32>,
+}
+
+/// Per-particle stencil data of the last `locate`.
+#[derive(Clone, Debug, Default)]
+struct Stencils {
+    n: usize,
+    first: Vec<usize>,
+    w: Vec<f64>,
+    dw: Vec<f64>,
+    /// Positions of the last `locate` (for second derivatives, computed on demand).
+    q: Vec<f64>,
+}
+
+impl<const D: usize> Padded<D> {
+    fn new(grid: &Grid<D>, width: usize) -> Self {
+        let cells = grid.cells();
+        let mut dims = [0usize; D];
+        let mut strides = [0usize; D];
+        let mut len = 1;
+        for a in 0..D {
+            dims[a] = cells[a] + width - 1;
+            strides[a] = len;
+            len *= dims[a];
+        }
+        let mut to_periodic = vec![0u32; len];
+        for (p, slot) in to_periodic.iter_mut().enumerate() {
+            let mut rest = p;
+            let mut idx = [0usize; D];
+            for a in 0..D {
+                idx[a] = (rest % dims[a]) % cells[a];
+                rest /= dims[a];
+            }
+            *slot = grid.flat(idx) as u32;
+        }
+        Self { strides, len, to_periodic }
+    }
+}
+
+impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
+    /// A distribution on `grid` with no particles yet.
+    ///
+    /// # Panics
+    /// If the grid has fewer nodes along an axis than the basis is wide (the stencil would
+    /// wrap onto itself) or more than $2^{32}$ padded nodes. Callers that take grids from
+    /// users check [`Self::check_grid`] first.
+    pub fn new(grid: Grid<D>) -> Self {
+        assert!((1..=3).contains(&D), "BSplineDistribution supports 1 to 3 dimensions");
+        if let Err(msg) = Self::check_grid(&grid) {
+            panic!("{msg}");
+        }
+        let padded = Padded::new(&grid, K::WIDTH);
+        Self {
+            grid,
+            chunks: Vec::new(),
+            gathered: vec![0.0; D * padded.len],
+            padded,
+            st: Stencils::default(),
+            _basis: PhantomData,
+        }
+    }
+
+    /// Whether `grid` is large enough for this basis: at least `WIDTH` nodes per axis.
+    pub fn check_grid(grid: &Grid<D>) -> Result<(), String> {
+        for (a, &n) in grid.cells().iter().enumerate() {
+            if n < K::WIDTH {
+                return Err(format!(
+                    "axis {a} has {n} cells but basis {} needs at least {} (its support width)",
+                    K::NAME,
+                    K::WIDTH
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// `(number of chunks, particles per chunk)`; every chunk is non-empty.
+    fn chunking(&self) -> (usize, usize) {
+        let n = self.st.n;
+        let k = (n / PARTICLES_PER_CHUNK).clamp(1, MAX_CHUNKS);
+        let clen = n.div_ceil(k).max(1);
+        (n.div_ceil(clen).max(1), clen)
+    }
+
+    /// Copy `u` onto the padded grid.
+    fn fill_gathered(&mut self, u: &GridField<D>) {
+        let len = self.padded.len;
+        let map = &self.padded.to_periodic;
+        for c in 0..D {
+            let src = u.component(c);
+            let dst = &mut self.gathered[c * len..(c + 1) * len];
+            for (d, &m) in dst.iter_mut().zip(map) {
+                *d = src[m as usize];
+            }
+        }
+    }
+
+    /// Sum the chunk buffers (fixed order) and fold the padded grid onto `b`.
+    fn reduce_into(&mut self, nchunks: usize, b: &mut GridField<D>) {
+        let len = self.padded.len;
+        if nchunks > 1 {
+            let (first, rest) = self.chunks.split_at_mut(1);
+            let rest = &rest[..nchunks - 1];
+            first[0].par_chunks_mut(4096).enumerate().for_each(|(blk, out)| {
+                let off = blk * 4096;
+                let m = out.len();
+                for r in rest {
+                    for (o, x) in out.iter_mut().zip(&r[off..off + m]) {
+                        *o += x;
+                    }
+                }
+            });
+        }
+        b.fill_zero();
+        let map = &self.padded.to_periodic;
+        let src = &self.chunks[0];
+        for c in 0..D {
+            let dst = b.component_mut(c);
+            for (x, &m) in src[c * len..(c + 1) * len].iter().zip(map) {
+                dst[m as usize] += x;
+            }
+        }
+    }
+
+    fn ensure_chunks(&mut self, nchunks: usize) {
+        let len = D * self.padded.len;
+        while self.chunks.len() < nchunks {
+            self.chunks.push(vec![0.0; len]);
+        }
+    }
+
+    /// Spread with a per-particle weight vector computed by `f(β, stencil) -> c_β`.
+    fn spread_with<F>(&mut self, f: F, b: &mut GridField<D>)
+    where
+        F: Fn(usize, &Stencil<'_>) -> [f64; D] + Sync,
+    {
+        if self.st.n == 0 {
+            b.fill_zero();
+            return;
+        }
+        let (nchunks, clen) = self.chunking();
+        self.ensure_chunks(nchunks);
+        let len = self.padded.len;
+        let strides = self.padded.strides;
+        let st = &self.st;
+        self.chunks[..nchunks].par_iter_mut().enumerate().for_each(|(t, buf)| {
+            buf.iter_mut().for_each(|x| *x = 0.0);
+            let lo = (t * clen).min(st.n);
+            let hi = ((t + 1) * clen).min(st.n);
+            for beta in lo..hi {
+                let s = st.stencil(beta, K::WIDTH, D);
+                let cb = f(beta, &s);
+                scatter::<D>(buf, len, &s, K::WIDTH, &strides, &cb);
+            }
+        });
+        self.reduce_into(nchunks, b);
+    }
+}
+
+#[inline(always)]
+fn scatter<const D: usize>(
+    buf: &mut [f64],
+    len: usize,
+    s: &Stencil<'_>,
+    width: usize,
+    strides: &[usize; D],
+    c: &[f64; D],
+) {
+    visit::<D, _>(s, width, strides, |k, wt, _| {
+        for (comp, &cv) in c.iter().enumerate() {
+            buf[comp * len + k] += wt * cv;
+        }
+    });
+}
+
+impl Stencils {
+    #[inline(always)]
+    fn stencil(&self, beta: usize, width: usize, d: usize) -> Stencil<'_> {
+        let o = beta * d * width;
+        Stencil {
+            first: self.first[beta],
+            w: &self.w[o..o + d * width],
+            dw: &self.dw[o..o + d * width],
+        }
+    }
+}
+
+/// Velocity and gradient of padded field `pu` at one particle.
+#[inline(always)]
+fn gather_one<const D: usize, const V: bool, const A: bool>(
+    pu: &[f64],
+    len: usize,
+    s: &Stencil<'_>,
+    width: usize,
+    strides: &[usize; D],
+) -> ([f64; D], [[f64; D]; D]) {
+    let mut v = [0.0; D];
+    let mut a = [[0.0; D]; D];
+    visit::<D, _>(s, width, strides, |k, wt, g| {
+        for i in 0..D {
+            let ui = pu[i * len + k];
+            if V {
+                v[i] += wt * ui;
+            }
+            if A {
+                for j in 0..D {
+                    a[i][j] += ui * g[j];
+                }
+            }
+        }
+    });
+    (v, a)
+}
+
+impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K> {
+    fn grid(&self) -> &Grid<D> {
+        &self.grid
+    }
+
+    fn particles(&self) -> usize {
+        self.st.n
+    }
+
+    fn locate(&mut self, q: &[f64]) {
+        assert_eq!(q.len() % D, 0, "locate: positions must be n_p * D");
+        let n = q.len() / D;
+        let width = K::WIDTH;
+        let st = &mut self.st;
+        st.n = n;
+        st.first.resize(n, 0);
+        st.w.resize(n * D * width, 0.0);
+        st.dw.resize(n * D * width, 0.0);
+        st.q.clear();
+        st.q.extend_from_slice(q);
+        let cells = self.grid.cells();
+        let h = self.grid.spacing();
+        let strides = self.padded.strides;
+        let block = D * width;
+        st.first
+            .par_iter_mut()
+            .zip(st.w.par_chunks_mut(block).zip(st.dw.par_chunks_mut(block)))
+            .zip(q.par_chunks(D))
+            .with_min_len(MIN_TASK)
+            .for_each(|((first, (w, dw)), qb)| {
+                let mut f = 0usize;
+                for a in 0..D {
+                    let wa = K::weights(qb[a] / h[a]);
+                    let base = wa.base.rem_euclid(cells[a] as i64) as usize;
+                    f += base * strides[a];
+                    let inv_h = 1.0 / h[a];
+                    for j in 0..width {
+                        w[a * width + j] = wa.w[j];
+                        dw[a * width + j] = wa.dw[j] * inv_h;
+                    }
+                }
+                *first = f;
+            });
+    }
+
+    fn spread(&mut self, c: &[f64], b: &mut GridField<D>) {
+        assert_eq!(c.len(), self.st.n * D, "spread: wrong particle-vector length");
+        self.spread_with(|beta, _| std::array::from_fn(|i| c[beta * D + i]), b);
+    }
+
+    fn spread_position_derivative(&mut self, c: &[f64], dq: &[f64], b: &mut GridField<D>) {
+        assert_eq!(c.len(), self.st.n * D);
+        assert_eq!(dq.len(), self.st.n * D);
+        if self.st.n == 0 {
+            b.fill_zero();
+            return;
+        }
+        let (nchunks, clen) = self.chunking();
+        self.ensure_chunks(nchunks);
+        let len = self.padded.len;
+        let strides = self.padded.strides;
+        let st = &self.st;
+        self.chunks[..nchunks].par_iter_mut().enumerate().for_each(|(t, buf)| {
+            buf.iter_mut().for_each(|x| *x = 0.0);
+            let lo = (t * clen).min(st.n);
+            let hi = ((t + 1) * clen).min(st.n);
+            for beta in lo..hi {
+                let s = st.stencil(beta, K::WIDTH, D);
+                let cb = &c[beta * D..beta * D + D];
+                let db = &dq[beta * D..beta * D + D];
+                visit::<D, _>(&s, K::WIDTH, &strides, |k, _, g| {
+                    let mut dir = 0.0;
+                    for a in 0..D {
+                        dir += g[a] * db[a];
+                    }
+                    for (comp, &cv) in cb.iter().enumerate() {
+                        buf[comp * len + k] += dir * cv;
+                    }
+                });
+            }
+        });
+        self.reduce_into(nchunks, b);
+    }
+
+    fn gather(&mut self, u: &GridField<D>, v: Option<&mut [f64]>, a: Option<&mut [f64]>) {
+        self.fill_gathered(u);
+        let len = self.padded.len;
+        let strides = self.padded.strides;
+        let st = &self.st;
+        let pu = &self.gathered;
+        let width = K::WIDTH;
+        match (v, a) {
+            (Some(v), Some(a)) => {
+                assert_eq!(v.len(), st.n * D);
+                assert_eq!(a.len(), st.n * D * D);
+                v.par_chunks_mut(D)
+                    .zip(a.par_chunks_mut(D * D))
+                    .enumerate()
+                    .with_min_len(MIN_TASK)
+                    .for_each(|(beta, (vb, ab))| {
+                        let s = st.stencil(beta, width, D);
+                        let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, width, &strides);
+                        vb.copy_from_slice(&vv);
+                        for i in 0..D {
+                            ab[i * D..i * D + D].copy_from_slice(&aa[i]);
+                        }
+                    });
+            }
+            (Some(v), None) => {
+                assert_eq!(v.len(), st.n * D);
+                v.par_chunks_mut(D).enumerate().with_min_len(MIN_TASK).for_each(|(beta, vb)| {
+                    let s = st.stencil(beta, width, D);
+                    let (vv, _) = gather_one::<D, true, false>(pu, len, &s, width, &strides);
+                    vb.copy_from_slice(&vv);
+                });
+            }
+            (None, Some(a)) => {
+                assert_eq!(a.len(), st.n * D * D);
+                a.par_chunks_mut(D * D).enumerate().with_min_len(MIN_TASK).for_each(
+                    |(beta, ab)| {
+                        let s = st.stencil(beta, width, D);
+                        let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
+                        for i in 0..D {
+                            ab[i * D..i * D + D].copy_from_slice(&aa[i]);
+                        }
+                    },
+                );
+            }
+            (None, None) => {}
+        }
+    }
+
+    fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]) {
+        assert_eq!(dq.len(), self.st.n * D);
+        assert_eq!(da.len(), self.st.n * D * D);
+        self.fill_gathered(u);
+        let len = self.padded.len;
+        let strides = self.padded.strides;
+        let st = &self.st;
+        let pu = &self.gathered;
+        let width = K::WIDTH;
+        let h = self.grid.spacing();
+        da.par_chunks_mut(D * D).enumerate().with_min_len(MIN_TASK).for_each(|(beta, dab)| {
+            let s = st.stencil(beta, width, D);
+            let mut d2w = [0.0; 5 * 3];
+            for a in 0..D {
+                let wa = K::weights(st.q[beta * D + a] / h[a]);
+                for j in 0..width {
+                    d2w[a * width + j] = wa.d2w[j] / (h[a] * h[a]);
+                }
+            }
+            let db = &dq[beta * D..beta * D + D];
+            let mut acc = [[0.0; D]; D];
+            visit_hessian::<D, _>(&s, &d2w, width, &strides, |k, hess| {
+                for j in 0..D {
+                    let mut hd = 0.0;
+                    for l in 0..D {
+                        hd += hess[j][l] * db[l];
+                    }
+                    for (i, row) in acc.iter_mut().enumerate() {
+                        row[j] += pu[i * len + k] * hd;
+                    }
+                }
+            });
+            for i in 0..D {
+                dab[i * D..i * D + D].copy_from_slice(&acc[i]);
+            }
+        });
+    }
+
+    fn gradient_map_spread<F>(
+        &mut self,
+        u: &GridField<D>,
+        f: F,
+        c: &mut [f64],
+        extra: &mut [f64],
+        extra_stride: usize,
+        b: &mut GridField<D>,
+    ) where
+        F: Fn(usize, &[f64], &mut [f64], &mut [f64]) + Sync,
+    {
+        assert_eq!(c.len(), self.st.n * D);
+        assert_eq!(extra.len(), self.st.n * extra_stride);
+        assert!(extra_stride > 0, "gradient_map_spread: extra_stride must be positive");
+        if self.st.n == 0 {
+            b.fill_zero();
+            return;
+        }
+        self.fill_gathered(u);
+        let (nchunks, clen) = self.chunking();
+        self.ensure_chunks(nchunks);
+        let len = self.padded.len;
+        let strides = self.padded.strides;
+        let st = &self.st;
+        let pu = &self.gathered;
+        let width = K::WIDTH;
+        self.chunks[..nchunks]
+            .par_iter_mut()
+            .zip(c.par_chunks_mut(clen * D).zip(extra.par_chunks_mut(clen * extra_stride)))
+            .enumerate()
+            .for_each(|(t, (buf, (cchunk, echunk)))| {
+                buf.iter_mut().for_each(|x| *x = 0.0);
+                let lo = t * clen;
+                for (off, (cb, eb)) in
+                    cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate()
+                {
+                    let beta = lo + off;
+                    let s = st.stencil(beta, width, D);
+                    let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
+                    let mut flat = [0.0; 9];
+                    for i in 0..D {
+                        flat[i * D..i * D + D].copy_from_slice(&aa[i]);
+                    }
+                    f(beta, &flat[..D * D], cb, eb);
+                    let cv: [f64; D] = std::array::from_fn(|i| cb[i]);
+                    scatter::<D>(buf, len, &s, width, &strides, &cv);
+                }
+            });
+        self.reduce_into(nchunks, b);
+    }
+}

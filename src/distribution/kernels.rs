@@ -1,0 +1,122 @@
+//! Tensor-product stencil visits: the inner loops shared by every particle–grid pass.
+//!
+//! Particles address a *padded* grid, $n_a + W - 1$ nodes per axis, so a stencil is a
+//! contiguous box and the innermost loop runs over consecutive memory without modulo.
+
+/// One particle's stencil on the padded grid: the padded flat index of its first node and,
+/// per axis, the 1D weights `w[a*W + j]` and derivatives `dw[a*W + j]` (physical units).
+pub(crate) struct Stencil<'a> {
+    pub first: usize,
+    pub w: &'a [f64],
+    pub dw: &'a [f64],
+}
+
+/// Visit every node of a particle's stencil: `f(k, ψ_k, ∇ψ_k)` with `k` a padded flat index.
+/// `width` is the basis width (a constant after monomorphization) and `strides` the padded
+/// strides.
+#[inline(always)]
+pub(crate) fn visit<const D: usize, F: FnMut(usize, f64, [f64; D])>(
+    s: &Stencil<'_>,
+    width: usize,
+    strides: &[usize; D],
+    mut f: F,
+) {
+    let w = width;
+    if D == 1 {
+        for j in 0..w {
+            let mut g = [0.0; D];
+            g[0] = s.dw[j];
+            f(s.first + j, s.w[j], g);
+        }
+    } else if D == 2 {
+        for j1 in 0..w {
+            let row = s.first + j1 * strides[1];
+            let w1 = s.w[w + j1];
+            let d1 = s.dw[w + j1];
+            for j0 in 0..w {
+                let w0 = s.w[j0];
+                let mut g = [0.0; D];
+                g[0] = s.dw[j0] * w1;
+                g[1] = w0 * d1;
+                f(row + j0, w0 * w1, g);
+            }
+        }
+    } else {
+        // General dimension: odometer over the W^D offsets.
+        let mut j = [0usize; D];
+        loop {
+            let mut k = s.first;
+            let mut wt = 1.0;
+            for a in 0..D {
+                k += j[a] * strides[a];
+                wt *= s.w[a * w + j[a]];
+            }
+            let mut g = [0.0; D];
+            for (c, gc) in g.iter_mut().enumerate() {
+                let mut prod = 1.0;
+                for a in 0..D {
+                    prod *= if a == c { s.dw[a * w + j[a]] } else { s.w[a * w + j[a]] };
+                }
+                *gc = prod;
+            }
+            f(k, wt, g);
+            if !advance(&mut j, w) {
+                return;
+            }
+        }
+    }
+}
+
+/// Visit every node with the Hessian of $\psi_k$: `f(k, ∇∇ψ_k)`; `d2w[a*W + j]` holds the
+/// second derivatives of the 1D weights.
+#[inline(always)]
+pub(crate) fn visit_hessian<const D: usize, F: FnMut(usize, &[[f64; D]; D])>(
+    s: &Stencil<'_>,
+    d2w: &[f64],
+    width: usize,
+    strides: &[usize; D],
+    mut f: F,
+) {
+    let w = width;
+    let mut j = [0usize; D];
+    loop {
+        let mut k = s.first;
+        for a in 0..D {
+            k += j[a] * strides[a];
+        }
+        let mut hess = [[0.0; D]; D];
+        for (r, row) in hess.iter_mut().enumerate() {
+            for (c, entry) in row.iter_mut().enumerate() {
+                let mut prod = 1.0;
+                for a in 0..D {
+                    let i = a * w + j[a];
+                    prod *= if a == r && a == c {
+                        d2w[i]
+                    } else if a == r || a == c {
+                        s.dw[i]
+                    } else {
+                        s.w[i]
+                    };
+                }
+                *entry = prod;
+            }
+        }
+        f(k, &hess);
+        if !advance(&mut j, w) {
+            return;
+        }
+    }
+}
+
+/// Next multi-index of an odometer with `w` values per digit; false after the last.
+#[inline(always)]
+fn advance<const D: usize>(j: &mut [usize; D], w: usize) -> bool {
+    for digit in j.iter_mut() {
+        *digit += 1;
+        if *digit < w {
+            return true;
+        }
+        *digit = 0;
+    }
+    false
+}

@@ -1,0 +1,203 @@
+//! The integrator: a grid Lagrangian, a VPM distribution, a scheme and a solver, stepping a
+//! [`ParticleState`].
+
+use std::fmt;
+
+use crate::distribution::VpmDistribution;
+use crate::grid::GridField;
+use crate::lagrangian::GridLagrangian;
+use crate::scheme::{ConstraintSample, Scheme};
+use crate::solver::{self, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace};
+use crate::stage::{LeftStage, MidpointStage, RightStage, StageBuffers};
+use crate::state::ParticleState;
+
+/// A failed time step: where and why. The state is left as it was before the step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepError {
+    /// Index of the step that failed (the state's step count before it).
+    pub step: u64,
+    /// Time at the start of the failed step.
+    pub t: f64,
+    /// Step size.
+    pub dt: f64,
+    /// Stage of the scheme that failed.
+    pub stage: usize,
+    /// The solver's error.
+    pub source: SolveError,
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "step {} (t = {}, dt = {}) stage {}: {}",
+            self.step, self.t, self.dt, self.stage, self.source
+        )
+    }
+}
+
+impl std::error::Error for StepError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.source)
+    }
+}
+
+/// A successful step.
+pub type StepInfo = SolveInfo;
+
+/// Steps particles with `scheme`, solving each implicit stage with `solver`.
+pub struct Integrator<const D: usize, L, X> {
+    /// The grid Lagrangian.
+    pub lagrangian: L,
+    /// The particle–grid distribution.
+    pub distribution: X,
+    scheme: Scheme,
+    solver: SolverParams,
+    buf: StageBuffers<D>,
+    ws: SolverWorkspace,
+    backup: ParticleState<D>,
+    b: GridField<D>,
+    u: GridField<D>,
+    q_next: Vec<f64>,
+    p_next: Vec<f64>,
+}
+
+impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, L, X> {
+    /// An integrator. Panics if the Lagrangian and distribution use different grids or the
+    /// solver parameters are invalid.
+    pub fn new(lagrangian: L, distribution: X, scheme: Scheme, solver: SolverParams) -> Self {
+        assert_eq!(lagrangian.grid(), distribution.grid(), "Lagrangian and distribution grids differ");
+        if let Err(e) = solver.validate() {
+            panic!("{e}");
+        }
+        let nodes = lagrangian.grid().nodes();
+        Self {
+            lagrangian,
+            distribution,
+            scheme,
+            solver,
+            buf: StageBuffers::new(nodes),
+            ws: SolverWorkspace::default(),
+            backup: ParticleState::new(Vec::new(), Vec::new()),
+            b: GridField::zeros(nodes),
+            u: GridField::zeros(nodes),
+            q_next: Vec::new(),
+            p_next: Vec::new(),
+        }
+    }
+
+    /// The scheme.
+    pub fn scheme(&self) -> &Scheme {
+        &self.scheme
+    }
+    /// Replace the scheme (one word: `Scheme::by_name("stormer-verlet")`).
+    pub fn set_scheme(&mut self, scheme: Scheme) {
+        self.scheme = scheme;
+    }
+    /// The solver parameters.
+    pub fn solver(&self) -> &SolverParams {
+        &self.solver
+    }
+    /// Replace the solver parameters. Panics if invalid.
+    pub fn set_solver(&mut self, solver: SolverParams) {
+        if let Err(e) = solver.validate() {
+            panic!("{e}");
+        }
+        self.solver = solver;
+    }
+
+    /// Advance `state` by `dt`. On error the state is unchanged.
+    pub fn step(&mut self, state: &mut ParticleState<D>, dt: f64) -> Result<StepInfo, StepError> {
+        let multi = self.scheme.stages().len() > 1;
+        if multi {
+            self.backup.clone_from(state);
+        }
+        let mut total = SolveInfo::default();
+        for i in 0..self.scheme.stages().len() {
+            let st = self.scheme.stages()[i];
+            let tau = st.fraction * dt;
+            match self.stage(st.sample, tau, state) {
+                Ok(info) => total.absorb(&info),
+                Err(source) => {
+                    let err = StepError {
+                        step: if multi { self.backup.step } else { state.step },
+                        t: if multi { self.backup.t } else { state.t },
+                        dt,
+                        stage: i,
+                        source,
+                    };
+                    if multi {
+                        std::mem::swap(state, &mut self.backup);
+                    }
+                    return Err(err);
+                }
+            }
+        }
+        state.t += dt;
+        state.step += 1;
+        Ok(total)
+    }
+
+    /// One stage of size `tau`, in place; on error the state is unchanged.
+    fn stage(
+        &mut self,
+        sample: ConstraintSample,
+        tau: f64,
+        state: &mut ParticleState<D>,
+    ) -> Result<SolveInfo, SolveError> {
+        let ParticleState { q, p, j, .. } = state;
+        let n = q.len();
+        self.q_next.resize(n, 0.0);
+        self.p_next.resize(n, 0.0);
+        let kind = self.solver.kind;
+        let map_err = |error: MapError| SolveError::Map { solver: kind, iterations: 0, error };
+        let lag = &mut self.lagrangian;
+        let dist = &mut self.distribution;
+        let buf = &mut self.buf;
+        let ws = &mut self.ws;
+        let (qn, pn) = (&mut self.q_next, &mut self.p_next);
+        let info = match sample {
+            ConstraintSample::Left => {
+                ws.x.resize(n, 0.0);
+                let mut st = LeftStage { lag, dist, q0: q, p0: p, tau, buf };
+                st.prepare(&mut ws.x);
+                let info = solver::solve(&mut st, &self.solver, ws)?;
+                st.finish(&ws.gx, qn, pn, j.as_deref_mut());
+                info
+            }
+            ConstraintSample::Right => {
+                ws.x.resize(n, 0.0);
+                let mut st = RightStage { lag, dist, q0: q, p0: p, tau, buf };
+                st.prepare(&mut ws.x);
+                let info = solver::solve(&mut st, &self.solver, ws)?;
+                st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
+                info
+            }
+            ConstraintSample::Midpoint => {
+                ws.x.resize(2 * n, 0.0);
+                let mut st = MidpointStage { lag, dist, q0: q, p0: p, tau, buf };
+                st.prepare(&mut ws.x);
+                let info = solver::solve(&mut st, &self.solver, ws)?;
+                st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
+                info
+            }
+        };
+        std::mem::swap(q, qn);
+        std::mem::swap(p, pn);
+        Ok(info)
+    }
+
+    /// Grid momentum $b = [P]^G$ and velocity $u$ of a state (into internal buffers).
+    pub fn grid_fields(&mut self, state: &ParticleState<D>) -> Result<(&GridField<D>, &GridField<D>), crate::lagrangian::LagrangianError> {
+        self.distribution.locate(&state.q);
+        self.distribution.spread(&state.p, &mut self.b);
+        self.lagrangian.velocity(&self.b, &mut self.u)?;
+        Ok((&self.b, &self.u))
+    }
+
+    /// The Hamiltonian $H(Q, P) = \langle b, u \rangle - L(u)$ (eq 11).
+    pub fn energy(&mut self, state: &ParticleState<D>) -> Result<f64, crate::lagrangian::LagrangianError> {
+        self.grid_fields(state)?;
+        Ok(self.lagrangian.energy(&self.b, &self.u))
+    }
+}

@@ -1,0 +1,7 @@
+//! Linear algebra the schemes need: circulant FFT solves, finite-element stencils, GMRES and
+//! small per-particle matrices.
+
+pub mod circulant;
+pub mod fe;
+pub mod gmres;
+pub mod small;

@@ -1,0 +1,131 @@
+//! Fixed-point (Picard) iteration with optional Anderson acceleration.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::{residual, FixedPointProblem, SolveError, SolveInfo, SolverKind, SolverParams, SolverWorkspace};
+
+/// Anderson history: differences of residuals $f = G(x) - x$ and of outputs $G(x)$.
+#[derive(Debug, Default)]
+pub struct AndersonWorkspace {
+    df: Vec<Vec<f64>>,
+    dg: Vec<Vec<f64>>,
+    f_prev: Vec<f64>,
+    g_prev: Vec<f64>,
+    f_cur: Vec<f64>,
+}
+
+/// Picard iteration from `ws.x`. With `track_best` the lowest-residual iterate is kept in
+/// `ws.best`. Returns the error together with the counts so far (for `auto`).
+pub(super) fn fixed_point<P: FixedPointProblem>(
+    problem: &mut P,
+    params: &SolverParams,
+    ws: &mut SolverWorkspace,
+    track_best: bool,
+) -> Result<SolveInfo, (SolveError, SolveInfo)> {
+    let solver = if track_best { SolverKind::Auto } else { SolverKind::FixedPoint };
+    let n = problem.dim();
+    let depth = params.anderson_depth;
+    let mut info = SolveInfo::default();
+    let mut chained = false;
+    let mut first = f64::NAN;
+    let mut best = f64::INFINITY;
+    let mut prev = f64::INFINITY;
+    let mut stalled = 0;
+    let aw = &mut ws.anderson;
+    if depth > 0 {
+        aw.df.clear();
+        aw.dg.clear();
+        aw.f_prev.resize(n, 0.0);
+        aw.g_prev.resize(n, 0.0);
+        aw.f_cur.resize(n, 0.0);
+    }
+    for it in 0..params.max_iter {
+        if let Err(error) = problem.map(&ws.x, &mut ws.gx, chained) {
+            return Err((SolveError::Map { solver, iterations: it, error }, info));
+        }
+        info.map_evals += 1;
+        info.iterations = it + 1;
+        let r = residual(problem.weights(), &ws.x, &ws.gx);
+        info.residual = r;
+        if r.is_nan() {
+            return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
+        }
+        if r <= params.tol {
+            return Ok(info);
+        }
+        if it == 0 {
+            first = r;
+        }
+        if track_best && r < best {
+            best = r;
+            ws.best.copy_from_slice(&ws.x);
+        }
+        if r > 1e6 * first.max(params.tol) || !r.is_finite() {
+            return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
+        }
+        stalled = if r > params.stall_factor * prev { stalled + 1 } else { 0 };
+        if stalled >= params.stall_window {
+            return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
+        }
+        prev = r;
+        if depth == 0 {
+            std::mem::swap(&mut ws.x, &mut ws.gx);
+            chained = true;
+        } else {
+            anderson_update(aw, depth, &mut ws.x, &ws.gx, it);
+            chained = false;
+        }
+    }
+    Err((
+        SolveError::NotConverged { solver, iterations: info.iterations, residual: info.residual },
+        info,
+    ))
+}
+
+/// One Anderson (type II) step: $x \leftarrow G(x) - \Delta G\,\gamma$ with
+/// $\gamma = \arg\min \lVert f - \Delta F \gamma \rVert_2$.
+fn anderson_update(aw: &mut AndersonWorkspace, depth: usize, x: &mut [f64], gx: &[f64], it: usize) {
+    for ((f, a), b) in aw.f_cur.iter_mut().zip(gx.iter()).zip(x.iter()) {
+        *f = a - b;
+    }
+    if it > 0 {
+        let mut df = if aw.df.len() == depth { aw.df.remove(0) } else { vec![0.0; x.len()] };
+        let mut dg = if aw.dg.len() == depth { aw.dg.remove(0) } else { vec![0.0; x.len()] };
+        for i in 0..x.len() {
+            df[i] = aw.f_cur[i] - aw.f_prev[i];
+            dg[i] = gx[i] - aw.g_prev[i];
+        }
+        aw.df.push(df);
+        aw.dg.push(dg);
+    }
+    aw.f_prev.copy_from_slice(&aw.f_cur);
+    aw.g_prev.copy_from_slice(gx);
+    let m = aw.df.len();
+    x.copy_from_slice(gx);
+    if m == 0 {
+        return;
+    }
+    // Normal equations (small m): (ΔFᵀΔF + εI) γ = ΔFᵀ f.
+    let mut a = DMatrix::<f64>::zeros(m, m);
+    let mut rhs = DVector::<f64>::zeros(m);
+    for i in 0..m {
+        for j in 0..=i {
+            let v: f64 = aw.df[i].iter().zip(&aw.df[j]).map(|(p, q)| p * q).sum();
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+        rhs[i] = aw.df[i].iter().zip(&aw.f_cur).map(|(p, q)| p * q).sum();
+    }
+    let scale = (0..m).map(|i| a[(i, i)]).fold(0.0, f64::max);
+    for i in 0..m {
+        a[(i, i)] += 1e-12 * scale.max(f64::MIN_POSITIVE);
+    }
+    if let Some(gamma) = a.cholesky().map(|c| c.solve(&rhs)) {
+        for (j, dg) in aw.dg.iter().enumerate() {
+            let gj = gamma[j];
+            for (xi, d) in x.iter_mut().zip(dg) {
+                *xi -= gj * d;
+            }
+        }
+    }
+}

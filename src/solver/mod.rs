@@ -1,0 +1,291 @@
+//! Nonlinear solvers for the implicit stages: fixed point (with optional Anderson
+//! acceleration), Newton–Krylov, and `auto` (fixed point, switching to Newton when it stalls
+//! or diverges).
+//!
+//! Every implicit stage of every scheme is written as a fixed-point problem $x = G(x)$ (see
+//! [`FixedPointProblem`]); the *locally preconditioned* Newton residual is $F(x) = x - G(x)$,
+//! whose Jacobian $I - G'(x)$ is applied matrix-free. Convergence is measured on the weighted
+//! fixed-point residual $r(x) = \max_i w_i\,|G(x)_i - x_i|$, the same number for every solver,
+//! so their tolerances mean the same thing.
+
+mod fixed_point;
+mod newton;
+
+use std::fmt;
+
+use crate::lagrangian::LagrangianError;
+pub use fixed_point::AndersonWorkspace;
+pub use newton::NewtonWorkspace;
+
+/// Which nonlinear solver runs the implicit stages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SolverKind {
+    /// Picard iteration $x \leftarrow G(x)$ (the paper's method), optionally Anderson-mixed.
+    #[default]
+    FixedPoint,
+    /// Matrix-free Newton–Krylov (GMRES) with backtracking line search.
+    Newton,
+    /// Fixed point first; Newton from the best iterate when fixed point stalls or diverges.
+    Auto,
+}
+
+impl SolverKind {
+    /// Every kind.
+    pub const ALL: [SolverKind; 3] = [SolverKind::FixedPoint, SolverKind::Newton, SolverKind::Auto];
+    /// Name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::FixedPoint => "fixed-point",
+            SolverKind::Newton => "newton",
+            SolverKind::Auto => "auto",
+        }
+    }
+    /// Parse a scene-file name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+    /// One-line description.
+    pub fn describe(self) -> &'static str {
+        match self {
+            SolverKind::FixedPoint => "Picard iteration x <- G(x) (the paper's); Δt limited by contraction",
+            SolverKind::Newton => "matrix-free Newton-GMRES on x - G(x), backtracking line search",
+            SolverKind::Auto => "fixed point, switching to Newton when it stalls or diverges",
+        }
+    }
+}
+
+/// Parameters shared by the solvers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverParams {
+    /// Which solver.
+    pub kind: SolverKind,
+    /// Stop when the weighted fixed-point residual is at most `tol`.
+    pub tol: f64,
+    /// Most nonlinear iterations (fixed-point sweeps or Newton steps).
+    pub max_iter: usize,
+    /// Anderson depth for fixed point (0 = plain Picard).
+    pub anderson_depth: usize,
+    /// GMRES restart length.
+    pub krylov_dim: usize,
+    /// Most GMRES operator applications per Newton step.
+    pub max_krylov: usize,
+    /// Fixed point counts as stalled when the residual drops by less than this factor...
+    pub stall_factor: f64,
+    /// ...for this many consecutive iterations (used by `auto`, and to fail fast).
+    pub stall_window: usize,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self {
+            kind: SolverKind::FixedPoint,
+            tol: 1e-12,
+            max_iter: 100,
+            anderson_depth: 0,
+            krylov_dim: 40,
+            max_krylov: 200,
+            stall_factor: 0.9,
+            stall_window: 4,
+        }
+    }
+}
+
+impl SolverParams {
+    /// Defaults with the given kind.
+    pub fn with_kind(kind: SolverKind) -> Self {
+        Self { kind, ..Self::default() }
+    }
+    /// Check the parameters; the message names the field and what is allowed.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.tol.is_finite() && self.tol > 0.0) {
+            return Err(format!("solver.tol = {}: must be a positive number", self.tol));
+        }
+        if self.max_iter == 0 {
+            return Err("solver.max_iter = 0: must be at least 1".into());
+        }
+        if self.krylov_dim == 0 || self.max_krylov == 0 {
+            return Err("solver.krylov_dim and solver.max_krylov must be at least 1".into());
+        }
+        if !(self.stall_factor > 0.0 && self.stall_factor < 1.0) {
+            return Err(format!("solver.stall_factor = {}: must be in (0, 1)", self.stall_factor));
+        }
+        Ok(())
+    }
+}
+
+/// What one nonlinear solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveInfo {
+    /// Nonlinear iterations (fixed-point sweeps plus Newton steps).
+    pub iterations: usize,
+    /// Final weighted fixed-point residual.
+    pub residual: f64,
+    /// Evaluations of $G$.
+    pub map_evals: usize,
+    /// Applications of $G'$ (Jacobian-vector products).
+    pub jacobian_evals: usize,
+    /// Whether `auto` switched to Newton.
+    pub switched_to_newton: bool,
+}
+
+impl SolveInfo {
+    /// Accumulate another solve's counts (residual: the larger).
+    pub fn absorb(&mut self, other: &SolveInfo) {
+        self.iterations += other.iterations;
+        self.residual = self.residual.max(other.residual);
+        self.map_evals += other.map_evals;
+        self.jacobian_evals += other.jacobian_evals;
+        self.switched_to_newton |= other.switched_to_newton;
+    }
+}
+
+/// Why a fixed-point map could not be evaluated.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MapError {
+    /// The local matrix $(I \pm \tau A_\beta)$ of particle `particle` is singular.
+    SingularLocal { particle: usize },
+    /// The inverse Legendre map failed.
+    Lagrangian(LagrangianError),
+    /// The map produced NaN or infinity.
+    NonFinite,
+}
+
+impl fmt::Display for MapError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MapError::SingularLocal { particle } => {
+                write!(f, "local matrix I ± τA of particle {particle} is singular")
+            }
+            MapError::Lagrangian(e) => write!(f, "{e}"),
+            MapError::NonFinite => write!(f, "stage map produced NaN or Inf"),
+        }
+    }
+}
+
+impl From<LagrangianError> for MapError {
+    fn from(e: LagrangianError) -> Self {
+        MapError::Lagrangian(e)
+    }
+}
+
+/// Why a nonlinear solve failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolveError {
+    /// `max_iter` iterations without reaching `tol`.
+    NotConverged { solver: SolverKind, iterations: usize, residual: f64 },
+    /// The residual grew without bound, or Newton's line search found no descent.
+    Diverged { solver: SolverKind, iterations: usize, residual: f64 },
+    /// The map failed at an iterate.
+    Map { solver: SolverKind, iterations: usize, error: MapError },
+}
+
+impl fmt::Display for SolveError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SolveError::NotConverged { solver, iterations, residual } => write!(
+                f,
+                "{} did not converge in {iterations} iterations (residual {residual:.3e})",
+                solver.name()
+            ),
+            SolveError::Diverged { solver, iterations, residual } => write!(
+                f,
+                "{} diverged after {iterations} iterations (residual {residual:.3e})",
+                solver.name()
+            ),
+            SolveError::Map { solver, iterations, error } => {
+                write!(f, "{} failed at iteration {iterations}: {error}", solver.name())
+            }
+        }
+    }
+}
+
+impl std::error::Error for SolveError {}
+
+/// An implicit stage as a fixed-point problem $x = G(x)$ on a flat vector.
+///
+/// Contract: after a call of [`map`](Self::map), the problem caches what it needs to apply
+/// $G'$ at that `x` ([`map_derivative`](Self::map_derivative)) and to finish the stage. The
+/// solvers always end on a `map` call whose output is the accepted result.
+pub trait FixedPointProblem {
+    /// Number of unknowns.
+    fn dim(&self) -> usize;
+    /// Residual weights $w_i$ (one over the unknown's natural scale).
+    fn weights(&self) -> &[f64];
+    /// `gx = G(x)`. `chained` is true when `x` is exactly the previous call's output, which
+    /// lets a problem reuse work fused into that call.
+    fn map(&mut self, x: &[f64], gx: &mut [f64], chained: bool) -> Result<(), MapError>;
+    /// `out = G'(x) dx` at the `x` of the last `map` call.
+    fn map_derivative(&mut self, dx: &[f64], out: &mut [f64]) -> Result<(), MapError>;
+}
+
+/// Weighted max-norm of `gx - x`.
+pub fn residual(weights: &[f64], x: &[f64], gx: &[f64]) -> f64 {
+    let mut r: f64 = 0.0;
+    for ((a, b), w) in x.iter().zip(gx).zip(weights) {
+        let d = (b - a).abs() * w;
+        if d.is_nan() {
+            return f64::NAN;
+        }
+        r = r.max(d);
+    }
+    r
+}
+
+/// Buffers of every solver, reused across steps.
+#[derive(Debug, Default)]
+pub struct SolverWorkspace {
+    /// Current iterate.
+    pub x: Vec<f64>,
+    /// Map output.
+    pub gx: Vec<f64>,
+    /// Best iterate so far (for `auto`).
+    best: Vec<f64>,
+    anderson: AndersonWorkspace,
+    newton: NewtonWorkspace,
+}
+
+impl SolverWorkspace {
+    fn resize(&mut self, n: usize) {
+        self.x.resize(n, 0.0);
+        self.gx.resize(n, 0.0);
+    }
+}
+
+/// Solve `x = G(x)` from the guess in `ws.x`. On success `ws.gx` holds the accepted
+/// $G(x)$ and the problem's cache is at the final `ws.x`.
+pub fn solve<P: FixedPointProblem>(
+    problem: &mut P,
+    params: &SolverParams,
+    ws: &mut SolverWorkspace,
+) -> Result<SolveInfo, SolveError> {
+    ws.resize(problem.dim());
+    match params.kind {
+        SolverKind::FixedPoint => {
+            fixed_point::fixed_point(problem, params, ws, false).map_err(|(e, _)| e)
+        }
+        SolverKind::Newton => {
+            let mut info = SolveInfo::default();
+            newton::newton(problem, params, ws, &mut info)?;
+            Ok(info)
+        }
+        SolverKind::Auto => {
+            ws.best.clear();
+            ws.best.extend_from_slice(&ws.x);
+            match fixed_point::fixed_point(problem, params, ws, true) {
+                Ok(info) => Ok(info),
+                Err((SolveError::Map { error: MapError::Lagrangian(e), .. }, _)) => {
+                    Err(SolveError::Map { solver: SolverKind::Auto, iterations: 0, error: e.into() })
+                }
+                Err((_, partial)) => {
+                    // Restart Newton from the best fixed-point iterate.
+                    let SolverWorkspace { x, best, .. } = ws;
+                    x.copy_from_slice(best);
+                    let mut info = partial;
+                    info.switched_to_newton = true;
+                    newton::newton(problem, params, ws, &mut info)?;
+                    Ok(info)
+                }
+            }
+        }
+    }
+}

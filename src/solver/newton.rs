@@ -1,0 +1,112 @@
+//! Matrix-free Newton–Krylov on $F(x) = x - G(x)$ with backtracking line search.
+
+use super::{residual, FixedPointProblem, SolveError, SolveInfo, SolverKind, SolverParams, SolverWorkspace};
+use crate::linalg::gmres::{gmres, GmresWorkspace};
+
+/// Newton buffers.
+#[derive(Debug, Default)]
+pub struct NewtonWorkspace {
+    rhs: Vec<f64>,
+    step: Vec<f64>,
+    trial: Vec<f64>,
+    gtrial: Vec<f64>,
+    jv: Vec<f64>,
+    weights: Vec<f64>,
+    gmres: GmresWorkspace,
+}
+
+/// Newton from `ws.x`, adding its counts to `info`.
+pub(super) fn newton<P: FixedPointProblem>(
+    problem: &mut P,
+    params: &SolverParams,
+    ws: &mut SolverWorkspace,
+    info: &mut SolveInfo,
+) -> Result<(), SolveError> {
+    let solver = SolverKind::Newton;
+    let n = problem.dim();
+    let nw = &mut ws.newton;
+    nw.rhs.resize(n, 0.0);
+    nw.step.resize(n, 0.0);
+    nw.trial.resize(n, 0.0);
+    nw.gtrial.resize(n, 0.0);
+    nw.jv.resize(n, 0.0);
+    problem
+        .map(&ws.x, &mut ws.gx, false)
+        .map_err(|error| SolveError::Map { solver, iterations: info.iterations, error })?;
+    info.map_evals += 1;
+    let mut r = residual(problem.weights(), &ws.x, &ws.gx);
+    info.residual = r;
+    nw.weights.clear();
+    nw.weights.extend_from_slice(problem.weights());
+    let weights = &nw.weights;
+    for _ in 0..params.max_iter {
+        if r <= params.tol {
+            return Ok(());
+        }
+        if !r.is_finite() {
+            return Err(SolveError::Diverged { solver, iterations: info.iterations, residual: r });
+        }
+        info.iterations += 1;
+        // (I - G') δ = G(x) - x
+        for ((b, g), x) in nw.rhs.iter_mut().zip(&ws.gx).zip(&ws.x) {
+            *b = g - x;
+        }
+        let rtol = (0.1 * r.sqrt()).clamp(1e-10, 1e-2);
+        let mut jac_evals = 0;
+        let jv = &mut nw.jv;
+        let g = gmres(
+            |v: &[f64], out: &mut [f64]| {
+                problem.map_derivative(v, jv)?;
+                jac_evals += 1;
+                for ((o, vi), j) in out.iter_mut().zip(v).zip(jv.iter()) {
+                    *o = vi - j;
+                }
+                Ok(())
+            },
+            &nw.rhs,
+            weights,
+            &mut nw.step,
+            rtol,
+            params.krylov_dim,
+            params.max_krylov,
+            &mut nw.gmres,
+        )
+        .map_err(|error| SolveError::Map { solver, iterations: info.iterations, error })?;
+        info.jacobian_evals += jac_evals;
+        // An inexact step is still a descent direction for the line search to test.
+        let _ = g.converged;
+        // Backtracking: accept the first λ that reduces the residual; the last trial is kept
+        // even if none does, so the problem's cache matches the iterate.
+        let mut lambda = 1.0;
+        let mut accepted = false;
+        for _ in 0..8 {
+            for ((t, x), d) in nw.trial.iter_mut().zip(&ws.x).zip(&nw.step) {
+                *t = x + lambda * d;
+            }
+            problem
+                .map(&nw.trial, &mut nw.gtrial, false)
+                .map_err(|error| SolveError::Map { solver, iterations: info.iterations, error })?;
+            info.map_evals += 1;
+            let rt = residual(weights, &nw.trial, &nw.gtrial);
+            if rt.is_finite() && rt < (1.0 - 1e-4 * lambda) * r {
+                accepted = true;
+                r = rt;
+                break;
+            }
+            lambda *= 0.5;
+            if rt.is_finite() {
+                r = rt;
+            }
+        }
+        std::mem::swap(&mut ws.x, &mut nw.trial);
+        std::mem::swap(&mut ws.gx, &mut nw.gtrial);
+        info.residual = r;
+        if !accepted {
+            return Err(SolveError::Diverged { solver, iterations: info.iterations, residual: r });
+        }
+    }
+    if r <= params.tol {
+        return Ok(());
+    }
+    Err(SolveError::NotConverged { solver, iterations: info.iterations, residual: r })
+}

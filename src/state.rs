@@ -1,0 +1,79 @@
+//! The particle state $(Q, P)$, with the optional deformation gradient $J$.
+
+/// Particles at one time level: positions $Q$, momenta $P$ (momentum × volume, row vectors),
+/// and optionally $J_\beta = \partial x / \partial X$ (starts at the identity).
+///
+/// Arrays are flat: `q[β*D + a]`, `p[β*D + a]`, `j[β*D*D + i*D + j]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleState<const D: usize> {
+    /// Positions (not wrapped into the box; the distribution wraps them).
+    pub q: Vec<f64>,
+    /// Momenta.
+    pub p: Vec<f64>,
+    /// Deformation gradients, when tracked.
+    pub j: Option<Vec<f64>>,
+    /// Time.
+    pub t: f64,
+    /// Steps taken.
+    pub step: u64,
+}
+
+impl<const D: usize> ParticleState<D> {
+    /// A state at $t = 0$ without $J$. Panics if the lengths differ or are not multiples of D.
+    pub fn new(q: Vec<f64>, p: Vec<f64>) -> Self {
+        assert_eq!(q.len(), p.len(), "q and p must have the same length");
+        assert_eq!(q.len() % D, 0, "arrays must hold n_p * D entries");
+        Self { q, p, j: None, t: 0.0, step: 0 }
+    }
+
+    /// Start tracking $J$ at the identity.
+    pub fn with_deformation(mut self) -> Self {
+        let n = self.len();
+        let mut j = vec![0.0; n * D * D];
+        for b in 0..n {
+            for i in 0..D {
+                j[b * D * D + i * D + i] = 1.0;
+            }
+        }
+        self.j = Some(j);
+        self
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.q.len() / D
+    }
+
+    /// Whether there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.q.is_empty()
+    }
+
+    /// Total momentum $\sum_\beta P_\beta$.
+    pub fn total_momentum(&self) -> [f64; D] {
+        let mut m = [0.0; D];
+        for pb in self.p.chunks_exact(D) {
+            for a in 0..D {
+                m[a] += pb[a];
+            }
+        }
+        m
+    }
+
+    /// The right momentum map per particle, $(P \cdot J)_{\beta, j} = \sum_i P_{\beta,i} J_{\beta,ij}$
+    /// (`n_p * D`), or `None` without $J$.
+    pub fn p_dot_j(&self) -> Option<Vec<f64>> {
+        let j = self.j.as_ref()?;
+        let mut out = vec![0.0; self.p.len()];
+        for (b, ob) in out.chunks_exact_mut(D).enumerate() {
+            for jj in 0..D {
+                let mut s = 0.0;
+                for i in 0..D {
+                    s += self.p[b * D + i] * j[b * D * D + i * D + jj];
+                }
+                ob[jj] = s;
+            }
+        }
+        Some(out)
+    }
+}
