@@ -188,7 +188,10 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
     }
 
     /// Grid momentum $b = [P]^G$ and velocity $u$ of a state (into internal buffers).
-    pub fn grid_fields(&mut self, state: &ParticleState<D>) -> Result<(&GridField<D>, &GridField<D>), crate::lagrangian::LagrangianError> {
+    pub fn grid_fields(
+        &mut self,
+        state: &ParticleState<D>,
+    ) -> Result<(&GridField<D>, &GridField<D>), crate::lagrangian::LagrangianError> {
         self.distribution.locate(&state.q);
         self.distribution.spread(&state.p, &mut self.b);
         self.lagrangian.velocity(&self.b, &mut self.u)?;

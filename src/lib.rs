@@ -63,7 +63,7 @@ pub use state::ParticleState;
 pub mod prelude {
     pub use crate::{
         BSpline, BSpline1, BSpline2, BSpline3, BSpline4, BSplineDistribution, Basis1d, CirculantLagrangian,
-        ConstraintSample, Grid, GridField, GridLagrangian, Integrator, ParticleState, QuadraticLagrangian, Scheme,
-        SolverKind, SolverParams, VpmDistribution,
+        ConstraintSample, Grid, GridField, GridLagrangian, Integrator, ParticleState, QuadraticLagrangian,
+        Scheme, SolverKind, SolverParams, VpmDistribution,
     };
 }

@@ -67,11 +67,9 @@ pub enum SchemeError {
 impl fmt::Display for SchemeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SchemeError::Unknown { name } => write!(
-                f,
-                "unknown scheme {name:?}; allowed: {}",
-                Scheme::NAMES.join(", ")
-            ),
+            SchemeError::Unknown { name } => {
+                write!(f, "unknown scheme {name:?}; allowed: {}", Scheme::NAMES.join(", "))
+            }
             SchemeError::NotSymmetric { base } => {
                 write!(f, "cannot compose {base}: compositions need a symmetric base scheme")
             }
@@ -102,12 +100,22 @@ impl Scheme {
 
     /// The paper's scheme, eqs 12–14: one `Left` stage. Order 1.
     pub fn symplectic_euler_a() -> Self {
-        Self::new("symplectic-euler-a", 1, false, vec![Stage { sample: ConstraintSample::Left, fraction: 1.0 }])
+        Self::new(
+            "symplectic-euler-a",
+            1,
+            false,
+            vec![Stage { sample: ConstraintSample::Left, fraction: 1.0 }],
+        )
     }
 
     /// The adjoint of Euler A: one `Right` stage. Order 1.
     pub fn symplectic_euler_b() -> Self {
-        Self::new("symplectic-euler-b", 1, false, vec![Stage { sample: ConstraintSample::Right, fraction: 1.0 }])
+        Self::new(
+            "symplectic-euler-b",
+            1,
+            false,
+            vec![Stage { sample: ConstraintSample::Right, fraction: 1.0 }],
+        )
     }
 
     /// Generalized leapfrog: Euler A over Δt/2 then Euler B over Δt/2. Order 2, symmetric.
@@ -125,13 +133,23 @@ impl Scheme {
 
     /// Implicit midpoint rule. Order 2, symmetric.
     pub fn implicit_midpoint() -> Self {
-        Self::new("implicit-midpoint", 2, true, vec![Stage { sample: ConstraintSample::Midpoint, fraction: 1.0 }])
+        Self::new(
+            "implicit-midpoint",
+            2,
+            true,
+            vec![Stage { sample: ConstraintSample::Midpoint, fraction: 1.0 }],
+        )
     }
 
     /// Composition $\Phi_{\gamma_s \Delta t} \circ \dots \circ \Phi_{\gamma_1 \Delta t}$ of a
     /// symmetric `base` with symmetric coefficients summing to one; raises the order by 2
     /// when the coefficients satisfy the order conditions (the caller states `order`).
-    pub fn compose(name: impl Into<String>, base: &Scheme, gammas: &[f64], order: u32) -> Result<Self, SchemeError> {
+    pub fn compose(
+        name: impl Into<String>,
+        base: &Scheme,
+        gammas: &[f64],
+        order: u32,
+    ) -> Result<Self, SchemeError> {
         if !base.symmetric {
             return Err(SchemeError::NotSymmetric { base: base.name.clone() });
         }
@@ -142,7 +160,9 @@ impl Scheme {
         let symmetric = gammas.iter().zip(gammas.iter().rev()).all(|(a, b)| (a - b).abs() < 1e-15);
         let stages = gammas
             .iter()
-            .flat_map(|g| base.stages.iter().map(move |s| Stage { sample: s.sample, fraction: s.fraction * g }))
+            .flat_map(|g| {
+                base.stages.iter().map(move |s| Stage { sample: s.sample, fraction: s.fraction * g })
+            })
             .collect();
         Ok(Self::new(name, order, symmetric, stages))
     }

@@ -220,11 +220,7 @@ impl Stencils {
     #[inline(always)]
     fn stencil(&self, beta: usize, width: usize, d: usize) -> Stencil<'_> {
         let o = beta * d * width;
-        Stencil {
-            first: self.first[beta],
-            w: &self.w[o..o + d * width],
-            dw: &self.dw[o..o + d * width],
-        }
+        Stencil { first: self.first[beta], w: &self.w[o..o + d * width], dw: &self.dw[o..o + d * width] }
     }
 }
 
@@ -350,18 +346,16 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             (Some(v), Some(a)) => {
                 assert_eq!(v.len(), st.n * D);
                 assert_eq!(a.len(), st.n * D * D);
-                v.par_chunks_mut(D)
-                    .zip(a.par_chunks_mut(D * D))
-                    .enumerate()
-                    .with_min_len(MIN_TASK)
-                    .for_each(|(beta, (vb, ab))| {
+                v.par_chunks_mut(D).zip(a.par_chunks_mut(D * D)).enumerate().with_min_len(MIN_TASK).for_each(
+                    |(beta, (vb, ab))| {
                         let s = st.stencil(beta, width, D);
                         let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, width, &strides);
                         vb.copy_from_slice(&vv);
                         for i in 0..D {
                             ab[i * D..i * D + D].copy_from_slice(&aa[i]);
                         }
-                    });
+                    },
+                );
             }
             (Some(v), None) => {
                 assert_eq!(v.len(), st.n * D);
@@ -373,15 +367,13 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             }
             (None, Some(a)) => {
                 assert_eq!(a.len(), st.n * D * D);
-                a.par_chunks_mut(D * D).enumerate().with_min_len(MIN_TASK).for_each(
-                    |(beta, ab)| {
-                        let s = st.stencil(beta, width, D);
-                        let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
-                        for i in 0..D {
-                            ab[i * D..i * D + D].copy_from_slice(&aa[i]);
-                        }
-                    },
-                );
+                a.par_chunks_mut(D * D).enumerate().with_min_len(MIN_TASK).for_each(|(beta, ab)| {
+                    let s = st.stencil(beta, width, D);
+                    let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
+                    for i in 0..D {
+                        ab[i * D..i * D + D].copy_from_slice(&aa[i]);
+                    }
+                });
             }
             (None, None) => {}
         }
@@ -458,9 +450,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             .for_each(|(t, (buf, (cchunk, echunk)))| {
                 buf.iter_mut().for_each(|x| *x = 0.0);
                 let lo = t * clen;
-                for (off, (cb, eb)) in
-                    cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate()
-                {
+                for (off, (cb, eb)) in cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate() {
                     let beta = lo + off;
                     let s = st.stencil(beta, width, D);
                     let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);

@@ -43,14 +43,12 @@ pub enum CirculantError {
 impl fmt::Display for CirculantError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CirculantError::NotPositiveDefinite { mode, symbol } => write!(
-                f,
-                "operator is not positive definite: symbol {symbol:e} at Fourier mode {mode:?}"
-            ),
-            CirculantError::StencilTooWide { axis, radius, cells } => write!(
-                f,
-                "stencil of radius {radius} is too wide for axis {axis} with {cells} cells"
-            ),
+            CirculantError::NotPositiveDefinite { mode, symbol } => {
+                write!(f, "operator is not positive definite: symbol {symbol:e} at Fourier mode {mode:?}")
+            }
+            CirculantError::StencilTooWide { axis, radius, cells } => {
+                write!(f, "stencil of radius {radius} is too wide for axis {axis} with {cells} cells")
+            }
             CirculantError::Empty => write!(f, "operator has no terms"),
         }
     }
@@ -248,24 +246,16 @@ impl<const D: usize> CirculantOperator<D> {
         let fwd = &self.fwd;
         let inv = &self.inv;
         let outs = u.components_mut();
-        self.scratch.par_iter_mut().zip(outs.into_par_iter()).enumerate().for_each(
-            |(c, (s, out))| {
-                s.real.copy_from_slice(b.component(c));
-                solve_one(r2c, c2r, fwd, inv, inv_symbol, &spec_dims, s, out);
-            },
-        );
+        self.scratch.par_iter_mut().zip(outs.into_par_iter()).enumerate().for_each(|(c, (s, out))| {
+            s.real.copy_from_slice(b.component(c));
+            solve_one(r2c, c2r, fwd, inv, inv_symbol, &spec_dims, s, out);
+        });
     }
 }
 
 /// Gather the lines along `axis` (stride `stride`, length `n`) of `spec` into `lines`
 /// (each line contiguous), or scatter them back when `back` is true.
-fn transpose_lines(
-    spec: &mut [Complex64],
-    lines: &mut [Complex64],
-    stride: usize,
-    n: usize,
-    back: bool,
-) {
+fn transpose_lines(spec: &mut [Complex64], lines: &mut [Complex64], stride: usize, n: usize, back: bool) {
     let total = spec.len();
     let outer = total / (stride * n);
     let mut l = 0;

@@ -30,13 +30,7 @@ pub fn stiffness<const D: usize>(grid: &Grid<D>, coef: f64) -> Vec<SeparableTerm
     (0..D)
         .map(|a| SeparableTerm {
             coef,
-            stencils: std::array::from_fn(|b| {
-                if a == b {
-                    p1_stiffness_1d(h[b])
-                } else {
-                    p1_mass_1d(h[b])
-                }
-            }),
+            stencils: std::array::from_fn(|b| if a == b { p1_stiffness_1d(h[b]) } else { p1_mass_1d(h[b]) }),
         })
         .collect()
 }

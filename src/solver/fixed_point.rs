@@ -63,9 +63,17 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         if r > 1e6 * first.max(params.tol) || !r.is_finite() {
             return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
         }
-        stalled = if r > params.stall_factor * prev { stalled + 1 } else { 0 };
+        // Plain fixed point gives up only when the residual stops decreasing; `auto` also
+        // switches when it decreases too slowly (by less than `stall_factor` per iteration).
+        let threshold = if track_best { params.stall_factor * prev } else { prev };
+        stalled = if r >= threshold { stalled + 1 } else { 0 };
         if stalled >= params.stall_window {
-            return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
+            let e = if r > first {
+                SolveError::Diverged { solver, iterations: it + 1, residual: r }
+            } else {
+                SolveError::NotConverged { solver, iterations: it + 1, residual: r }
+            };
+            return Err((e, info));
         }
         prev = r;
         if depth == 0 {
@@ -76,10 +84,7 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
             chained = false;
         }
     }
-    Err((
-        SolveError::NotConverged { solver, iterations: info.iterations, residual: info.residual },
-        info,
-    ))
+    Err((SolveError::NotConverged { solver, iterations: info.iterations, residual: info.residual }, info))
 }
 
 /// One Anderson (type II) step: $x \leftarrow G(x) - \Delta G\,\gamma$ with

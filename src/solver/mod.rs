@@ -69,9 +69,11 @@ pub struct SolverParams {
     pub krylov_dim: usize,
     /// Most GMRES operator applications per Newton step.
     pub max_krylov: usize,
-    /// Fixed point counts as stalled when the residual drops by less than this factor...
+    /// `auto` switches to Newton when the fixed-point residual drops by less than this
+    /// factor per iteration...
     pub stall_factor: f64,
-    /// ...for this many consecutive iterations (used by `auto`, and to fail fast).
+    /// ...for this many consecutive iterations. Plain fixed point gives up after this many
+    /// iterations without any decrease.
     pub stall_window: usize,
 }
 
@@ -260,9 +262,7 @@ pub fn solve<P: FixedPointProblem>(
 ) -> Result<SolveInfo, SolveError> {
     ws.resize(problem.dim());
     match params.kind {
-        SolverKind::FixedPoint => {
-            fixed_point::fixed_point(problem, params, ws, false).map_err(|(e, _)| e)
-        }
+        SolverKind::FixedPoint => fixed_point::fixed_point(problem, params, ws, false).map_err(|(e, _)| e),
         SolverKind::Newton => {
             let mut info = SolveInfo::default();
             newton::newton(problem, params, ws, &mut info)?;

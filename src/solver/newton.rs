@@ -30,9 +30,11 @@ pub(super) fn newton<P: FixedPointProblem>(
     nw.trial.resize(n, 0.0);
     nw.gtrial.resize(n, 0.0);
     nw.jv.resize(n, 0.0);
-    problem
-        .map(&ws.x, &mut ws.gx, false)
-        .map_err(|error| SolveError::Map { solver, iterations: info.iterations, error })?;
+    problem.map(&ws.x, &mut ws.gx, false).map_err(|error| SolveError::Map {
+        solver,
+        iterations: info.iterations,
+        error,
+    })?;
     info.map_evals += 1;
     let mut r = residual(problem.weights(), &ws.x, &ws.gx);
     info.residual = r;
@@ -83,9 +85,11 @@ pub(super) fn newton<P: FixedPointProblem>(
             for ((t, x), d) in nw.trial.iter_mut().zip(&ws.x).zip(&nw.step) {
                 *t = x + lambda * d;
             }
-            problem
-                .map(&nw.trial, &mut nw.gtrial, false)
-                .map_err(|error| SolveError::Map { solver, iterations: info.iterations, error })?;
+            problem.map(&nw.trial, &mut nw.gtrial, false).map_err(|error| SolveError::Map {
+                solver,
+                iterations: info.iterations,
+                error,
+            })?;
             info.map_evals += 1;
             let rt = residual(weights, &nw.trial, &nw.gtrial);
             if rt.is_finite() && rt < (1.0 - 1e-4 * lambda) * r {

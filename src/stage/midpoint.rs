@@ -103,7 +103,8 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         let dd = D * D;
         for (beta, (gb, eb)) in gp.chunks_exact_mut(D).zip(buf.extra.chunks_exact_mut(2 * dd)).enumerate() {
             let a = mat::<D>(&buf.da[beta * dd..]);
-            let inv = inverse(&(Mat::<D>::identity() + a * half)).ok_or(MapError::SingularLocal { particle: beta })?;
+            let inv = inverse(&(Mat::<D>::identity() + a * half))
+                .ok_or(MapError::SingularLocal { particle: beta })?;
             store_vector(&row_times(&vector::<D>(&self.p0[beta * D..]), &inv), gb);
             eb[..dd].copy_from_slice(&buf.da[beta * dd..beta * dd + dd]);
             store_mat(&inv, &mut eb[dd..]);

@@ -85,7 +85,8 @@ impl<const D: usize> StageBuffers<D> {
         let dd = D * D;
         for (beta, (ab, eb)) in a.chunks_exact(dd).zip(self.extra.chunks_exact_mut(2 * dd)).enumerate() {
             let am = mat::<D>(ab);
-            let inv = inverse(&(Mat::<D>::identity() + am * s)).ok_or(MapError::SingularLocal { particle: beta })?;
+            let inv = inverse(&(Mat::<D>::identity() + am * s))
+                .ok_or(MapError::SingularLocal { particle: beta })?;
             eb[..dd].copy_from_slice(ab);
             store_mat(&inv, &mut eb[dd..]);
         }

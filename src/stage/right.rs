@@ -112,7 +112,8 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
 #[allow(dead_code)]
 pub(crate) fn check_invertible<const D: usize>(a: &[f64], tau: f64) -> Result<(), MapError> {
     for (beta, ab) in a.chunks_exact(D * D).enumerate() {
-        inverse(&(Mat::<D>::identity() - mat::<D>(ab) * tau)).ok_or(MapError::SingularLocal { particle: beta })?;
+        inverse(&(Mat::<D>::identity() - mat::<D>(ab) * tau))
+            .ok_or(MapError::SingularLocal { particle: beta })?;
     }
     Ok(())
 }

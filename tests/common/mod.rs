@@ -77,7 +77,12 @@ pub fn integrator<const D: usize, K: Basis1d>(
     scheme: &str,
     solver: SolverParams,
 ) -> Integ<D, K> {
-    Integrator::new(h1(grid, alpha), BSplineDistribution::<D, K>::new(grid.clone()), Scheme::by_name(scheme).unwrap(), solver)
+    Integrator::new(
+        h1(grid, alpha),
+        BSplineDistribution::<D, K>::new(grid.clone()),
+        Scheme::by_name(scheme).unwrap(),
+        solver,
+    )
 }
 
 /// Tight solver parameters for structure tests.
