@@ -1,0 +1,205 @@
+//! Checkpoints: the full integrated state in a little-endian binary form that round-trips
+//! every f64 bit, plus the byte lengths of the CSV logs, with a checksum.
+//!
+//! Layout: `b"VPMCKPT1"`, then u64 words: scene hash, dimension, step, t (f64 bits),
+//! particle count n, has-J flag; then n particle indices, n·d positions, n·d momenta,
+//! [n·d² deformation gradients]; log count and lengths; wall seconds so far; checksum
+//! (FNV-1a of everything before).
+
+use std::path::{Path, PathBuf};
+
+use super::error::{CliError, CliResult};
+use super::output::{step_tag, write_file};
+
+const MAGIC: &[u8; 8] = b"VPMCKPT1";
+
+/// What a checkpoint holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    pub scene_hash: u64,
+    pub dim: usize,
+    pub step: u64,
+    pub t: f64,
+    pub idx: Vec<u64>,
+    pub q: Vec<f64>,
+    pub p: Vec<f64>,
+    pub j: Option<Vec<f64>>,
+    pub logs: Vec<u64>,
+    pub wall_s: f64,
+}
+
+/// FNV-1a 64-bit.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+/// Encode into `buf` (cleared).
+pub fn encode(c: &Checkpoint, buf: &mut Vec<u8>) {
+    buf.clear();
+    buf.extend_from_slice(MAGIC);
+    let mut w = |x: u64| buf.extend_from_slice(&x.to_le_bytes());
+    w(c.scene_hash);
+    w(c.dim as u64);
+    w(c.step);
+    w(c.t.to_bits());
+    w(c.idx.len() as u64);
+    w(u64::from(c.j.is_some()));
+    for &i in &c.idx {
+        w(i);
+    }
+    for x in c.q.iter().chain(&c.p).chain(c.j.iter().flatten()) {
+        w(x.to_bits());
+    }
+    w(c.logs.len() as u64);
+    for &l in &c.logs {
+        w(l);
+    }
+    w(c.wall_s.to_bits());
+    let sum = fnv1a(buf);
+    buf.extend_from_slice(&sum.to_le_bytes());
+}
+
+/// Decode, checking the magic, sizes and checksum.
+pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
+    if bytes.len() < 8 + 8 * 8 || &bytes[..8] != MAGIC {
+        return Err("not a vpm checkpoint".into());
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 8);
+    if fnv1a(body) != u64::from_le_bytes(tail.try_into().unwrap()) {
+        return Err("checksum mismatch".into());
+    }
+    let words: Vec<u64> =
+        body[8..].chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect();
+    if (body.len() - 8) % 8 != 0 {
+        return Err("truncated".into());
+    }
+    let mut it = words.into_iter();
+    let mut next = || it.next().ok_or_else(|| "truncated".to_string());
+    let scene_hash = next()?;
+    let dim = next()? as usize;
+    let step = next()?;
+    let t = f64::from_bits(next()?);
+    let n = next()? as usize;
+    let has_j = next()? != 0;
+    if !(1..=3).contains(&dim) || n > 1 << 40 {
+        return Err("corrupt header".into());
+    }
+    let mut idx = Vec::with_capacity(n);
+    for _ in 0..n {
+        idx.push(next()?);
+    }
+    let mut read = |len: usize| -> Result<Vec<f64>, String> {
+        let mut v = Vec::with_capacity(len);
+        for _ in 0..len {
+            v.push(f64::from_bits(next()?));
+        }
+        Ok(v)
+    };
+    let q = read(n * dim)?;
+    let p = read(n * dim)?;
+    let j = if has_j { Some(read(n * dim * dim)?) } else { None };
+    let nlogs = next()? as usize;
+    if nlogs > 64 {
+        return Err("corrupt log table".into());
+    }
+    let mut logs = Vec::with_capacity(nlogs);
+    for _ in 0..nlogs {
+        logs.push(next()?);
+    }
+    let wall_s = f64::from_bits(next()?);
+    Ok(Checkpoint { scene_hash, dim, step, t, idx, q, p, j, logs, wall_s })
+}
+
+/// Path of the checkpoint at `step`.
+pub fn path_of(dir: &Path, step: u64) -> PathBuf {
+    dir.join("checkpoints").join(format!("ckpt_{}.bin", step_tag(step)))
+}
+
+/// Write atomically and keep only the two newest checkpoints.
+pub fn save(dir: &Path, c: &Checkpoint, buf: &mut Vec<u8>) -> CliResult<()> {
+    encode(c, buf);
+    write_file(&path_of(dir, c.step), buf)?;
+    let mut all = list(dir);
+    all.sort_unstable();
+    if all.len() > 2 {
+        for (s, p) in &all[..all.len() - 2] {
+            if *s != c.step {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checkpoints in `dir`, as (step, path).
+pub fn list(dir: &Path) -> Vec<(u64, PathBuf)> {
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir.join("checkpoints")) {
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if let Some(s) = name.strip_prefix("ckpt_").and_then(|r| r.strip_suffix(".bin")) {
+                if let Ok(step) = s.parse::<u64>() {
+                    out.push((step, e.path()));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The newest readable checkpoint.
+pub fn load_newest(dir: &Path) -> CliResult<Checkpoint> {
+    let mut all = list(dir);
+    all.sort_unstable();
+    let mut why = Vec::new();
+    for (_, p) in all.iter().rev() {
+        match std::fs::read(p).map_err(|e| e.to_string()).and_then(|b| decode(&b)) {
+            Ok(c) => return Ok(c),
+            Err(e) => why.push(format!("{}: {e}", p.display())),
+        }
+    }
+    if why.is_empty() {
+        Err(CliError::input(format!(
+            "{}: no checkpoint to resume from (checkpoints/ is empty)",
+            dir.display()
+        )))
+    } else {
+        Err(CliError::input(format!("{}: no readable checkpoint ({})", dir.display(), why.join("; "))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roundtrip_bits() {
+        let c = Checkpoint {
+            scene_hash: 42,
+            dim: 2,
+            step: 7,
+            t: 0.1 + 0.2,
+            idx: vec![0, 5],
+            q: vec![0.1, f64::MIN_POSITIVE, -0.0, 1e-310],
+            p: vec![1.0 / 3.0, 2.0, 3.0, 4.0],
+            j: Some(vec![1.0; 8]),
+            logs: vec![10, 20],
+            wall_s: 1.5,
+        };
+        let mut buf = Vec::new();
+        encode(&c, &mut buf);
+        let d = decode(&buf).unwrap();
+        assert_eq!(
+            d.q.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            c.q.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(d, c);
+        buf[20] ^= 1;
+        assert!(decode(&buf).is_err());
+    }
+}
