@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use super::error::{CliError, CliResult};
-use super::output::{step_tag, write_file};
+use super::output::{atomic_write_with, step_tag, write_err};
 
 const MAGIC: &[u8; 8] = b"VPMCKPT1";
 
@@ -123,7 +123,8 @@ pub fn path_of(dir: &Path, step: u64) -> PathBuf {
 /// Write atomically and keep only the two newest checkpoints.
 pub fn save(dir: &Path, c: &Checkpoint, buf: &mut Vec<u8>) -> CliResult<()> {
     encode(c, buf);
-    write_file(&path_of(dir, c.step), buf)?;
+    let path = path_of(dir, c.step);
+    atomic_write_with(&path, buf, false).map_err(|e| write_err(&path, e))?;
     let mut all = list(dir);
     all.sort_unstable();
     if all.len() > 2 {

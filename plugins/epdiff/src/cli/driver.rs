@@ -252,29 +252,36 @@ impl<const D: usize> Outputs<D> {
         let energy = self.fields(integ, state)?;
         let m = state.total_momentum();
         let r = self.diag.row();
-        let _ = write!(r, "{},{},{}", state.step, state.t, energy);
+        let _ = write!(r, "{},", state.step);
+        num(r, state.t);
+        r.push(',');
+        num(r, energy);
         for x in m {
-            let _ = write!(r, ",{x}");
+            r.push(',');
+            num(r, x);
         }
-        let _ = write!(r, ",{},{}", info.iterations, info.residual);
+        let _ = write!(r, ",{},", info.iterations);
+        num(r, info.residual);
         if res.diag.pj {
-            let d = diag::pj_drift::<D>(&state.p, state.j.as_ref().unwrap(), &self.p0, self.p0_max);
-            let _ = write!(r, ",{d}");
+            r.push(',');
+            num(r, diag::pj_drift::<D>(&state.p, state.j.as_ref().unwrap(), &self.p0, self.p0_max));
         }
         if res.diag.circulation {
             for lp in &self.loops {
-                let c = diag::circulation::<D>(lp, &state.p, state.j.as_ref().unwrap());
-                let _ = write!(r, ",{c}");
+                r.push(',');
+                num(r, diag::circulation::<D>(lp, &state.p, state.j.as_ref().unwrap()));
             }
         }
         self.diag.commit()?;
         if let Some(log) = &mut self.pj {
             let j = state.j.as_ref().unwrap();
             let r = log.row();
-            let _ = write!(r, "{},{}", state.step, state.t);
+            let _ = write!(r, "{},", state.step);
+            num(r, state.t);
             for &b in &self.pj_sample {
                 for c in 0..D {
-                    let _ = write!(r, ",{}", diag::pj_of::<D>(&state.p, j, b, c));
+                    r.push(',');
+                    num(r, diag::pj_of::<D>(&state.p, j, b, c));
                 }
             }
             log.commit()?;
@@ -283,11 +290,16 @@ impl<const D: usize> Outputs<D> {
             let h = res.scene.domain.length[0] / res.scene.domain.cells[0] as f64;
             diag::peaks(self.u.component(0), h, res.scene.output.peakons_max as usize, &mut self.peak_buf);
             let r = log.row();
-            let _ = write!(r, "{},{},{}", state.step, state.t, self.peak_buf.len());
+            let _ = write!(r, "{},", state.step);
+            num(r, state.t);
+            let _ = write!(r, ",{}", self.peak_buf.len());
             for k in 0..res.scene.output.peakons_max as usize {
                 match self.peak_buf.get(k) {
-                    Some((x, u)) => {
-                        let _ = write!(r, ",{x},{u}");
+                    Some(&(x, u)) => {
+                        r.push(',');
+                        num(r, x);
+                        r.push(',');
+                        num(r, u);
                     }
                     None => r.push_str(",,"),
                 }
@@ -428,6 +440,16 @@ impl<const D: usize> Outputs<D> {
             wall_s,
         };
         checkpoint::save(&self.dir, &c, &mut self.ckpt_buf)
+    }
+}
+
+/// Append `x` exactly (shortest round-trip form), in exponent notation when tiny or huge.
+fn num(s: &mut String, x: f64) {
+    let a = x.abs();
+    if a == 0.0 || (1e-4..1e15).contains(&a) {
+        let _ = write!(s, "{x}");
+    } else {
+        let _ = write!(s, "{x:e}");
     }
 }
 

@@ -12,6 +12,12 @@ static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 /// Write `bytes` to `path` atomically: a temporary file in the same folder, fsync, rename.
 /// A killed run leaves either the old file or the new one, never a partial file.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    atomic_write_with(path, bytes, false)
+}
+
+/// [`atomic_write`], with `durable` also syncing the data to disk before the rename (for
+/// checkpoints: they survive a power loss too, not only a killed process).
+pub fn atomic_write_with(path: &Path, bytes: &[u8], durable: bool) -> std::io::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
@@ -19,7 +25,9 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let result = (|| {
         let mut f = File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_data()?;
+        if durable {
+            f.sync_data()?;
+        }
         drop(f);
         std::fs::rename(&tmp, path)
     })();
