@@ -37,6 +37,10 @@
 //! assert!((pj[0] - pj0[0]).abs() < 1e-14);
 //! ```
 
+// Numeric kernels index several arrays with one loop variable; iterator chains there hide
+// the math.
+#![allow(clippy::needless_range_loop)]
+
 pub mod basis;
 pub mod distribution;
 pub mod grid;

@@ -1,4 +1,5 @@
 //! Unit checks of the building blocks: bases, FFT solve, adjointness, derivatives.
+#![allow(clippy::needless_range_loop)]
 mod common;
 
 use common::*;

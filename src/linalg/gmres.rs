@@ -32,18 +32,27 @@ fn wdot(w: &[f64], a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).zip(w).map(|((x, y), wi)| x * y * wi * wi).sum()
 }
 
-/// Solve `apply(x) = rhs` for `x` (starting from zero) to relative weighted residual `rtol`,
-/// with restart length `restart` and at most `max_matvecs` operator applications.
+/// GMRES stopping and restart parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GmresParams {
+    /// Target weighted residual relative to the weighted right-hand side.
+    pub rtol: f64,
+    /// Krylov dimension before restart.
+    pub restart: usize,
+    /// Most operator applications.
+    pub max_matvecs: usize,
+}
+
+/// Solve `apply(x) = rhs` for `x` (starting from zero) with weights `weights`.
 pub fn gmres<E>(
     mut apply: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
     rhs: &[f64],
     weights: &[f64],
     x: &mut [f64],
-    rtol: f64,
-    restart: usize,
-    max_matvecs: usize,
+    params: GmresParams,
     ws: &mut GmresWorkspace,
 ) -> Result<GmresInfo, E> {
+    let GmresParams { rtol, restart, max_matvecs } = params;
     let n = rhs.len();
     let m = restart.max(1);
     if ws.basis.len() < m + 1 || ws.basis.first().map_or(0, |v| v.len()) != n {

@@ -2,7 +2,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::{residual, FixedPointProblem, SolveError, SolveInfo, SolverKind, SolverParams, SolverWorkspace};
+use super::{
+    effective_tol, residual, FixedPointProblem, SolveError, SolveInfo, SolverKind, SolverParams,
+    SolverWorkspace,
+};
 
 /// Anderson history: differences of residuals $f = G(x) - x$ and of outputs $G(x)$.
 #[derive(Debug, Default)]
@@ -14,21 +17,21 @@ pub struct AndersonWorkspace {
     f_cur: Vec<f64>,
 }
 
-/// Picard iteration from `ws.x`. With `track_best` the lowest-residual iterate is kept in
-/// `ws.best`. Returns the error together with the counts so far (for `auto`).
+/// Picard iteration from `ws.x`. With `for_auto` it gives up early when convergence is
+/// slow (see [`SolverParams::stall_factor`]). Returns the error together with the counts so
+/// far (for `auto`).
 pub(super) fn fixed_point<P: FixedPointProblem>(
     problem: &mut P,
     params: &SolverParams,
     ws: &mut SolverWorkspace,
-    track_best: bool,
+    for_auto: bool,
 ) -> Result<SolveInfo, (SolveError, SolveInfo)> {
-    let solver = if track_best { SolverKind::Auto } else { SolverKind::FixedPoint };
+    let solver = if for_auto { SolverKind::Auto } else { SolverKind::FixedPoint };
     let n = problem.dim();
     let depth = params.anderson_depth;
     let mut info = SolveInfo::default();
     let mut chained = false;
     let mut first = f64::NAN;
-    let mut best = f64::INFINITY;
     let mut prev = f64::INFINITY;
     let mut stalled = 0;
     let aw = &mut ws.anderson;
@@ -50,22 +53,18 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         if r.is_nan() {
             return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
         }
-        if r <= params.tol {
+        if r <= effective_tol(params.tol, problem.weights(), &ws.gx) {
             return Ok(info);
         }
         if it == 0 {
             first = r;
-        }
-        if track_best && r < best {
-            best = r;
-            ws.best.copy_from_slice(&ws.x);
         }
         if r > 1e6 * first.max(params.tol) || !r.is_finite() {
             return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
         }
         // Plain fixed point gives up only when the residual stops decreasing; `auto` also
         // switches when it decreases too slowly (by less than `stall_factor` per iteration).
-        let threshold = if track_best { params.stall_factor * prev } else { prev };
+        let threshold = if for_auto { params.stall_factor * prev } else { prev };
         stalled = if r >= threshold { stalled + 1 } else { 0 };
         if stalled >= params.stall_window {
             let e = if r > first {

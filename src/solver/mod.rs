@@ -25,7 +25,7 @@ pub enum SolverKind {
     FixedPoint,
     /// Matrix-free Newton–Krylov (GMRES) with backtracking line search.
     Newton,
-    /// Fixed point first; Newton from the best iterate when fixed point stalls or diverges.
+    /// Fixed point first; Newton from the initial guess when fixed point stalls or diverges.
     Auto,
 }
 
@@ -233,6 +233,13 @@ pub fn residual(weights: &[f64], x: &[f64], gx: &[f64]) -> f64 {
     r
 }
 
+/// The tolerance actually used at iterate `x`: `tol`, raised to the round-off floor
+/// $8\varepsilon \max_i w_i |x_i|$ below which the residual cannot be resolved.
+pub fn effective_tol(tol: f64, weights: &[f64], x: &[f64]) -> f64 {
+    let m = x.iter().zip(weights).fold(0.0f64, |m, (xi, w)| m.max((xi * w).abs()));
+    tol.max(8.0 * f64::EPSILON * m)
+}
+
 /// Buffers of every solver, reused across steps.
 #[derive(Debug, Default)]
 pub struct SolverWorkspace {
@@ -240,8 +247,8 @@ pub struct SolverWorkspace {
     pub x: Vec<f64>,
     /// Map output.
     pub gx: Vec<f64>,
-    /// Best iterate so far (for `auto`).
-    best: Vec<f64>,
+    /// The initial guess (for `auto`, which restarts Newton from it).
+    guess: Vec<f64>,
     anderson: AndersonWorkspace,
     newton: NewtonWorkspace,
 }
@@ -269,17 +276,18 @@ pub fn solve<P: FixedPointProblem>(
             Ok(info)
         }
         SolverKind::Auto => {
-            ws.best.clear();
-            ws.best.extend_from_slice(&ws.x);
+            ws.guess.clear();
+            ws.guess.extend_from_slice(&ws.x);
             match fixed_point::fixed_point(problem, params, ws, true) {
                 Ok(info) => Ok(info),
                 Err((SolveError::Map { error: MapError::Lagrangian(e), .. }, _)) => {
                     Err(SolveError::Map { solver: SolverKind::Auto, iterations: 0, error: e.into() })
                 }
                 Err((_, partial)) => {
-                    // Restart Newton from the best fixed-point iterate.
-                    let SolverWorkspace { x, best, .. } = ws;
-                    x.copy_from_slice(best);
+                    // Restart Newton from the initial guess: the iterates of a diverging
+                    // fixed point are no better a start, and may lead to another root.
+                    let SolverWorkspace { x, guess, .. } = ws;
+                    x.copy_from_slice(guess);
                     let mut info = partial;
                     info.switched_to_newton = true;
                     newton::newton(problem, params, ws, &mut info)?;

@@ -1,7 +1,10 @@
 //! Matrix-free Newton–Krylov on $F(x) = x - G(x)$ with backtracking line search.
 
-use super::{residual, FixedPointProblem, SolveError, SolveInfo, SolverKind, SolverParams, SolverWorkspace};
-use crate::linalg::gmres::{gmres, GmresWorkspace};
+use super::{
+    effective_tol, residual, FixedPointProblem, SolveError, SolveInfo, SolverKind, SolverParams,
+    SolverWorkspace,
+};
+use crate::linalg::gmres::{gmres, GmresParams, GmresWorkspace};
 
 /// Newton buffers.
 #[derive(Debug, Default)]
@@ -42,7 +45,7 @@ pub(super) fn newton<P: FixedPointProblem>(
     nw.weights.extend_from_slice(problem.weights());
     let weights = &nw.weights;
     for _ in 0..params.max_iter {
-        if r <= params.tol {
+        if r <= effective_tol(params.tol, &nw.weights, &ws.gx) {
             return Ok(());
         }
         if !r.is_finite() {
@@ -68,9 +71,7 @@ pub(super) fn newton<P: FixedPointProblem>(
             &nw.rhs,
             weights,
             &mut nw.step,
-            rtol,
-            params.krylov_dim,
-            params.max_krylov,
+            GmresParams { rtol, restart: params.krylov_dim, max_matvecs: params.max_krylov },
             &mut nw.gmres,
         )
         .map_err(|error| SolveError::Map { solver, iterations: info.iterations, error })?;
@@ -79,9 +80,13 @@ pub(super) fn newton<P: FixedPointProblem>(
         let _ = g.converged;
         // Backtracking: accept the first λ that reduces the residual; the last trial is kept
         // even if none does, so the problem's cache matches the iterate.
+        // Armijo backtracking on the weighted 2-norm (for which the Newton direction is a
+        // descent direction); convergence is judged on the max-norm residual.
+        let merit0 = merit(weights, &ws.x, &ws.gx);
         let mut lambda = 1.0;
         let mut accepted = false;
-        for _ in 0..8 {
+        let mut last = f64::NAN;
+        for _ in 0..10 {
             for ((t, x), d) in nw.trial.iter_mut().zip(&ws.x).zip(&nw.step) {
                 *t = x + lambda * d;
             }
@@ -91,17 +96,15 @@ pub(super) fn newton<P: FixedPointProblem>(
                 error,
             })?;
             info.map_evals += 1;
-            let rt = residual(weights, &nw.trial, &nw.gtrial);
-            if rt.is_finite() && rt < (1.0 - 1e-4 * lambda) * r {
+            last = residual(weights, &nw.trial, &nw.gtrial);
+            let merit_trial = merit(weights, &nw.trial, &nw.gtrial);
+            if last.is_finite() && merit_trial < (1.0 - 1e-4 * lambda) * merit0 {
                 accepted = true;
-                r = rt;
                 break;
             }
             lambda *= 0.5;
-            if rt.is_finite() {
-                r = rt;
-            }
         }
+        r = last;
         std::mem::swap(&mut ws.x, &mut nw.trial);
         std::mem::swap(&mut ws.gx, &mut nw.gtrial);
         info.residual = r;
@@ -109,8 +112,15 @@ pub(super) fn newton<P: FixedPointProblem>(
             return Err(SolveError::Diverged { solver, iterations: info.iterations, residual: r });
         }
     }
-    if r <= params.tol {
+    if r <= effective_tol(params.tol, &nw.weights, &ws.gx) {
         return Ok(());
     }
     Err(SolveError::NotConverged { solver, iterations: info.iterations, residual: r })
+}
+
+/// Weighted root-mean-square of `gx - x`.
+fn merit(weights: &[f64], x: &[f64], gx: &[f64]) -> f64 {
+    let n = x.len().max(1) as f64;
+    let s: f64 = x.iter().zip(gx).zip(weights).map(|((a, b), w)| ((b - a) * w).powi(2)).sum();
+    (s / n).sqrt()
 }

@@ -110,3 +110,79 @@ pub(crate) fn left_multiply_j<const D: usize>(j: &mut [f64], m: impl Fn(usize) -
         store_mat(&jm, jb);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The stage maps' derivatives against central finite differences: Newton's
+    //! correctness rests on them.
+    use super::*;
+    use crate::basis::BSpline3;
+    use crate::distribution::BSplineDistribution;
+    use crate::grid::Grid;
+    use crate::linalg::fe;
+    use crate::quadratic::CirculantLagrangian;
+    use crate::solver::FixedPointProblem;
+
+    fn setup<const D: usize>(
+        cells: [usize; D],
+    ) -> (CirculantLagrangian<D>, BSplineDistribution<D, BSpline3>, Vec<f64>, Vec<f64>) {
+        let grid = Grid::new(cells, [1.0; D]).unwrap();
+        let mut t = fe::mass(&grid, 1.0);
+        t.extend(fe::stiffness(&grid, 0.01));
+        let lag = CirculantLagrangian::new(grid.clone(), t).unwrap();
+        let dist = BSplineDistribution::new(grid);
+        let n = 7;
+        let q: Vec<f64> = (0..n * D).map(|i| ((i * 7919) % 1000) as f64 / 1000.0 + 0.0123).collect();
+        let p: Vec<f64> = (0..n * D).map(|i| (((i * 104729) % 1000) as f64 / 1000.0 - 0.5) * 0.3).collect();
+        (lag, dist, q, p)
+    }
+
+    fn check<P: FixedPointProblem>(prob: &mut P, x: &[f64]) -> f64 {
+        let n = prob.dim();
+        let dx: Vec<f64> = (0..n).map(|i| (((i * 31337) % 97) as f64 / 97.0 - 0.5) * 1e-2).collect();
+        let mut g = vec![0.0; n];
+        prob.map(x, &mut g, false).unwrap();
+        let mut jd = vec![0.0; n];
+        prob.map_derivative(&dx, &mut jd).unwrap();
+        let e = 1e-5;
+        let xp: Vec<f64> = x.iter().zip(&dx).map(|(a, b)| a + e * b).collect();
+        let xm: Vec<f64> = x.iter().zip(&dx).map(|(a, b)| a - e * b).collect();
+        let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
+        prob.map(&xp, &mut gp, false).unwrap();
+        prob.map(&xm, &mut gm, false).unwrap();
+        let scale = jd.iter().fold(1e-12f64, |m, v| m.max(v.abs()));
+        gp.iter().zip(&gm).zip(&jd).fold(0.0f64, |m, ((a, b), j)| m.max(((a - b) / (2.0 * e) - j).abs()))
+            / scale
+    }
+
+    fn all_stages<const D: usize>(cells: [usize; D]) {
+        let (mut lag, mut dist, q, p) = setup::<D>(cells);
+        let n = q.len();
+        let mut buf = StageBuffers::<D>::new(lag.operator().grid().nodes());
+        let tau = 0.3;
+        let mut x = vec![0.0; n];
+        let mut st = LeftStage { lag: &mut lag, dist: &mut dist, q0: &q, p0: &p, tau, buf: &mut buf };
+        st.prepare(&mut x);
+        let x: Vec<f64> = p.iter().map(|v| v * 0.9).collect();
+        let e = check(&mut st, &x);
+        assert!(e < 1e-6, "left stage derivative error {e:e}");
+        let mut x = vec![0.0; n];
+        let mut st = RightStage { lag: &mut lag, dist: &mut dist, q0: &q, p0: &p, tau, buf: &mut buf };
+        st.prepare(&mut x);
+        let x: Vec<f64> = q.iter().map(|v| v + 0.01).collect();
+        let e = check(&mut st, &x);
+        assert!(e < 1e-6, "right stage derivative error {e:e}");
+        let mut x = vec![0.0; 2 * n];
+        let mut st = MidpointStage { lag: &mut lag, dist: &mut dist, q0: &q, p0: &p, tau, buf: &mut buf };
+        st.prepare(&mut x);
+        let x: Vec<f64> = q.iter().map(|v| v + 0.01).chain(p.iter().map(|v| v * 0.9)).collect();
+        let e = check(&mut st, &x);
+        assert!(e < 1e-6, "midpoint stage derivative error {e:e}");
+    }
+
+    #[test]
+    fn stage_derivatives_match_finite_differences() {
+        all_stages::<1>([16]);
+        all_stages::<2>([8, 8]);
+    }
+}

@@ -1,6 +1,6 @@
 //! Reference problems shared by the framework tests: the H¹ Lagrangian built from the
 //! framework's P1/Q1 stencils, random particles, and helpers.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use vpm::prelude::*;
 
