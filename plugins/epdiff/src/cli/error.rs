@@ -53,7 +53,13 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
 /// The candidate nearest to `word`, if it is reasonably near.
 pub fn nearest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let mut best: Option<(usize, &str)> = None;
+    let lw = word.to_ascii_lowercase();
     for c in candidates {
+        // A prefix relation ("tolerance" / "tol") counts as near.
+        let lc = c.to_ascii_lowercase();
+        if lc.len() >= 2 && (lw.starts_with(&lc) || lc.starts_with(&lw)) {
+            return Some(c);
+        }
         let d = edit_distance(&word.to_ascii_lowercase(), &c.to_ascii_lowercase());
         match best {
             Some((bd, _)) if bd <= d => {}

@@ -307,9 +307,17 @@ pub fn read_table(path: &Path) -> CliResult<toml::Table> {
             path.display()
         )));
     }
-    text.parse::<toml::Table>().map_err(|e| {
-        CliError::input(format!("scene file {}: invalid TOML: {}", path.display(), e.to_string().trim()))
-    })
+    let table = text.parse::<toml::Table>().map_err(|e| {
+        let msg = e.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+        CliError::input(format!("scene file {}: invalid TOML: {msg}", path.display()))
+    })?;
+    if table.is_empty() {
+        return Err(CliError::input(format!(
+            "scene file {}: empty (no keys); a scene needs at least [model], [domain] and [time]",
+            path.display()
+        )));
+    }
+    Ok(table)
 }
 
 /// Apply one `--set key.path=value` override (TOML value syntax; a bare word is a string).
@@ -350,6 +358,12 @@ pub fn from_table(table: toml::Table, origin: &str) -> CliResult<Scene> {
     serde_path_to_error::deserialize::<_, Scene>(value).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner().to_string();
+        // toml appends "in `key`" / "for key `key`" on a new line; the path says it already.
+        let inner = inner.lines().next().unwrap_or("").trim().to_string();
+        let inner = match inner.find(" for key `") {
+            Some(i) => inner[..i].to_string(),
+            None => inner,
+        };
         let msg = describe_serde_error(&path, &inner);
         CliError::input(format!("{origin}: {msg}"))
     })

@@ -1,0 +1,246 @@
+//! Every class of invalid input exits with status 2 and one clear message naming the key or
+//! file, the value and what is allowed — never a panic.
+
+mod cli_support;
+use cli_support::*;
+
+/// Run `vpm run` on `scene` with `sets`; expect exit 2 and every needle in the message.
+fn bad(tmp: &Tmp, scene: &str, sets: &[&str], needles: &[&str]) {
+    let sp = tmp.write("scene.toml", scene);
+    let out = tmp.path("out");
+    let mut args = vec!["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    let o = vpm(&args);
+    let err = stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "sets {sets:?}: expected exit 2, got {:?}; stderr: {err}",
+        o.status.code()
+    );
+    assert!(!err.contains("panicked"), "panic: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "one message expected: {err}");
+    for n in needles {
+        assert!(err.contains(n), "sets {sets:?}: message lacks {n:?}: {err}");
+    }
+}
+
+#[test]
+fn wrong_types() {
+    let t = Tmp::new("types");
+    bad(&t, SCENE_1D, &["time.dt=\"fast\""], &["time.dt", "invalid type", "f64"]);
+    bad(&t, SCENE_1D, &["domain.cells=32"], &["domain.cells", "invalid type"]);
+    bad(&t, SCENE_1D, &["output.every=1.5"], &["output.every"]);
+    bad(&t, SCENE_1D, &["model=3"], &["model"]);
+}
+
+#[test]
+fn non_positive_numbers() {
+    let t = Tmp::new("nonpos");
+    bad(&t, SCENE_1D, &["time.dt=0"], &["time.dt = 0", "positive"]);
+    bad(&t, SCENE_1D, &["time.dt=-0.1"], &["time.dt = -0.1", "positive"]);
+    bad(&t, SCENE_1D, &["domain.cells=[0]"], &["domain.cells[0] = 0", "positive integer"]);
+    bad(&t, SCENE_1D, &["domain.cells=[-4]"], &["domain.cells[0] = -4"]);
+    bad(&t, SCENE_1D, &["domain.length=[0.0]"], &["domain.length[0] = 0", "positive"]);
+    bad(&t, SCENE_1D, &["domain.length=[-1.0]"], &["domain.length[0] = -1"]);
+    bad(&t, SCENE_1D, &["model.alpha=0"], &["model.alpha = 0", "positive"]);
+    bad(&t, SCENE_1D, &["model.alpha=-1"], &["model.alpha = -1"]);
+    bad(&t, SCENE_1D, &["solver.tol=0"], &["solver.tol = 0", "positive"]);
+    bad(&t, SCENE_1D, &["solver.tol=-1e-9"], &["solver.tol"]);
+    bad(&t, SCENE_1D, &["solver.max_iter=0"], &["solver.max_iter = 0"]);
+    bad(&t, SCENE_1D, &["time.steps=0"], &["time.steps = 0"]);
+    bad(&t, SCENE_1D, &["output.every=0"], &["output.every = 0"]);
+    bad(&t, SCENE_1D, &["time.dt=nan"], &["time.dt = NaN"]);
+    bad(&t, SCENE_1D, &["time.dt=inf"], &["time.dt = inf"]);
+}
+
+#[test]
+fn grid_too_small_for_basis() {
+    let t = Tmp::new("grid");
+    bad(&t, SCENE_1D, &["domain.cells=[3]"], &["domain.cells[0] = 3", "bspline3", "at least 4"]);
+    bad(
+        &t,
+        SCENE_1D,
+        &["domain.cells=[4]", "discretization.basis=\"bspline4\""],
+        &["bspline4", "at least 5"],
+    );
+}
+
+#[test]
+fn dimension_mismatches() {
+    let t = Tmp::new("dims");
+    bad(&t, SCENE_1D, &["domain.cells=[32, 32]"], &["domain.cells has 2 entries", "domain.length has 1"]);
+    bad(
+        &t,
+        SCENE_1D,
+        &["domain.length=[1.0, 2.0, 3.0]", "domain.cells=[8, 8, 8]"],
+        &["dimension must be 1 or 2"],
+    );
+    bad(&t, SCENE_1D, &["particles.per_axis=[8, 8]"], &["particles.per_axis", "1-dimensional"]);
+    bad(&t, SCENE_2D, &["domain.cells=[16]"], &["domain.cells has 1 entries"]);
+    let s = SCENE_1D.replace("center = [3.0]", "center = [3.0, 1.0]");
+    bad(&t, &s, &[], &["initial.momentum[0].center", "2 entries", "1-dimensional"]);
+    bad(&t, SCENE_1D, &["output.plots=[\"speed\"]"], &["output.plots", "speed", "2D"]);
+}
+
+#[test]
+fn unknown_names() {
+    let t = Tmp::new("names");
+    bad(
+        &t,
+        SCENE_1D,
+        &["time.scheme=stormer-verlett"],
+        &["time.scheme", "stormer-verlett", "did you mean \"stormer-verlet\"", "allowed:"],
+    );
+    bad(&t, SCENE_1D, &["solver.kind=newtn"], &["solver.kind", "did you mean \"newton\"", "fixed-point"]);
+    bad(&t, SCENE_1D, &["discretization.basis=bspline7"], &["discretization.basis", "bspline7", "bspline1"]);
+    bad(&t, SCENE_1D, &["discretization.fe=p2"], &["discretization.fe", "p1"]);
+    bad(&t, SCENE_1D, &["model.name=epdiff-l2"], &["model.name", "epdiff-h1"]);
+    bad(
+        &t,
+        SCENE_1D,
+        &["output.fields=[\"q\", \"velocity\"]"],
+        &["output.fields", "velocity", "allowed: q, p, u, j"],
+    );
+    bad(
+        &t,
+        SCENE_1D,
+        &["output.diagnostics=[\"energie\"]"],
+        &["output.diagnostics", "did you mean \"energy\""],
+    );
+    bad(&t, SCENE_1D, &["output.plots=[\"enrgy\"]"], &["output.plots", "did you mean \"energy\""]);
+}
+
+#[test]
+fn misspelt_keys() {
+    let t = Tmp::new("keys");
+    bad(&t, SCENE_1D, &["time.dtt=0.1"], &["unknown key \"time.dtt\"", "did you mean \"time.dt\""]);
+    bad(&t, SCENE_1D, &["solver.tolerance=1e-9"], &["solver.tolerance", "did you mean \"solver.tol\""]);
+    let s = SCENE_1D.replace("[domain]", "[domian]");
+    bad(&t, &s, &[], &["domian", "did you mean \"domain\""]);
+    let s = SCENE_1D.replace("every = 5", "evrey = 5");
+    bad(&t, &s, &[], &["output.evrey", "did you mean \"output.every\""]);
+    let s = SCENE_1D.replace("profile = \"sech2\"", "profil = \"sech2\"");
+    bad(&t, &s, &[], &["profil", "did you mean"]);
+    let s = SCENE_1D.replace("dt = 0.05\n", "");
+    bad(&t, &s, &[], &["missing required key \"time.dt\""]);
+}
+
+#[test]
+fn empty_binary_and_missing_scene_files() {
+    let t = Tmp::new("files");
+    bad(&t, "", &[], &["empty"]);
+    bad(&t, "  \n# only a comment\n", &[], &["empty"]);
+    bad(&t, "\u{0}\u{1}\u{2}binary", &[], &["binary"]);
+    bad(&t, "[model\nalpha = ", &[], &["invalid TOML"]);
+    let o = vpm(&["run", t.path("nope.toml").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nope.toml"), "{}", stderr(&o));
+    let sp = t.write("bin.toml", "x");
+    std::fs::write(&sp, [0xff, 0xfe, 0x00, 0x41]).unwrap();
+    let o = vpm(&["check", sp.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("binary"), "{}", stderr(&o));
+}
+
+fn file_scene(q: &str, p: &str) -> String {
+    format!(
+        "[model]\nalpha = 1.0\n[domain]\nlength = [2.0, 2.0]\ncells = [8, 8]\n[initial]\nq_file = \"{q}\"\np_file = \"{p}\"\n\
+         [time]\ndt = 0.01\nsteps = 2\n"
+    )
+}
+
+#[test]
+fn particle_files() {
+    let t = Tmp::new("npy");
+    let good = [0.1, 0.2, 0.5, 0.5, 1.0, 1.5];
+    write_npy_f64(&t.path("q.npy"), &[3, 2], &good);
+    write_npy_f64(&t.path("p.npy"), &[3, 2], &good);
+    // Relative paths resolve against the scene's folder: this one runs.
+    let sp = t.write("ok.toml", &file_scene("q.npy", "p.npy"));
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", t.path("ok").to_str().unwrap(), "--quiet"]));
+
+    bad(&t, &file_scene("missing.npy", "p.npy"), &[], &["initial.q_file", "missing.npy", "cannot read"]);
+    write_npy_f64(&t.path("q3.npy"), &[2, 3], &good);
+    bad(&t, &file_scene("q3.npy", "p.npy"), &[], &["initial.q_file", "shape [2, 3]", "(n_p, 2)"]);
+    let ints: Vec<u8> = (0..6i64).flat_map(|x| x.to_le_bytes()).collect();
+    write_npy(&t.path("qi.npy"), "<i8", &[3, 2], &ints);
+    bad(&t, &file_scene("qi.npy", "p.npy"), &[], &["initial.q_file", "dtype", "<i8", "float64"]);
+    let f4: Vec<u8> = (0..6).flat_map(|x| (x as f32).to_le_bytes()).collect();
+    write_npy(&t.path("qf.npy"), "<f4", &[3, 2], &f4);
+    bad(&t, &file_scene("qf.npy", "p.npy"), &[], &["dtype", "<f4"]);
+    write_npy_f64(&t.path("qn.npy"), &[3, 2], &[0.1, f64::NAN, 0.5, 0.5, 1.0, 1.5]);
+    bad(&t, &file_scene("qn.npy", "p.npy"), &[], &["initial.q_file", "NaN", "finite"]);
+    write_npy_f64(&t.path("pinf.npy"), &[3, 2], &[0.1, 0.2, f64::INFINITY, 0.5, 1.0, 1.5]);
+    bad(&t, &file_scene("q.npy", "pinf.npy"), &[], &["initial.p_file", "inf", "finite"]);
+    write_npy_f64(&t.path("p2.npy"), &[2, 2], &good[..4]);
+    bad(&t, &file_scene("q.npy", "p2.npy"), &[], &["3 particles", "2", "must match"]);
+    std::fs::write(t.path("junk.npy"), b"not an npy file").unwrap();
+    bad(&t, &file_scene("junk.npy", "p.npy"), &[], &["initial.q_file", "not a valid NPY"]);
+    let s = file_scene("q.npy", "p.npy").replace("p_file = \"p.npy\"\n", "");
+    bad(&t, &s, &[], &["initial.p_file", "give both"]);
+}
+
+#[test]
+fn unwritable_output_folder() {
+    let t = Tmp::new("out");
+    let sp = t.write("scene.toml", SCENE_1D);
+    let file = t.write("a_file", "x");
+    let under_file = file.join("sub");
+    for out in [&file, &under_file] {
+        let o = vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("output folder"), "{}", stderr(&o));
+    }
+    // A non-empty folder that is not a run folder is refused, not overwritten.
+    std::fs::create_dir_all(t.path("busy")).unwrap();
+    t.write("busy/precious.txt", "keep me");
+    let o = vpm(&["run", sp.to_str().unwrap(), "--out", t.path("busy").to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a vpm run folder"), "{}", stderr(&o));
+    assert!(t.path("busy/precious.txt").exists());
+}
+
+#[test]
+fn bad_set_syntax_and_usage() {
+    let t = Tmp::new("set");
+    bad(&t, SCENE_1D, &["time.dt"], &["--set", "key=value"]);
+    bad(&t, SCENE_1D, &["time..dt=1"], &["empty key"]);
+    bad(&t, SCENE_1D, &["time.dt.x=1"], &["time.dt is not a table"]);
+    let o = vpm(&["frobnicate"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = vpm(&["resume", t.path("nothing").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a vpm run folder"));
+}
+
+#[test]
+fn solver_failure_flushes_and_checkpoints() {
+    let t = Tmp::new("fail");
+    let sp = t.write("scene.toml", SCENE_1D);
+    let out = t.path("out");
+    let o = vpm(&[
+        "run",
+        sp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        "solver.max_iter=1",
+        "--set",
+        "solver.tol=1e-15",
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("solver failure") && err.contains("step 0"), "{err}");
+    assert!(!err.contains("panicked"));
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    assert_eq!(diag.lines().count(), 2, "header and the step-0 row: {diag}");
+    assert!(out.join("checkpoints/ckpt_000000.bin").exists());
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["status"], "failed");
+}
