@@ -35,6 +35,13 @@ pub trait Basis1d: Copy + Send + Sync + Default + 'static {
     const NAME: &'static str;
     /// Weights and derivatives at position `x` in grid units (node $k$ at $x = k$).
     fn weights(x: f64) -> Weights1d;
+    /// Only the base node, the weights and their first derivatives: the hot path of
+    /// particle location.
+    #[inline(always)]
+    fn weights_and_derivative(x: f64) -> (i64, [f64; MAX_WIDTH], [f64; MAX_WIDTH]) {
+        let w = Self::weights(x);
+        (w.base, w.w, w.dw)
+    }
 }
 
 /// Centred cardinal B-spline of degree `P` (1 ≤ P ≤ 4).
@@ -72,6 +79,39 @@ fn de_boor_triangle(s: f64, p: usize) -> [[f64; MAX_WIDTH]; MAX_WIDTH] {
 }
 
 impl<const P: usize> Basis1d for BSpline<P> {
+    #[inline(always)]
+    fn weights_and_derivative(x: f64) -> (i64, [f64; MAX_WIDTH], [f64; MAX_WIDTH]) {
+        let shift = if P % 2 == 0 { 0.5 } else { 0.0 };
+        let xs = x + shift;
+        let m = xs.floor();
+        let s = xs - m;
+        let base = m as i64 - (P / 2) as i64;
+        let mut w = [0.0; MAX_WIDTH];
+        let mut dw = [0.0; MAX_WIDTH];
+        if P == 3 {
+            // The cubic in closed form (the paper's choice; the hottest path).
+            let t = 1.0 - s;
+            let s2 = s * s;
+            w[0] = t * t * t / 6.0;
+            w[1] = (4.0 - 6.0 * s2 + 3.0 * s2 * s) / 6.0;
+            w[2] = (1.0 + 3.0 * s + 3.0 * s2 - 3.0 * s2 * s) / 6.0;
+            w[3] = s2 * s / 6.0;
+            dw[0] = -0.5 * t * t;
+            dw[1] = -2.0 * s + 1.5 * s2;
+            dw[2] = 0.5 + s - 1.5 * s2;
+            dw[3] = 0.5 * s2;
+        } else {
+            let n = de_boor_triangle(s, P);
+            for r in 0..=P {
+                w[r] = n[P][r];
+                let a = if r >= 1 { n[P - 1][r - 1] } else { 0.0 };
+                let b = if r < P { n[P - 1][r] } else { 0.0 };
+                dw[r] = a - b;
+            }
+        }
+        (base, w, dw)
+    }
+
     const WIDTH: usize = P + 1;
     const DEGREE: usize = P;
     const NAME: &'static str = match P {

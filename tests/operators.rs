@@ -176,3 +176,23 @@ fn many_particles_use_several_scatter_chunks_consistently() {
     }
     assert!(max_abs_diff(b.as_slice(), reference.as_slice()) < 1e-10);
 }
+
+fn fast_path_matches<K: Basis1d>() {
+    for i in 0..300 {
+        let x = -4.1 + i as f64 * 0.0377;
+        let w = K::weights(x);
+        let (base, wf, dwf) = K::weights_and_derivative(x);
+        assert_eq!(base, w.base);
+        for r in 0..K::WIDTH {
+            assert!((wf[r] - w.w[r]).abs() < 1e-15 && (dwf[r] - w.dw[r]).abs() < 1e-14, "{}", K::NAME);
+        }
+    }
+}
+
+#[test]
+fn fast_weight_path_matches_de_boor() {
+    fast_path_matches::<BSpline1>();
+    fast_path_matches::<BSpline2>();
+    fast_path_matches::<BSpline3>();
+    fast_path_matches::<BSpline4>();
+}

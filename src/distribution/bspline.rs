@@ -200,6 +200,7 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
     }
 }
 
+/// Add $c\,\psi_k$ over one particle's stencil into the padded buffer (row slices in 1D/2D).
 #[inline(always)]
 fn scatter<const D: usize>(
     buf: &mut [f64],
@@ -209,6 +210,28 @@ fn scatter<const D: usize>(
     strides: &[usize; D],
     c: &[f64; D],
 ) {
+    let w = width;
+    if D == 1 {
+        let r = &mut buf[s.first..s.first + w];
+        for j in 0..w {
+            r[j] += s.w[j] * c[0];
+        }
+        return;
+    }
+    if D == 2 {
+        let (b0, b1) = buf.split_at_mut(len);
+        let (w0, w1) = (&s.w[..w], &s.w[w..2 * w]);
+        for j1 in 0..w {
+            let row = s.first + j1 * strides[1];
+            let (c0, c1) = (w1[j1] * c[0], w1[j1] * c[1]);
+            let (r0, r1) = (&mut b0[row..row + w], &mut b1[row..row + w]);
+            for j0 in 0..w {
+                r0[j0] += w0[j0] * c0;
+                r1[j0] += w0[j0] * c1;
+            }
+        }
+        return;
+    }
     visit::<D, _>(s, width, strides, |k, wt, _| {
         for (comp, &cv) in c.iter().enumerate() {
             buf[comp * len + k] += wt * cv;
@@ -225,6 +248,11 @@ impl Stencils {
 }
 
 /// Velocity and gradient of padded field `pu` at one particle.
+///
+/// In 2D the tensor product is factored row by row: with $r_c = u_c$ on stencil row $j_1$,
+/// $s_c = \sum_{j_0} w_0 r_c$ and $t_c = \sum_{j_0} w_0' r_c$ give
+/// $v_c \mathrel{+}= w_1 s_c$, $A_{c0} \mathrel{+}= w_1 t_c$, $A_{c1} \mathrel{+}= w_1' s_c$ —
+/// contiguous row slices the compiler vectorizes, and half the multiplications.
 #[inline(always)]
 fn gather_one<const D: usize, const V: bool, const A: bool>(
     pu: &[f64],
@@ -235,6 +263,43 @@ fn gather_one<const D: usize, const V: bool, const A: bool>(
 ) -> ([f64; D], [[f64; D]; D]) {
     let mut v = [0.0; D];
     let mut a = [[0.0; D]; D];
+    let w = width;
+    if D == 1 {
+        let r = &pu[s.first..s.first + w];
+        let (w0, d0) = (&s.w[..w], &s.dw[..w]);
+        for j in 0..w {
+            v[0] += w0[j] * r[j];
+            a[0][0] += d0[j] * r[j];
+        }
+        return (v, a);
+    }
+    if D == 2 {
+        let (w0, w1) = (&s.w[..w], &s.w[w..2 * w]);
+        let (d0, d1) = (&s.dw[..w], &s.dw[w..2 * w]);
+        let (u0, u1) = pu.split_at(len);
+        for j1 in 0..w {
+            let row = s.first + j1 * strides[1];
+            let (r0, r1) = (&u0[row..row + w], &u1[row..row + w]);
+            let (mut s0, mut t0, mut s1, mut t1) = (0.0, 0.0, 0.0, 0.0);
+            for j0 in 0..w {
+                s0 += w0[j0] * r0[j0];
+                t0 += d0[j0] * r0[j0];
+                s1 += w0[j0] * r1[j0];
+                t1 += d0[j0] * r1[j0];
+            }
+            if V {
+                v[0] += w1[j1] * s0;
+                v[1] += w1[j1] * s1;
+            }
+            if A {
+                a[0][0] += w1[j1] * t0;
+                a[0][1] += d1[j1] * s0;
+                a[1][0] += w1[j1] * t1;
+                a[1][1] += d1[j1] * s1;
+            }
+        }
+        return (v, a);
+    }
     visit::<D, _>(s, width, strides, |k, wt, g| {
         for i in 0..D {
             let ui = pu[i * len + k];
@@ -283,13 +348,18 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             .for_each(|((first, (w, dw)), qb)| {
                 let mut f = 0usize;
                 for a in 0..D {
-                    let wa = K::weights(qb[a] / h[a]);
-                    let base = wa.base.rem_euclid(cells[a] as i64) as usize;
+                    // Wrap into [0, n) in floating point (cheaper than an integer modulo).
+                    let n = cells[a] as f64;
+                    let x = qb[a] / h[a];
+                    let xw = x - n * (x / n).floor();
+                    let (base, wa, dwa) = K::weights_and_derivative(xw);
+                    let base = if base < 0 { base + cells[a] as i64 } else { base } as usize;
+                    let base = if base >= cells[a] { base - cells[a] } else { base };
                     f += base * strides[a];
                     let inv_h = 1.0 / h[a];
                     for j in 0..width {
-                        w[a * width + j] = wa.w[j];
-                        dw[a * width + j] = wa.dw[j] * inv_h;
+                        w[a * width + j] = wa[j];
+                        dw[a * width + j] = dwa[j] * inv_h;
                     }
                 }
                 *first = f;
