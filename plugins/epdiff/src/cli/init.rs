@@ -67,8 +67,8 @@ fn add_profile(pr: &Profile, x: &[f64], len: &[f64], m: &mut [f64]) {
         }
     };
     if s != 0.0 {
-        for a in 0..dim {
-            m[a] += pr.amplitude[a] * s;
+        for (ma, amp) in m.iter_mut().zip(&pr.amplitude) {
+            *ma += amp * s;
         }
     }
 }

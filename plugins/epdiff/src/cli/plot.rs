@@ -24,6 +24,8 @@ fn register_font() {
 }
 
 type PlotResult = Result<(), Box<dyn std::error::Error>>;
+/// A labelled line: (label, xs, ys).
+type Series = (String, Vec<f64>, Vec<f64>);
 
 /// A CSV table: header and rows of numbers (empty cells are NaN).
 struct Table {
@@ -114,7 +116,7 @@ fn line_chart(
     title: &str,
     xlabel: &str,
     ylabel: &str,
-    series: &[(String, Vec<f64>, Vec<f64>)],
+    series: &[Series],
 ) -> PlotResult {
     let (x0, x1) = range(series.iter().flat_map(|s| s.1.iter().copied()));
     let (y0, y1) = range(series.iter().flat_map(|s| s.2.iter().copied()));
@@ -253,7 +255,7 @@ fn plot_speed(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
 fn plot_pj(dir: &Path, path: &Path) -> CliResult<()> {
     let t = Table::read(&dir.join("pj.csv"))?;
     let ts = t.col("t").unwrap_or_default();
-    let mut comps: Vec<Vec<(String, Vec<f64>, Vec<f64>)>> = vec![Vec::new(), Vec::new()];
+    let mut comps: [Vec<Series>; 2] = [Vec::new(), Vec::new()];
     for (k, h) in t.header.iter().enumerate().skip(2) {
         let c: usize = h.rsplit('_').next().and_then(|c| c.parse().ok()).unwrap_or(0);
         let ys: Vec<f64> = t.rows.iter().map(|r| r[k]).collect();
