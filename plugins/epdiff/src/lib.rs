@@ -1,1 +1,21 @@
-pub fn x() {}
+//! # epdiff — EPDiff-H¹ on the vpm framework
+//!
+//! The Euler–Poincaré equation on the diffeomorphisms with the H¹ metric,
+//! $$\partial_t m + u\cdot\nabla m + (\nabla u)^\top m + m\,(\nabla\cdot u) = 0, \qquad m = (1 - \alpha^2\Delta)u,$$
+//! discretized by the Variational Particle-Mesh method of Cotter & Holm: particles carry
+//! momenta $P_\beta$, the periodic grid carries $u$ with $H u = \sum_\beta P_\beta\psi(Q_\beta)$.
+//!
+//! - [`model`]: the grid Lagrangian $H = M + \alpha^2 K$ (P1/Q1), FFT and sparse-Cholesky paths;
+//! - [`init`]: particle lattices and momenta from momentum/velocity profiles or peakons;
+//! - [`diagnostics`]: energy, momenta, $P\cdot J$, Kelvin circulation, the discrete
+//!   Euler–Poincaré covector;
+//! - [`peakons`]: 1D peak tracking, line fits, phase shifts, exact periodic peakon
+//!   references and an N-peakon ODE integrator.
+
+pub mod diagnostics;
+pub mod init;
+pub mod model;
+pub mod peakons;
+pub mod scenes;
+
+pub use model::{h1_lagrangian, ModelError, SparseH1};

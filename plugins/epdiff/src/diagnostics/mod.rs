@@ -1,0 +1,129 @@
+//! Diagnostics of a VPM state: energy (eq 11), total and grid momentum (the left momentum
+//! map $b = \sum_\beta P_\beta\psi(Q_\beta)$), per-particle $P\cdot J$ (the right momentum map,
+//! Corollary 6.2), Kelvin circulation around material loops (Prop 7.1), and the grid
+//! covector of the discrete Euler–Poincaré equation (Theorem 4.1 (iv)).
+
+mod circulation;
+mod coadjoint;
+
+use std::fmt;
+
+use vpm::{GridField, GridLagrangian, Integrator, LagrangianError, ParticleState, VpmDistribution};
+
+pub use circulation::{append_particles, circle_points, nearest_particles, MaterialLoop};
+pub use coadjoint::coadjoint_covector;
+
+/// Why a diagnostic could not be computed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DiagnosticsError {
+    /// The state does not track the deformation gradient $J$.
+    NoDeformation,
+    /// A particle index is out of range.
+    BadIndex { index: usize, particles: usize },
+    /// A loop needs at least three points.
+    LoopTooShort { points: usize },
+    /// A geometric helper needs more dimensions (a circle needs $D \ge 2$).
+    Dimension { needed: usize, got: usize },
+    /// A parameter is invalid.
+    BadParameter { reason: String },
+    /// The inverse Legendre map failed.
+    Lagrangian(LagrangianError),
+}
+
+impl fmt::Display for DiagnosticsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DiagnosticsError::NoDeformation => {
+                write!(f, "the state does not track J; build it with .with_deformation()")
+            }
+            DiagnosticsError::BadIndex { index, particles } => {
+                write!(f, "particle index {index} out of range ({particles} particles)")
+            }
+            DiagnosticsError::LoopTooShort { points } => {
+                write!(f, "a material loop needs at least 3 points, got {points}")
+            }
+            DiagnosticsError::Dimension { needed, got } => {
+                write!(f, "needs at least {needed} dimensions, state has {got}")
+            }
+            DiagnosticsError::BadParameter { reason } => write!(f, "{reason}"),
+            DiagnosticsError::Lagrangian(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for DiagnosticsError {}
+
+impl From<LagrangianError> for DiagnosticsError {
+    fn from(e: LagrangianError) -> Self {
+        DiagnosticsError::Lagrangian(e)
+    }
+}
+
+/// The scalar diagnostics of one state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot<const D: usize> {
+    /// Time.
+    pub t: f64,
+    /// $H = \tfrac12 b\cdot u$ (eq 11).
+    pub energy: f64,
+    /// $\sum_\beta P_\beta$ (equals $\sum_k b_k$ by the partition of unity).
+    pub total_momentum: [f64; D],
+    /// $\max_k |u_k|$.
+    pub max_velocity: f64,
+}
+
+/// Energy, total momentum and peak velocity of `state`.
+pub fn snapshot<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>>(
+    integ: &mut Integrator<D, L, X>,
+    state: &ParticleState<D>,
+) -> Result<Snapshot<D>, DiagnosticsError> {
+    let (_, u) = integ.grid_fields(state)?;
+    let max_velocity = speed_max(u);
+    let energy = integ.energy(state)?;
+    Ok(Snapshot { t: state.t, energy, total_momentum: state.total_momentum(), max_velocity })
+}
+
+/// The grid momentum (left momentum map) $b_k = \sum_\beta P_\beta\psi_k(Q_\beta)$ and the grid
+/// velocity $u = H^{-1}b$, copied out.
+pub fn grid_momentum<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>>(
+    integ: &mut Integrator<D, L, X>,
+    state: &ParticleState<D>,
+) -> Result<(GridField<D>, GridField<D>), DiagnosticsError> {
+    let (b, u) = integ.grid_fields(state)?;
+    Ok((b.clone(), u.clone()))
+}
+
+/// Per-particle right momentum map $P_\beta\cdot J_\beta$ (`n_p * D`).
+pub fn p_dot_j<const D: usize>(state: &ParticleState<D>) -> Result<Vec<f64>, DiagnosticsError> {
+    state.p_dot_j().ok_or(DiagnosticsError::NoDeformation)
+}
+
+/// $\max_k |u_k|$ (Euclidean norm per node).
+pub fn speed_max<const D: usize>(u: &GridField<D>) -> f64 {
+    (0..u.nodes()).map(|k| u.at(k).iter().map(|x| x * x).sum::<f64>().sqrt()).fold(0.0, f64::max)
+}
+
+/// $\max_k |\nabla u|_F$ by centred differences on the periodic grid (a filament
+/// sharpness measure: it grows like $1/\text{width}$ as momentum concentrates on lines).
+pub fn max_velocity_gradient<const D: usize>(grid: &vpm::Grid<D>, u: &GridField<D>) -> f64 {
+    let cells = grid.cells();
+    let h = grid.spacing();
+    let mut best: f64 = 0.0;
+    for k in 0..grid.nodes() {
+        let idx = grid.unflat(k);
+        let mut s = 0.0;
+        for a in 0..D {
+            let mut ip = idx;
+            let mut im = idx;
+            ip[a] = (idx[a] + 1) % cells[a];
+            im[a] = (idx[a] + cells[a] - 1) % cells[a];
+            let (kp, km) = (grid.flat(ip), grid.flat(im));
+            for c in 0..D {
+                let d = (u.component(c)[kp] - u.component(c)[km]) / (2.0 * h[a]);
+                s += d * d;
+            }
+        }
+        best = best.max(s.sqrt());
+    }
+    best
+}

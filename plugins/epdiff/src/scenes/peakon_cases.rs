@@ -1,0 +1,176 @@
+//! The 1D measurements of paper §8 as functions of the resolution: one periodic peakon's
+//! speed, the sech² datum's first peakon speed (Fig 5), the overtaking phase shift (Fig 7),
+//! and the head-on peakon–antipeakon collision.
+
+use vpm::{ParticleState, Scheme, SolverKind, SolverParams};
+
+use super::{run_1d, Line1d, RunError};
+use crate::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
+use crate::peakons::{find_peaks, fit_line, phase_shift, NPeakon, PeakTrack, Refine};
+
+fn line(alpha: f64, length: f64, per_alpha: usize, dt_over_h: f64, t_end: f64, sample_dt: f64) -> Line1d {
+    let cells = ((length / alpha) * per_alpha as f64).round() as usize;
+    let h = length / cells as f64;
+    Line1d {
+        alpha,
+        length,
+        cells,
+        dt: dt_over_h * h,
+        t_end,
+        sample_dt,
+        scheme: Scheme::by_name("stormer-verlet").expect("built-in scheme"),
+        solver: SolverParams::with_kind(SolverKind::Auto),
+    }
+}
+
+/// Track the tallest maximum of $u$ (exponential refinement).
+fn tallest_track(cfg: &Line1d, state: &mut ParticleState<1>) -> Result<PeakTrack, RunError> {
+    let h = cfg.length / cfg.cells as f64;
+    let mut track = PeakTrack::new();
+    let (alpha, length) = (cfg.alpha, cfg.length);
+    run_1d(cfg, state, |t, u, _| {
+        if let Some(pk) = find_peaks(u, h, 0.0, Refine::Exponential { alpha }).first() {
+            track.push(t, pk.position, pk.height, length);
+        }
+    })?;
+    Ok(track)
+}
+
+/// One peakon of momentum $P = 2$ ($\alpha = 1$, $L = 20$, Störmer–Verlet, $\Delta t = h/4$):
+/// the speed of the tallest maximum of $u$ fitted over $1 \le t \le$ `t_end`.
+pub fn single_peakon_speed(per_alpha: usize, t_end: f64) -> Result<f64, RunError> {
+    let cfg = line(1.0, 20.0, per_alpha, 0.25, t_end, 0.05);
+    let mut state = ParticleState::<1>::new(vec![3.0], vec![2.0]);
+    let tr = tallest_track(&cfg, &mut state)?;
+    fit_line(&tr.t, &tr.x, (1.0, t_end))
+        .map(|f| f.slope)
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })
+}
+
+/// Fig 5: $m_0 = \operatorname{sech}^2(x - 15)$, $\alpha = 1$, $L = 60$, two particles per cell,
+/// Störmer–Verlet with $\Delta t = h/2$; the speed of the tallest peak fitted over
+/// `window` (the first peakon; exact asymptotic speed 2/3).
+pub fn sech2_first_peakon_speed(per_alpha: usize, window: (f64, f64)) -> Result<f64, RunError> {
+    let cfg = line(1.0, 60.0, per_alpha, 0.5, window.1, 0.1);
+    let grid = vpm::Grid::new([cfg.cells], [cfg.length])
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
+    let q = lattice(&grid, 2)?;
+    let prof = MomentumProfile::Sech2 { center: [15.0], amplitude: [1.0] };
+    let p = momenta_from_profile(&grid, &q, &prof, particle_volume(&grid, 2))?;
+    let mut state = ParticleState::<1>::new(q, p);
+    let tr = tallest_track(&cfg, &mut state)?;
+    fit_line(&tr.t, &tr.x, window)
+        .map(|f| f.slope)
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })
+}
+
+/// Geometry of the overtaking test (Fig 7): heights 1.0 (behind, at 0) and 0.5 (at 20),
+/// $\alpha = 1$, $L = 80$; fits over $[0, 20]$ and $[60, 80]$, shift evaluated at the
+/// collision time of the exact 2-peakon solution.
+pub const OVERTAKE: (f64, f64, f64) = (0.0, 20.0, 80.0);
+
+/// The fast peakon's phase shift from the exact periodic 2-peakon ODE (RK4, dt = 1e-3)
+/// measured with the same windows as [`overtaking_phase_shift`]: `(shift, t_collision)`.
+pub fn overtaking_reference() -> Result<(f64, f64), RunError> {
+    let (x1, x2, l) = OVERTAKE;
+    let bad = |e: crate::peakons::PeakonError| RunError::BadParameter { reason: e.to_string() };
+    let p = [2.0 * (l / 2.0).tanh(), (l / 2.0).tanh()];
+    let mut sys = NPeakon::new(1.0, Some(l), vec![x1, x2], p.to_vec()).map_err(bad)?;
+    let mut tr = PeakTrack::new();
+    let (mut tmin, mut dmin) = (0.0, f64::INFINITY);
+    let mut observe = |s: &NPeakon| {
+        // The fast peak is the particle where u is larger.
+        let (u0, u1) = (s.velocity(s.q[0]), s.velocity(s.q[1]));
+        let (x, hgt) = if u0 >= u1 { (s.q[0], u0) } else { (s.q[1], u1) };
+        let k = (s.t / 0.1).round();
+        if (s.t - 0.1 * k).abs() < 1e-9 {
+            tr.push(s.t, x.rem_euclid(l), hgt, l);
+        }
+        let d = (s.q[1] - s.q[0]).abs();
+        if d < dmin {
+            dmin = d;
+            tmin = s.t;
+        }
+    };
+    observe(&sys);
+    sys.integrate(80.0, 1e-3, &mut observe).map_err(bad)?;
+    let ps = phase_shift(&tr.t, &tr.x, (0.0, 20.0), (60.0, 80.0), tmin).map_err(bad)?;
+    Ok((ps.shift, tmin))
+}
+
+/// Fig 7 on the grid: two particles carrying $P = 2\tanh(L/2)$ and $\tanh(L/2)$
+/// (heights 1.0 and 0.5), Störmer–Verlet with $\Delta t = h/2$; the phase shift of the
+/// tallest maximum of $u$ at time `t_star`.
+pub fn overtaking_phase_shift(per_alpha: usize, t_star: f64) -> Result<f64, RunError> {
+    let (x1, x2, l) = OVERTAKE;
+    let cfg = line(1.0, l, per_alpha, 0.5, 80.0, 0.1);
+    let mut state = ParticleState::<1>::new(vec![x1, x2], vec![2.0 * (l / 2.0).tanh(), (l / 2.0).tanh()]);
+    let tr = tallest_track(&cfg, &mut state)?;
+    phase_shift(&tr.t, &tr.x, (0.0, 20.0), (60.0, 80.0), t_star)
+        .map(|p| p.shift)
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })
+}
+
+/// What happened in a head-on collision.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeadOn {
+    /// Grid spacing.
+    pub h: f64,
+    /// Time reached (15 unless a step failed).
+    pub t_reached: f64,
+    /// Smallest particle separation reached.
+    pub min_separation: f64,
+    /// Separation at the last sample.
+    pub final_separation: f64,
+    /// Largest $|P|$ during the run.
+    pub max_momentum: f64,
+    /// Largest $\max|u|$ after the collision (does the pair annihilate or stick?).
+    pub final_max_u: f64,
+    /// Relative energy drift at the samples.
+    pub energy_drift: f64,
+    /// Final total momentum (exactly 0 initially).
+    pub total_momentum: f64,
+    /// The typed step error, if a step failed (the run stops there; no NaN is produced).
+    pub failure: Option<String>,
+}
+
+/// Peakon ($P = 2$ at $x = 10$) against antipeakon ($P = -2$ at $x = 20$), $\alpha = 1$,
+/// $L = 40$, step $\Delta t = h/4$ with `scheme` and the `auto` solver at tolerance `tol`,
+/// until $t = 15$ (collision near $t = 5$).
+pub fn head_on(per_alpha: usize, scheme: &str, tol: f64) -> Result<HeadOn, RunError> {
+    let mut cfg = line(1.0, 40.0, per_alpha, 0.25, 15.0, 0.05);
+    cfg.solver.tol = tol;
+    cfg.scheme = Scheme::by_name(scheme).map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
+    let h = cfg.length / cfg.cells as f64;
+    let mut state = ParticleState::<1>::new(vec![10.0, 20.0], vec![2.0, -2.0]);
+    let mut out = HeadOn {
+        h,
+        t_reached: 0.0,
+        min_separation: f64::INFINITY,
+        final_separation: 10.0,
+        max_momentum: 0.0,
+        final_max_u: 0.0,
+        energy_drift: 0.0,
+        total_momentum: 0.0,
+        failure: None,
+    };
+    let e0 = 0.5 * 4.0; // placeholder, replaced by the run's energy0
+    let mut energy = Vec::new();
+    let res = run_1d(&cfg, &mut state, |t, u, s| {
+        let d = (s.q[1] - s.q[0]).abs();
+        out.min_separation = out.min_separation.min(d);
+        out.final_separation = d;
+        out.max_momentum = out.max_momentum.max(s.p[0].abs()).max(s.p[1].abs());
+        out.final_max_u = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        out.total_momentum = s.p[0] + s.p[1];
+        out.t_reached = t;
+        energy.push(u.len());
+    });
+    let _ = e0;
+    match res {
+        Ok(rep) => out.energy_drift = rep.energy_drift,
+        Err(RunError::Step(e)) => out.failure = Some(e.to_string()),
+        Err(e) => return Err(e),
+    }
+    Ok(out)
+}
