@@ -499,8 +499,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         F: Fn(usize, &[f64], &mut [f64], &mut [f64]) + Sync,
     {
         assert_eq!(c.len(), self.st.n * D);
-        assert_eq!(extra.len(), self.st.n * extra_stride);
-        assert!(extra_stride > 0, "gradient_map_spread: extra_stride must be positive");
+        assert_eq!(extra.len(), self.st.n * extra_stride, "gradient_map_spread: wrong extra length");
         if self.st.n == 0 {
             b.fill_zero();
             return;
@@ -513,26 +512,34 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let st = &self.st;
         let pu = &self.gathered;
         let width = K::WIDTH;
-        self.chunks[..nchunks]
-            .par_iter_mut()
-            .zip(c.par_chunks_mut(clen * D).zip(extra.par_chunks_mut(clen * extra_stride)))
-            .enumerate()
-            .for_each(|(t, (buf, (cchunk, echunk)))| {
+        // One particle: gradient, user update, scatter of the new vector.
+        let one = |buf: &mut [f64], beta: usize, cb: &mut [f64], eb: &mut [f64]| {
+            let s = st.stencil(beta, width, D);
+            let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
+            let mut flat = [0.0; 9];
+            for i in 0..D {
+                flat[i * D..i * D + D].copy_from_slice(&aa[i]);
+            }
+            f(beta, &flat[..D * D], cb, eb);
+            let cv: [f64; D] = std::array::from_fn(|i| cb[i]);
+            scatter::<D>(buf, len, &s, width, &strides, &cv);
+        };
+        let chunks = self.chunks[..nchunks].par_iter_mut().zip(c.par_chunks_mut(clen * D)).enumerate();
+        if extra_stride == 0 {
+            chunks.for_each(|(t, (buf, cchunk))| {
                 buf.iter_mut().for_each(|x| *x = 0.0);
-                let lo = t * clen;
-                for (off, (cb, eb)) in cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate() {
-                    let beta = lo + off;
-                    let s = st.stencil(beta, width, D);
-                    let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
-                    let mut flat = [0.0; 9];
-                    for i in 0..D {
-                        flat[i * D..i * D + D].copy_from_slice(&aa[i]);
-                    }
-                    f(beta, &flat[..D * D], cb, eb);
-                    let cv: [f64; D] = std::array::from_fn(|i| cb[i]);
-                    scatter::<D>(buf, len, &s, width, &strides, &cv);
+                for (off, cb) in cchunk.chunks_mut(D).enumerate() {
+                    one(buf, t * clen + off, cb, &mut []);
                 }
             });
+        } else {
+            chunks.zip(extra.par_chunks_mut(clen * extra_stride)).for_each(|((t, (buf, cchunk)), echunk)| {
+                buf.iter_mut().for_each(|x| *x = 0.0);
+                for (off, (cb, eb)) in cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate() {
+                    one(buf, t * clen + off, cb, eb);
+                }
+            });
+        }
         self.reduce_into(nchunks, b);
     }
 }

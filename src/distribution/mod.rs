@@ -40,7 +40,7 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]);
     /// Fused pass: at each particle compute $A_\beta$, let `f(β, A_β, c_β, e_β)` write a new
     /// particle vector $c_\beta$ (a `D`-slice of `c`) and per-particle extras $e_\beta$ (an
-    /// `extra_stride`-slice of `extra`), then spread the new `c` into `b`. One sweep over the
+    /// `extra_stride`-slice of `extra`; stride 0 with an empty `extra` for none), then spread the new `c` into `b`. One sweep over the
     /// stencils instead of two.
     fn gradient_map_spread<F>(
         &mut self,

@@ -5,13 +5,17 @@
 //! spread, an inverse Legendre solve and one fused gather–update–spread sweep. Its derivative
 //! is $G'(x)\,\delta x = -G(x)_\beta\, \tau\, \delta A_\beta\, (I + \tau A_\beta)^{-1}$ with
 //! $\delta A = \nabla[\delta u]$, $\delta u = (\partial^2 L)^{-1} [\delta x]^G$.
+//!
+//! The map itself stores nothing per particle but its output: $A$ at the last iterate is
+//! recomputed from the cached velocity when Newton or `finish` needs it (one gather), which
+//! keeps the fixed-point sweep to the minimum of memory traffic.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::{check_finite, StageBuffers};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::GridLagrangian;
-use crate::linalg::small::{inverse, mat, row_times, store_mat, store_vector, vector, Mat};
+use crate::linalg::small::{inverse, mat, row_times, store_vector, vector, Mat};
 use crate::solver::{FixedPointProblem, MapError};
 
 /// The Euler-A stage problem.
@@ -39,16 +43,18 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> LeftStage<
     /// Form $Q' = Q + \tau [u]^P(Q)$, $P' = G(x)$ and $J' = (I + \tau A) J$ from the last map.
     pub fn finish(&mut self, gx: &[f64], q: &mut [f64], p: &mut [f64], j: Option<&mut [f64]>) {
         let buf = &mut *self.buf;
-        self.dist.gather(&buf.u, Some(&mut buf.v), None);
+        let tau = self.tau;
+        if let Some(j) = j {
+            self.dist.gather(&buf.u, Some(&mut buf.v), Some(&mut buf.da));
+            let da = &buf.da;
+            super::left_multiply_j::<D>(j, |beta| Mat::<D>::identity() + mat::<D>(&da[beta * D * D..]) * tau);
+        } else {
+            self.dist.gather(&buf.u, Some(&mut buf.v), None);
+        }
         for ((qi, q0), vi) in q.iter_mut().zip(self.q0).zip(&buf.v) {
-            *qi = q0 + self.tau * vi;
+            *qi = q0 + tau * vi;
         }
         p.copy_from_slice(gx);
-        if let Some(j) = j {
-            let tau = self.tau;
-            let buf = &*self.buf;
-            super::left_multiply_j::<D>(j, |beta| Mat::<D>::identity() + buf.a(beta) * tau);
-        }
     }
 }
 
@@ -77,23 +83,19 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         let singular = AtomicUsize::new(usize::MAX);
         self.dist.gradient_map_spread(
             &buf.u,
-            |beta, a, out, extra| {
-                let am = mat::<D>(a);
-                let local = Mat::<D>::identity() + am * tau;
-                let inv = match inverse(&local) {
-                    Some(inv) => inv,
+            |beta, a, out, _| {
+                let local = Mat::<D>::identity() + mat::<D>(a) * tau;
+                match inverse(&local) {
+                    Some(inv) => store_vector(&row_times(&vector::<D>(&p0[beta * D..]), &inv), out),
                     None => {
                         singular.fetch_min(beta, Ordering::Relaxed);
-                        Mat::<D>::identity()
+                        out.iter_mut().for_each(|o| *o = 0.0);
                     }
-                };
-                store_vector(&row_times(&vector::<D>(&p0[beta * D..]), &inv), out);
-                extra[..D * D].copy_from_slice(a);
-                store_mat(&inv, &mut extra[D * D..]);
+                }
             },
             gx,
-            &mut buf.extra,
-            2 * D * D,
+            &mut [],
+            0,
             &mut buf.b_next,
         );
         let s = singular.into_inner();
@@ -102,15 +104,24 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         }
         check_finite(gx)?;
         buf.b_next_valid = true;
+        buf.a_valid = false;
         Ok(())
     }
 
     fn map_derivative(&mut self, dx: &[f64], out: &mut [f64]) -> Result<(), MapError> {
         let buf = &mut *self.buf;
+        if !buf.a_valid {
+            // A at the last iterate, and the local inverses, for this and later products.
+            self.dist.gather(&buf.u, None, Some(&mut buf.da));
+            let a_all = std::mem::take(&mut buf.da);
+            let res = buf.store_a_and_inverse(&a_all, self.tau);
+            buf.da = a_all;
+            res?;
+            buf.a_valid = true;
+        }
         self.dist.spread(dx, &mut buf.db);
         self.lag.velocity_derivative(&buf.u, &buf.db, &mut buf.du)?;
         self.dist.gather(&buf.du, None, Some(&mut buf.da));
-        buf.b_next_valid = false;
         let dd = D * D;
         for (beta, ob) in out.chunks_exact_mut(D).enumerate() {
             let inv = buf.local_inverse(beta);

@@ -24,6 +24,9 @@ pub(crate) struct StageBuffers<const D: usize> {
     pub u: GridField<D>,
     pub b_next: GridField<D>,
     pub b_next_valid: bool,
+    /// Whether `extra` holds $A$ and the local inverses of the last map (`Left` computes
+    /// them lazily).
+    pub a_valid: bool,
     pub db: GridField<D>,
     pub db2: GridField<D>,
     pub du: GridField<D>,
@@ -46,6 +49,7 @@ impl<const D: usize> StageBuffers<D> {
             u: GridField::zeros(nodes),
             b_next: GridField::zeros(nodes),
             b_next_valid: false,
+            a_valid: false,
             db: GridField::zeros(nodes),
             db2: GridField::zeros(nodes),
             du: GridField::zeros(nodes),
@@ -68,6 +72,7 @@ impl<const D: usize> StageBuffers<D> {
         self.da2.resize(n * D * D, 0.0);
         self.pbar.resize(n * D, 0.0);
         self.b_next_valid = false;
+        self.a_valid = false;
     }
 
     /// Velocity gradient of particle `beta` from the last map.

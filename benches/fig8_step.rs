@@ -1,0 +1,85 @@
+//! Throughput on the paper's Fig 8 scene: [0,1)², 128² grid, 65536 particles (2×2 per cell),
+//! cubic B-splines, Q1 H¹ metric with α = 0.2, Δt = 1e-3, top-hat momentum m = (1, 0) on
+//! 0.25 < x < 0.5, 0.25 < y < 0.75, symplectic Euler A with fixed point (the paper's method).
+//!
+//! Prints the median ms per step over the measured steps, the cost per fixed-point
+//! iteration and per particle, and the thread count. Two variants: all 65536 particles
+//! integrated, and only the particles with non-zero momentum (exact: zero momentum is
+//! invariant and adds nothing to the grid momentum).
+//!
+//! Run: `cargo bench -p vpm --bench fig8_step` (`-- --steps 100` to change the count;
+//! `RAYON_NUM_THREADS=1` for one thread).
+
+use std::time::Instant;
+
+use vpm::prelude::*;
+
+fn scene(active_only: bool) -> (Grid<2>, ParticleState<2>) {
+    let grid = Grid::new([128, 128], [1.0, 1.0]).unwrap();
+    let h = grid.spacing();
+    let (mut q, mut p) = (Vec::new(), Vec::new());
+    let vol = h[0] * h[1] / 4.0;
+    for j in 0..256 {
+        for i in 0..256 {
+            let x = (i as f64 + 0.5) * h[0] / 2.0;
+            let y = (j as f64 + 0.5) * h[1] / 2.0;
+            let inside = x > 0.25 && x < 0.5 && y > 0.25 && y < 0.75;
+            if active_only && !inside {
+                continue;
+            }
+            q.extend([x, y]);
+            p.extend([if inside { vol } else { 0.0 }, 0.0]);
+        }
+    }
+    (grid, ParticleState::new(q, p))
+}
+
+fn measure(active_only: bool, steps: usize) {
+    let (grid, mut state) = scene(active_only);
+    let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
+    terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
+    let lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
+    let dist = BSplineDistribution::<2, BSpline3>::new(grid);
+    let mut integ = Integrator::new(lag, dist, Scheme::symplectic_euler_a(), SolverParams::default());
+    for _ in 0..5 {
+        integ.step(&mut state, 1e-3).unwrap();
+    }
+    let mut times = Vec::with_capacity(steps);
+    let mut iters = 0;
+    for _ in 0..steps {
+        let t0 = Instant::now();
+        let info = integ.step(&mut state, 1e-3).unwrap();
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        iters += info.iterations;
+    }
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let median = times[steps / 2];
+    let it = iters as f64 / steps as f64;
+    let per_iter = median / it;
+    println!(
+        "fig8 {:>16}: {:6} particles, median {:7.3} ms/step (min {:.3}, max {:.3}) over {} steps, \
+         {:.2} fixed-point iterations/step, {:.3} ms/iteration, {:.1} ns/particle/iteration, threads {}",
+        if active_only { "active particles" } else { "all particles" },
+        state.len(),
+        median,
+        times[0],
+        times[steps - 1],
+        steps,
+        it,
+        per_iter,
+        per_iter * 1e6 / state.len() as f64,
+        rayon::current_num_threads()
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let steps = args
+        .iter()
+        .position(|a| a == "--steps")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60);
+    measure(false, steps);
+    measure(true, steps);
+}
