@@ -172,10 +172,12 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         }
     }
 
-    /// Spread with a per-particle weight vector computed by `f(β, stencil) -> c_β`.
-    fn spread_with<F>(&mut self, f: F, b: &mut GridField<D>)
+    /// The chunked, race-free spreading pass: `add(β, stencil, buf)` adds particle β's
+    /// contribution to a zeroed per-chunk padded buffer (component-major, `len` per
+    /// component); the buffers are then summed in a fixed order and folded onto `b`.
+    fn spread_with<F>(&mut self, add: F, b: &mut GridField<D>)
     where
-        F: Fn(usize, &Stencil<'_>) -> [f64; D] + Sync,
+        F: Fn(usize, &Stencil<'_>, &mut [f64]) + Sync,
     {
         if self.st.n == 0 {
             b.fill_zero();
@@ -183,17 +185,13 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         }
         let (nchunks, clen) = self.chunking();
         self.ensure_chunks(nchunks);
-        let len = self.padded.len;
-        let strides = self.padded.strides;
         let st = &self.st;
         self.chunks[..nchunks].par_iter_mut().enumerate().for_each(|(t, buf)| {
             buf.iter_mut().for_each(|x| *x = 0.0);
             let lo = (t * clen).min(st.n);
             let hi = ((t + 1) * clen).min(st.n);
             for beta in lo..hi {
-                let s = st.stencil(beta, K::WIDTH, D);
-                let cb = f(beta, &s);
-                scatter::<D>(buf, len, &s, K::WIDTH, &strides, &cb);
+                add(beta, &st.stencil(beta, K::WIDTH, D), buf);
             }
         });
         self.reduce_into(nchunks, b);
@@ -249,10 +247,11 @@ impl Stencils {
 
 /// Velocity and gradient of padded field `pu` at one particle.
 ///
-/// In 2D the tensor product is factored row by row: with $r_c = u_c$ on stencil row $j_1$,
-/// $s_c = \sum_{j_0} w_0 r_c$ and $t_c = \sum_{j_0} w_0' r_c$ give
-/// $v_c \mathrel{+}= w_1 s_c$, $A_{c0} \mathrel{+}= w_1 t_c$, $A_{c1} \mathrel{+}= w_1' s_c$ —
-/// contiguous row slices the compiler vectorizes, and half the multiplications.
+/// In 2D the tensor product is factored: with $r_c(j_1, \cdot)$ the stencil row $j_1$ of
+/// $u_c$, accumulate the lane vectors $R^w_c = \sum_{j_1} w_1(j_1)\, r_c(j_1,\cdot)$ and
+/// $R^d_c = \sum_{j_1} w_1'(j_1)\, r_c(j_1,\cdot)$ (element-wise over the contiguous row, so
+/// the compiler vectorizes it), then $v_c = w_0 \cdot R^w_c$, $A_{c0} = w_0' \cdot R^w_c$,
+/// $A_{c1} = w_0 \cdot R^d_c$.
 #[inline(always)]
 fn gather_one<const D: usize, const V: bool, const A: bool>(
     pu: &[f64],
@@ -274,28 +273,32 @@ fn gather_one<const D: usize, const V: bool, const A: bool>(
         return (v, a);
     }
     if D == 2 {
+        const L: usize = crate::basis::MAX_WIDTH;
         let (w0, w1) = (&s.w[..w], &s.w[w..2 * w]);
         let (d0, d1) = (&s.dw[..w], &s.dw[w..2 * w]);
         let (u0, u1) = pu.split_at(len);
+        let (mut r0w, mut r0d, mut r1w, mut r1d) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
         for j1 in 0..w {
             let row = s.first + j1 * strides[1];
-            let (r0, r1) = (&u0[row..row + w], &u1[row..row + w]);
-            let (mut s0, mut t0, mut s1, mut t1) = (0.0, 0.0, 0.0, 0.0);
-            for j0 in 0..w {
-                s0 += w0[j0] * r0[j0];
-                t0 += d0[j0] * r0[j0];
-                s1 += w0[j0] * r1[j0];
-                t1 += d0[j0] * r1[j0];
+            let (x0, x1) = (&u0[row..row + w], &u1[row..row + w]);
+            let (a, b) = (w1[j1], d1[j1]);
+            for l in 0..w {
+                r0w[l] += a * x0[l];
+                r0d[l] += b * x0[l];
+                r1w[l] += a * x1[l];
+                r1d[l] += b * x1[l];
             }
+        }
+        for l in 0..w {
             if V {
-                v[0] += w1[j1] * s0;
-                v[1] += w1[j1] * s1;
+                v[0] += w0[l] * r0w[l];
+                v[1] += w0[l] * r1w[l];
             }
             if A {
-                a[0][0] += w1[j1] * t0;
-                a[0][1] += d1[j1] * s0;
-                a[1][0] += w1[j1] * t1;
-                a[1][1] += d1[j1] * s1;
+                a[0][0] += d0[l] * r0w[l];
+                a[0][1] += w0[l] * r0d[l];
+                a[1][0] += d0[l] * r1w[l];
+                a[1][1] += w0[l] * r1d[l];
             }
         }
         return (v, a);
@@ -368,30 +371,25 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
 
     fn spread(&mut self, c: &[f64], b: &mut GridField<D>) {
         assert_eq!(c.len(), self.st.n * D, "spread: wrong particle-vector length");
-        self.spread_with(|beta, _| std::array::from_fn(|i| c[beta * D + i]), b);
+        let (len, strides) = (self.padded.len, self.padded.strides);
+        self.spread_with(
+            |beta, s, buf| {
+                let cb: [f64; D] = std::array::from_fn(|i| c[beta * D + i]);
+                scatter::<D>(buf, len, s, K::WIDTH, &strides, &cb);
+            },
+            b,
+        );
     }
 
     fn spread_position_derivative(&mut self, c: &[f64], dq: &[f64], b: &mut GridField<D>) {
         assert_eq!(c.len(), self.st.n * D);
         assert_eq!(dq.len(), self.st.n * D);
-        if self.st.n == 0 {
-            b.fill_zero();
-            return;
-        }
-        let (nchunks, clen) = self.chunking();
-        self.ensure_chunks(nchunks);
-        let len = self.padded.len;
-        let strides = self.padded.strides;
-        let st = &self.st;
-        self.chunks[..nchunks].par_iter_mut().enumerate().for_each(|(t, buf)| {
-            buf.iter_mut().for_each(|x| *x = 0.0);
-            let lo = (t * clen).min(st.n);
-            let hi = ((t + 1) * clen).min(st.n);
-            for beta in lo..hi {
-                let s = st.stencil(beta, K::WIDTH, D);
+        let (len, strides) = (self.padded.len, self.padded.strides);
+        self.spread_with(
+            |beta, s, buf| {
                 let cb = &c[beta * D..beta * D + D];
                 let db = &dq[beta * D..beta * D + D];
-                visit::<D, _>(&s, K::WIDTH, &strides, |k, _, g| {
+                visit::<D, _>(s, K::WIDTH, &strides, |k, _, g| {
                     let mut dir = 0.0;
                     for a in 0..D {
                         dir += g[a] * db[a];
@@ -400,9 +398,9 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
                         buf[comp * len + k] += dir * cv;
                     }
                 });
-            }
-        });
-        self.reduce_into(nchunks, b);
+            },
+            b,
+        );
     }
 
     fn gather(&mut self, u: &GridField<D>, v: Option<&mut [f64]>, a: Option<&mut [f64]>) {
