@@ -28,6 +28,30 @@ impl<const D: usize> MaterialLoop<D> {
     /// A loop through `indices` of `state` (at least 3), line elements from the current
     /// positions. Consecutive positions should not jump across the periodic boundary.
     pub fn new(state: &ParticleState<D>, indices: Vec<usize>) -> Result<Self, DiagnosticsError> {
+        Self::build(state, indices, None)
+    }
+
+    /// [`new`](Self::new) on the periodic box of side `length`: each line element is the
+    /// half minimum-image difference $\tfrac12\,[Q^0_{\beta_{i+1}} - Q^0_{\beta_{i-1}}]_L$,
+    /// so a loop may cross the boundary (identical to `new` where it does not).
+    pub fn periodic(
+        state: &ParticleState<D>,
+        indices: Vec<usize>,
+        length: [f64; D],
+    ) -> Result<Self, DiagnosticsError> {
+        if length.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
+            return Err(DiagnosticsError::BadParameter {
+                reason: format!("box length {length:?} must be > 0"),
+            });
+        }
+        Self::build(state, indices, Some(length))
+    }
+
+    fn build(
+        state: &ParticleState<D>,
+        indices: Vec<usize>,
+        length: Option<[f64; D]>,
+    ) -> Result<Self, DiagnosticsError> {
         let n = indices.len();
         if n < 3 {
             return Err(DiagnosticsError::LoopTooShort { points: n });
@@ -39,7 +63,10 @@ impl<const D: usize> MaterialLoop<D> {
         let dx0 = (0..n)
             .map(|i| {
                 let (next, prev) = (pos((i + 1) % n), pos((i + n - 1) % n));
-                std::array::from_fn(|a| 0.5 * (next[a] - prev[a]))
+                std::array::from_fn(|a| match length {
+                    Some(len) => 0.5 * crate::init::min_image(next[a], prev[a], len[a]),
+                    None => 0.5 * (next[a] - prev[a]),
+                })
             })
             .collect();
         Ok(Self { indices, dx0, density: vec![1.0; n] })
@@ -74,6 +101,21 @@ impl<const D: usize> MaterialLoop<D> {
             sum += s / den;
         }
         Ok(sum)
+    }
+
+    /// The current line elements $J_\beta\,\Delta x^0_\beta$ in loop order; needs $J$.
+    pub fn line_elements(&self, state: &ParticleState<D>) -> Result<Vec<[f64; D]>, DiagnosticsError> {
+        let j = state.j.as_ref().ok_or(DiagnosticsError::NoDeformation)?;
+        self.indices
+            .iter()
+            .zip(&self.dx0)
+            .map(|(&b, dx)| {
+                if b >= state.len() {
+                    return Err(DiagnosticsError::BadIndex { index: b, particles: state.len() });
+                }
+                Ok(std::array::from_fn(|i| (0..D).map(|k| j[b * D * D + i * D + k] * dx[k]).sum()))
+            })
+            .collect()
     }
 
     /// $\sum_\beta |P_\beta|\,|J_\beta\Delta x^0_\beta| / \tilde D_\beta$: the scale against
@@ -176,4 +218,29 @@ pub fn nearest_particles<const D: usize>(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn periodic_loop_across_the_boundary_and_line_elements() {
+        // A square of side 0.2 centred on the corner of the unit box.
+        let q = vec![0.9, 0.9, 0.1, 0.9, 0.1, 0.1, 0.9, 0.1];
+        let mut s =
+            ParticleState::<2>::new(q, vec![1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0]).with_deformation();
+        let lp = MaterialLoop::periodic(&s, vec![0, 1, 2, 3], [1.0, 1.0]).unwrap();
+        let flat = MaterialLoop::new(&s, vec![0, 1, 2, 3]).unwrap();
+        let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-15 && (a[1] - b[1]).abs() < 1e-15;
+        assert!(close(lp.dx0[0], [0.1, -0.1]), "{:?}", lp.dx0);
+        assert!(close(lp.dx0[1], [0.1, 0.1]) && close(flat.dx0[1], [-0.4, -0.4]), "{:?}", flat.dx0);
+        assert!(MaterialLoop::periodic(&s, vec![0, 1, 2], [0.0, 1.0]).is_err());
+        // Line elements follow J; without J they are refused.
+        s.j.as_mut().unwrap()[4..8].copy_from_slice(&[2.0, 0.0, 0.0, 3.0]);
+        let le = lp.line_elements(&s).unwrap();
+        assert!(close(le[1], [0.2, 0.3]) && close(le[0], lp.dx0[0]), "{le:?}");
+        let bare = ParticleState::<2>::new(s.q.clone(), s.p.clone());
+        assert_eq!(lp.line_elements(&bare), Err(DiagnosticsError::NoDeformation));
+    }
 }

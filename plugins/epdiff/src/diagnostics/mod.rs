@@ -98,6 +98,41 @@ pub fn p_dot_j<const D: usize>(state: &ParticleState<D>) -> Result<Vec<f64>, Dia
     state.p_dot_j().ok_or(DiagnosticsError::NoDeformation)
 }
 
+/// $(P\cdot J)_\beta$ of the single particle `b`, without allocating.
+pub fn p_dot_j_of<const D: usize>(state: &ParticleState<D>, b: usize) -> Result<[f64; D], DiagnosticsError> {
+    let j = state.j.as_ref().ok_or(DiagnosticsError::NoDeformation)?;
+    if b >= state.len() {
+        return Err(DiagnosticsError::BadIndex { index: b, particles: state.len() });
+    }
+    Ok(std::array::from_fn(|c| (0..D).map(|i| state.p[b * D + i] * j[b * D * D + i * D + c]).sum()))
+}
+
+/// Drift of the right momentum map since $t = 0$,
+/// $\max_{\beta,c} |(P\cdot J)_{\beta c} - (P\cdot J)^0_{\beta c}| \,/\, \max |(P\cdot J)^0|$, where
+/// $(P\cdot J)^0 = P^0$ (`p0`, the initial momenta: $J^0 = I$). The absolute drift when every
+/// $P^0$ is zero. Does not allocate (it is evaluated at output cadence).
+pub fn p_dot_j_drift<const D: usize>(state: &ParticleState<D>, p0: &[f64]) -> Result<f64, DiagnosticsError> {
+    let j = state.j.as_ref().ok_or(DiagnosticsError::NoDeformation)?;
+    if p0.len() != state.p.len() {
+        return Err(DiagnosticsError::BadParameter {
+            reason: format!("{} initial momenta for {} momentum entries", p0.len(), state.p.len()),
+        });
+    }
+    let p = &state.p;
+    let mut worst: f64 = 0.0;
+    for b in 0..state.len() {
+        for c in 0..D {
+            let mut s = 0.0;
+            for i in 0..D {
+                s += p[b * D + i] * j[b * D * D + i * D + c];
+            }
+            worst = worst.max((s - p0[b * D + c]).abs());
+        }
+    }
+    let scale = p0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    Ok(if scale > 0.0 { worst / scale } else { worst })
+}
+
 /// $\max_k |u_k|$ (Euclidean norm per node).
 pub fn speed_max<const D: usize>(u: &GridField<D>) -> f64 {
     (0..u.nodes()).map(|k| u.at(k).iter().map(|x| x * x).sum::<f64>().sqrt()).fold(0.0, f64::max)
@@ -126,4 +161,29 @@ pub fn max_velocity_gradient<const D: usize>(grid: &vpm::Grid<D>, u: &GridField<
         best = best.max(s.sqrt());
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn p_dot_j_drift_and_single_particle() {
+        let mut s = ParticleState::<2>::new(vec![0.0, 0.0, 1.0, 1.0], vec![1.0, 2.0, -4.0, 0.5]);
+        assert_eq!(p_dot_j_drift(&s, &s.p.clone()), Err(DiagnosticsError::NoDeformation));
+        s = s.with_deformation();
+        let p0 = s.p.clone();
+        assert_eq!(p_dot_j_drift(&s, &p0), Ok(0.0));
+        assert!(p_dot_j_drift(&s, &p0[..2]).is_err());
+        // J of particle 1 = [[1, 0.5], [0, 1]]: (P J)_1 = (-4, -2 + 0.5) = (-4, -1.5).
+        s.j.as_mut().unwrap()[4 + 1] = 0.5;
+        assert_eq!(p_dot_j_of(&s, 1), Ok([-4.0, -1.5]));
+        assert_eq!(p_dot_j_of(&s, 0), Ok([1.0, 2.0]));
+        assert!(p_dot_j_of(&s, 2).is_err());
+        let full = p_dot_j(&s).unwrap();
+        assert_eq!(&full[2..], &[-4.0, -1.5]);
+        // Worst change 2 (component 1 of particle 1) over max |P0| = 4.
+        assert_eq!(p_dot_j_drift(&s, &p0), Ok(0.5));
+        assert_eq!(p_dot_j_drift(&s, &[0.0; 4]), Ok(4.0), "absolute when P0 = 0");
+    }
 }

@@ -16,7 +16,7 @@ mod rng;
 
 use std::fmt;
 
-pub use lattice::{jittered_lattice, lattice, particle_volume};
+pub use lattice::{box_lattice, jittered_lattice, lattice, particle_volume};
 pub use momentum::{
     from_arrays, momenta_from_profile, momenta_from_velocity, place_peakons, PeakonPlacement,
 };
@@ -28,8 +28,11 @@ pub use rng::SplitMix64;
 pub enum InitError {
     /// Zero particles per cell.
     NoParticles,
-    /// A jitter amplitude outside $[0, 1)$.
+    /// A jitter amplitude outside its range ($[0, 1)$ for [`jittered_lattice`], $[0, 1]$
+    /// for [`box_lattice`]).
     BadJitter { amplitude: f64 },
+    /// A lattice offset outside $[0, 1)$.
+    BadOffset { offset: f64 },
     /// Arrays of mismatched or wrong lengths.
     Length { what: &'static str, expected: usize, got: usize },
     /// A value that must be finite is not.
@@ -43,7 +46,10 @@ impl fmt::Display for InitError {
         match self {
             InitError::NoParticles => write!(f, "particles per cell must be at least 1"),
             InitError::BadJitter { amplitude } => {
-                write!(f, "jitter amplitude {amplitude} must be in [0, 1) (fraction of the sub-cell)")
+                write!(f, "jitter amplitude {amplitude} is out of range (a fraction of the lattice spacing)")
+            }
+            InitError::BadOffset { offset } => {
+                write!(f, "lattice offset {offset} must be in [0, 1) (fraction of the lattice spacing)")
             }
             InitError::Length { what, expected, got } => {
                 write!(f, "{what}: expected {expected} entries, got {got}")
@@ -56,12 +62,23 @@ impl fmt::Display for InitError {
 
 impl std::error::Error for InitError {}
 
-/// Shortest periodic displacement $x - c$ on a circle of length `len`.
-pub(crate) fn min_image(x: f64, c: f64, len: f64) -> f64 {
-    let d = (x - c).rem_euclid(len);
-    if d > 0.5 * len {
-        d - len
-    } else {
-        d
+/// Shortest periodic displacement $x - c$ on a circle of length `len`:
+/// $d - L\,\operatorname{round}(d/L)$ with $d = x - c$, exact (no round-off) whenever
+/// $|d| < L/2$.
+pub fn min_image(x: f64, c: f64, len: f64) -> f64 {
+    let d = x - c;
+    d - len * (d / len).round()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::min_image;
+
+    #[test]
+    fn min_image_is_exact_inside_half_a_box() {
+        assert_eq!(min_image(0.25, 0.251, 1.0), 0.25 - 0.251);
+        assert_eq!(min_image(0.95, 0.05, 1.0), 0.95 - 0.05 - 1.0);
+        assert_eq!(min_image(0.05, 0.95, 1.0), 0.05 - 0.95 + 1.0);
+        assert_eq!(min_image(6.5, 0.25, 2.0), 0.25);
     }
 }

@@ -16,7 +16,7 @@ use std::fmt;
 
 pub use exact::{periodic_peakon_speed, two_peakon_phase_shifts, NPeakon};
 pub use fit::{fit_line, phase_shift, LineFit, PhaseShift};
-pub use tracking::{find_peaks, Peak, PeakTrack, Refine};
+pub use tracking::{find_peaks, find_peaks_into, Peak, PeakTrack, Refine};
 
 /// Why a peakon measurement failed.
 #[derive(Clone, Debug, PartialEq)]

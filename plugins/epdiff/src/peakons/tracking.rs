@@ -30,15 +30,28 @@ pub struct Peak {
 }
 
 /// Local maxima $u_i > u_{i-1}$, $u_i \ge u_{i+1}$ (periodic) with $u_i \ge$ `min_height`,
-/// tallest first, refined by `refine`. `h` is the grid spacing.
+/// tallest first, refined by `refine`. `h` is the grid spacing. Needs at least 3 nodes
+/// ([`Refine::Kink`] falls back to `Parabolic` below 5).
 pub fn find_peaks(u: &[f64], h: f64, min_height: f64, refine: Refine) -> Vec<Peak> {
+    let mut peaks = Vec::new();
+    find_peaks_into(u, h, min_height, refine, &mut peaks);
+    peaks
+}
+
+/// [`find_peaks`] into a caller buffer (cleared first), so that tracking at output cadence
+/// does not allocate once the buffer has grown.
+pub fn find_peaks_into(u: &[f64], h: f64, min_height: f64, refine: Refine, peaks: &mut Vec<Peak>) {
+    peaks.clear();
     let n = u.len();
-    if n < 5 || h.is_nan() || h <= 0.0 {
-        return Vec::new();
+    if n < 3 || h.is_nan() || h <= 0.0 {
+        return;
     }
+    let refine = match refine {
+        Refine::Kink if n < 5 => Refine::Parabolic,
+        r => r,
+    };
     let at = |i: isize| u[i.rem_euclid(n as isize) as usize];
     let len = n as f64 * h;
-    let mut peaks = Vec::new();
     for (i, &u0) in u.iter().enumerate() {
         let ii = i as isize;
         let (um, up) = (at(ii - 1), at(ii + 1));
@@ -91,7 +104,6 @@ pub fn find_peaks(u: &[f64], h: f64, min_height: f64, refine: Refine) -> Vec<Pea
         peaks.push(Peak { position: x.rem_euclid(len), height, node: i });
     }
     peaks.sort_by(|a, b| b.height.total_cmp(&a.height));
-    peaks
 }
 
 /// A time series of one peak's position, unwrapped across the periodic boundary (each new
@@ -120,5 +132,26 @@ impl PeakTrack {
         self.t.push(t);
         self.x.push(x);
         self.height.push(height);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parabola_vertex_into_a_reused_buffer() {
+        let h = 0.1;
+        let u: Vec<f64> = (0..50).map(|k| 1.0 - (k as f64 * h - 2.03).powi(2)).collect();
+        let mut out = vec![Peak { position: 9.0, height: 9.0, node: 9 }];
+        find_peaks_into(&u, h, 0.0, Refine::Parabolic, &mut out);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert!((out[0].position - 2.03).abs() < 1e-9, "{out:?}");
+        assert!((out[0].height - 1.0).abs() < 1e-9);
+        assert_eq!(out, find_peaks(&u, h, 0.0, Refine::Parabolic));
+        // Three nodes are enough; the kink refinement falls back to the parabola there.
+        find_peaks_into(&[0.0, 1.0, 0.5], 1.0, 0.0, Refine::Kink, &mut out);
+        assert_eq!(out.len(), 1);
+        assert!((out[0].position - 1.0 - 1.0 / 6.0).abs() < 1e-12, "{out:?}");
     }
 }
