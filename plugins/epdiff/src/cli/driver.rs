@@ -6,6 +6,8 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime};
 
+use epdiff::diagnostics::{self, DiagnosticsError};
+use epdiff::peakons::{find_peaks_into, Peak, Refine};
 use vpm::prelude::*;
 use vpm::{BSpline1, BSpline2, BSpline3, BSpline4, SolveInfo, SolverKind};
 
@@ -78,24 +80,33 @@ fn make_grid<const D: usize>(res: &Resolved) -> CliResult<Grid<D>> {
     Grid::new(cells, length).map_err(|e| CliError::input(format!("domain: {e}")))
 }
 
-/// $H = M + \alpha^2 K$ with P1/Q1 elements.
+/// $H = M + \alpha^2 K$ with P1/Q1 elements ([`epdiff::h1_lagrangian`]).
 fn h1_lagrangian<const D: usize>(grid: &Grid<D>, alpha: f64) -> CliResult<CirculantLagrangian<D>> {
-    let mut terms = vpm::linalg::fe::mass(grid, 1.0);
-    terms.extend(vpm::linalg::fe::stiffness(grid, alpha * alpha));
-    CirculantLagrangian::new(grid.clone(), terms)
-        .map_err(|e| CliError::input(format!("model.alpha = {alpha}: cannot build the H1 operator: {e:?}")))
+    epdiff::h1_lagrangian(grid, alpha)
+        .map_err(|e| CliError::input(format!("model.alpha = {alpha}: cannot build the H1 operator: {e}")))
+}
+
+/// (all particles, integrated particles) of a scene, as `vpm check` reports them.
+pub fn particle_counts<const D: usize>(res: &Resolved) -> CliResult<(usize, usize)> {
+    let grid = make_grid::<D>(res)?;
+    let all = init::build(res, &grid)?;
+    let loops = diag::build_loops(res, &all)?;
+    Ok((all.len(), integrated_set(res, &all, &loops).len()))
 }
 
 /// Which particles are integrated: those with momentum, loop members, or all when an
 /// output needs every position. Zero momentum is invariant under every scheme and adds
 /// nothing to the grid momentum, so dropping the others is exact.
-pub fn integrated_set(res: &Resolved, all: &init::Particles, loops: &[Loop]) -> Vec<usize> {
-    let d = res.dim;
-    let n = all.len(d);
+pub fn integrated_set<const D: usize>(
+    res: &Resolved,
+    all: &ParticleState<D>,
+    loops: &[Loop<D>],
+) -> Vec<usize> {
+    let n = all.len();
     if res.needs_all_particles() {
         return (0..n).collect();
     }
-    let mut keep: Vec<bool> = (0..n).map(|b| all.p[b * d..b * d + d].iter().any(|&x| x != 0.0)).collect();
+    let mut keep: Vec<bool> = (0..n).map(|b| all.p[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
     for lp in loops {
         for &b in &lp.input {
             keep[b] = true;
@@ -210,16 +221,15 @@ struct Outputs<const D: usize> {
     diag: CsvLog,
     pj: Option<CsvLog>,
     peaks: Option<CsvLog>,
-    loops: Vec<Loop>,
+    loops: Vec<Loop<D>>,
     idx: Vec<usize>,
     all_integrated: bool,
     p0: Vec<f64>,
-    p0_max: f64,
     pj_sample: Vec<usize>,
     b: GridField<D>,
     u: GridField<D>,
     u_out: Vec<f64>,
-    peak_buf: Vec<(f64, f64)>,
+    peak_buf: Vec<Peak>,
     loop_q: Vec<f64>,
     loop_dx: Vec<f64>,
     ckpt_buf: Vec<u8>,
@@ -264,42 +274,45 @@ impl<const D: usize> Outputs<D> {
         num(r, info.residual);
         if res.diag.pj {
             r.push(',');
-            num(r, diag::pj_drift::<D>(&state.p, state.j.as_ref().unwrap(), &self.p0, self.p0_max));
+            num(r, diagnostics::p_dot_j_drift(state, &self.p0).map_err(diag_err)?);
         }
         if res.diag.circulation {
             for lp in &self.loops {
                 r.push(',');
-                num(r, diag::circulation::<D>(lp, &state.p, state.j.as_ref().unwrap()));
+                num(r, lp.path.circulation(state).map_err(diag_err)?);
             }
         }
         self.diag.commit()?;
         if let Some(log) = &mut self.pj {
-            let j = state.j.as_ref().unwrap();
             let r = log.row();
             let _ = write!(r, "{},", state.step);
             num(r, state.t);
             for &b in &self.pj_sample {
-                for c in 0..D {
+                for x in diagnostics::p_dot_j_of(state, b).map_err(diag_err)? {
                     r.push(',');
-                    num(r, diag::pj_of::<D>(&state.p, j, b, c));
+                    num(r, x);
                 }
             }
             log.commit()?;
         }
         if let Some(log) = &mut self.peaks {
             let h = res.scene.domain.length[0] / res.scene.domain.cells[0] as f64;
-            diag::peaks(self.u.component(0), h, res.scene.output.peakons_max as usize, &mut self.peak_buf);
+            let u = self.u.component(0);
+            // Peaks below 1e-3 of max |u| are round-off ripples, not peakons.
+            let floor = 1e-3 * u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            find_peaks_into(u, h, floor, Refine::Parabolic, &mut self.peak_buf);
+            self.peak_buf.truncate(res.scene.output.peakons_max as usize);
             let r = log.row();
             let _ = write!(r, "{},", state.step);
             num(r, state.t);
             let _ = write!(r, ",{}", self.peak_buf.len());
             for k in 0..res.scene.output.peakons_max as usize {
                 match self.peak_buf.get(k) {
-                    Some(&(x, u)) => {
+                    Some(pk) => {
                         r.push(',');
-                        num(r, x);
+                        num(r, pk.position);
                         r.push(',');
-                        num(r, u);
+                        num(r, pk.height);
                     }
                     None => r.push_str(",,"),
                 }
@@ -375,14 +388,13 @@ impl<const D: usize> Outputs<D> {
     fn loop_snapshot(&mut self, state: &ParticleState<D>) -> CliResult<()> {
         let dir = self.dir.join("snapshots");
         for (k, lp) in self.loops.iter().enumerate() {
-            diag::loop_state::<D>(
-                lp,
-                &state.q,
-                state.j.as_ref().unwrap(),
-                &mut self.loop_q,
-                &mut self.loop_dx,
-            );
-            let m = lp.local.len();
+            self.loop_q.clear();
+            for &b in &lp.path.indices {
+                self.loop_q.extend_from_slice(&state.q[b * D..b * D + D]);
+            }
+            self.loop_dx.clear();
+            self.loop_dx.extend(lp.path.line_elements(state).map_err(diag_err)?.iter().flatten());
+            let m = lp.path.len();
             let tag = step_tag(state.step);
             write_file(&dir.join(format!("loop{k}_q_{tag}.npy")), &npy::f64_bytes(&[m, D], &self.loop_q))?;
             write_file(&dir.join(format!("loop{k}_dx_{tag}.npy")), &npy::f64_bytes(&[m, D], &self.loop_dx))?;
@@ -444,6 +456,11 @@ impl<const D: usize> Outputs<D> {
 }
 
 /// Append `x` exactly (shortest round-trip form), in exponent notation when tiny or huge.
+/// A diagnostic that cannot fail on a well-formed run (J is tracked whenever it is needed).
+fn diag_err(e: DiagnosticsError) -> CliError {
+    CliError::run(format!("diagnostics: {e}"))
+}
+
 fn num(s: &mut String, x: f64) {
     let a = x.abs();
     if a == 0.0 || (1e-4..1e15).contains(&a) {
@@ -484,24 +501,17 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
     let scheme =
         Scheme::by_name(&sc.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
     let params = solver_params(res)?;
-    let all = init::build(res)?;
-    let n_all = all.len(D);
+    let all = init::build(res, &grid)?;
+    let n_all = all.len();
 
-    let mut loops: Vec<Loop> = Vec::new();
-    if res.needs_loops() {
-        for l in &sc.output.loops {
-            loops.push(diag::build_loop(&all.q, &sc.domain.length, &l.center, l.radius, l.points as usize));
-        }
-    }
+    let mut loops = diag::build_loops(res, &all)?;
     let idx = integrated_set(res, &all, &loops);
     if idx.is_empty() {
         return Err(CliError::input(
             "every particle has zero momentum: nothing would move (check initial.momentum / p_file)",
         ));
     }
-    for lp in &mut loops {
-        lp.local = lp.input.iter().map(|b| idx.binary_search(b).expect("loop member integrated")).collect();
-    }
+    diag::localize(&mut loops, &idx);
     let mut q = Vec::with_capacity(idx.len() * D);
     let mut p = Vec::with_capacity(idx.len() * D);
     for &b in &idx {
@@ -510,7 +520,6 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
     }
     drop(all);
     let p0 = p.clone();
-    let p0_max = p0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let mut state = ParticleState::<D>::new(q, p);
     if res.needs_j() {
         state = state.with_deformation();
@@ -601,8 +610,10 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
     };
     info.write(&dir, "running", 0, 0.0, wall_before)?;
     if !loops.is_empty() {
-        let lj: Vec<serde_json::Value> =
-            loops.iter().map(|l| serde_json::json!({ "particles": l.input, "dx0": l.dx0 })).collect();
+        let lj: Vec<serde_json::Value> = loops
+            .iter()
+            .map(|l| serde_json::json!({ "particles": l.input, "dx0": l.path.dx0.concat() }))
+            .collect();
         write_file(&dir.join("loops.json"), serde_json::to_string(&lj).expect("json").as_bytes())?;
     }
 
@@ -616,7 +627,6 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
         idx,
         all_integrated,
         p0,
-        p0_max,
         pj_sample,
         b: GridField::zeros(nodes),
         u: GridField::zeros(nodes),

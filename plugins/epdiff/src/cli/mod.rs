@@ -191,21 +191,11 @@ fn human_bytes(b: f64) -> String {
 fn check(path: &Path, set: &[String]) -> CliResult<()> {
     let res = scene::load(path, set)?;
     driver::check_grid(&res)?;
-    let all = init::build(&res)?;
     let d = res.dim;
-    let mut loops = Vec::new();
-    if res.needs_loops() {
-        for l in &res.scene.output.loops {
-            loops.push(diag::build_loop(
-                &all.q,
-                &res.scene.domain.length,
-                &l.center,
-                l.radius,
-                l.points as usize,
-            ));
-        }
-    }
-    let active = driver::integrated_set(&res, &all, &loops).len();
+    let (n_all, active) = match d {
+        1 => driver::particle_counts::<1>(&res)?,
+        _ => driver::particle_counts::<2>(&res)?,
+    };
     let nodes: usize = res.scene.domain.cells.iter().map(|&c| c as usize).product();
     let j = res.needs_j();
     let per_particle = 8.0 * (12 * d + if j { 3 * d * d } else { 0 } + 4 * d * d) as f64;
@@ -221,7 +211,7 @@ fn check(path: &Path, set: &[String]) -> CliResult<()> {
     println!();
     println!("# cost estimate");
     println!("# dimension       {d}");
-    println!("# particles       {} ({} integrated{})", all.len(d), active, if j { ", with J" } else { "" });
+    println!("# particles       {} ({} integrated{})", n_all, active, if j { ", with J" } else { "" });
     println!("# grid nodes      {nodes}");
     println!("# steps           {} (t_end = {})", res.steps, res.t_end());
     println!(
