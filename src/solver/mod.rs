@@ -7,6 +7,13 @@
 //! whose Jacobian $I - G'(x)$ is applied matrix-free. Convergence is measured on the weighted
 //! fixed-point residual $r(x) = \max_i w_i\,|G(x)_i - x_i|$, the same number for every solver,
 //! so their tolerances mean the same thing.
+//!
+//! A tolerance below what the arithmetic can resolve is raised to the round-off floor:
+//! $8\varepsilon \max_i w_i |x_i|$ always ([`effective_tol`]), and, when Newton's line search
+//! finds no descent, the floor *measured* as the change of $G$ under a relative perturbation
+//! of $x$ by $4\varepsilon$ (cancellation in the grid momentum, e.g. a peakon–antipeakon pair
+//! with $|P| \sim 10^{12}$, puts it far above $\varepsilon$). A solve stopped there succeeds
+//! with its true residual in [`SolveInfo::residual`]; anything above it is an error.
 
 mod fixed_point;
 mod newton;

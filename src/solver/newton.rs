@@ -104,13 +104,29 @@ pub(super) fn newton<P: FixedPointProblem>(
             }
             lambda *= 0.5;
         }
+        if !accepted {
+            // No descent: either the iterate is at the round-off floor of the map, or Newton
+            // has failed. Measure the floor: the change of G under a relative perturbation
+            // of x by a few ulps is pure rounding noise (plus an O(ε) derivative term).
+            for (t, x) in nw.trial.iter_mut().zip(&ws.x) {
+                *t = x * (1.0 + 4.0 * f64::EPSILON);
+            }
+            let map_err = |error| SolveError::Map { solver, iterations: info.iterations, error };
+            problem.map(&nw.trial, &mut nw.gtrial, false).map_err(map_err)?;
+            let noise = residual(weights, &ws.gx, &nw.gtrial);
+            // Restore the problem's cache at the accepted iterate.
+            problem.map(&ws.x, &mut nw.gtrial, false).map_err(map_err)?;
+            info.map_evals += 2;
+            if r <= 16.0 * noise.max(f64::EPSILON) {
+                info.residual = r;
+                return Ok(());
+            }
+            return Err(SolveError::Diverged { solver, iterations: info.iterations, residual: r });
+        }
         r = last;
         std::mem::swap(&mut ws.x, &mut nw.trial);
         std::mem::swap(&mut ws.gx, &mut nw.gtrial);
         info.residual = r;
-        if !accepted {
-            return Err(SolveError::Diverged { solver, iterations: info.iterations, residual: r });
-        }
     }
     if r <= effective_tol(params.tol, &nw.weights, &ws.gx) {
         return Ok(());
