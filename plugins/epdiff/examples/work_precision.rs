@@ -236,7 +236,7 @@ fn plot(rows: &[Row], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
     for style in [FontStyle::Normal, FontStyle::Bold] {
         let _ = plotters::style::register_font("sans-serif", style, FONT);
     }
-    let root = BitMapBackend::new(path, (1100, 800)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1000, 740)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 2));
     for (pi, ((prob, title), area)) in PROBLEMS.iter().zip(panels.iter()).enumerate() {
@@ -261,6 +261,7 @@ fn plot(rows: &[Row], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
             .build_cartesian_2d((x0 / 1.5..x1 * 1.5).log_scale(), (y0 / 2.0..y1 * 2.0).log_scale())?;
         chart
             .configure_mesh()
+            .light_line_style(WHITE)
             .x_desc("wall time (s)")
             .y_desc("error")
             .label_style(("sans-serif", 13))
