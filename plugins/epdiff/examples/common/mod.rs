@@ -225,8 +225,8 @@ pub fn random_state<const D: usize>(rng: &mut Rng, n: usize, length: [f64; D], a
     let mut q = Vec::with_capacity(n * D);
     let mut p = Vec::with_capacity(n * D);
     for _ in 0..n {
-        for a in 0..D {
-            q.push(rng.next_f64() * length[a]);
+        for la in length {
+            q.push(rng.next_f64() * la);
             p.push(amp * vol * rng.sym());
         }
     }
