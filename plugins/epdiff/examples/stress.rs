@@ -12,8 +12,6 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use std::path::PathBuf;
-
 use common::{integrator, machine, random_state, run, solver, timed, Outcome, Rng, SCHEMES, SOLVERS};
 use epdiff::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
 use vpm::{Grid, ParticleState, SolverKind};
@@ -46,13 +44,7 @@ fn smooth_2d(cells: usize) -> ParticleState<2> {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
-    let out = args
-        .iter()
-        .position(|a| a == "--out")
-        .and_then(|i| args.get(i + 1))
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("benches/results"));
-    std::fs::create_dir_all(&out).expect("create output folder");
+    let out = common::out_dir(&args);
     println!("# stress {} — {}", if quick { "--quick" } else { "full" }, machine());
     let mut recs: Vec<Rec> = Vec::new();
     let add = |recs: &mut Vec<Rec>,

@@ -13,7 +13,6 @@
 #[path = "common/mod.rs"]
 mod common;
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use common::{integrator, loglog_slope, machine, median, solver};
@@ -78,13 +77,7 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(20);
-    let out = args
-        .iter()
-        .position(|a| a == "--out")
-        .and_then(|i| args.get(i + 1))
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("benches/results"));
-    std::fs::create_dir_all(&out).expect("create output folder");
+    let out = common::out_dir(&args);
     println!("# throughput — {}; median of {steps} steps after 3 warm-up", machine());
     let mut csv = String::from("series,threads,cells,particles_per_cell,nodes,particles,ms_per_step,iters_per_step,ms_per_iter,ns_per_particle_iter\n");
     let mut row = |series: &str, threads: usize, n: usize, k: usize, m: &Meas| {

@@ -321,13 +321,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
     let peers = args.iter().any(|a| a == "--peers");
-    let out = args
-        .iter()
-        .position(|a| a == "--out")
-        .and_then(|i| args.get(i + 1))
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("benches/results"));
-    std::fs::create_dir_all(&out).expect("create output folder");
+    let out = common::out_dir(&args);
     println!("# work_precision {} — {}", if quick { "--quick" } else { "full" }, machine());
 
     let peakon_n: &[usize] = if quick { &[32, 64, 128] } else { &[32, 64, 128, 256, 512] };

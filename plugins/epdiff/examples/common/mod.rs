@@ -232,3 +232,15 @@ pub fn random_state<const D: usize>(rng: &mut Rng, n: usize, length: [f64; D], a
     }
     ParticleState::new(q, p).with_deformation()
 }
+
+/// The `--out DIR` argument (default `benches/results`), created if missing.
+pub fn out_dir(args: &[String]) -> std::path::PathBuf {
+    let out = args
+        .iter()
+        .position(|a| a == "--out")
+        .and_then(|i| args.get(i + 1))
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from("benches/results"));
+    std::fs::create_dir_all(&out).expect("create output folder");
+    out
+}
