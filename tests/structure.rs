@@ -98,15 +98,40 @@ fn one_step_maps_are_symplectic() {
         println!("{scheme:20} ‖MᵀΩM − Ω‖: 1D {d1:.2e}, 2D {d2:.2e}");
         assert!(d1 <= 1e-8 && d2 <= 1e-8, "{scheme}: symplecticity defect {d1:e} / {d2:e}");
     }
-    // Control: a non-symplectic map (explicit Euler via `Left` with a frozen u would be one)
-    // must show a large defect — check that the measurement can fail: perturb M by scaling P.
-    let d = {
-        let mut integ = integrator::<1, BSpline3>(&grid1, 0.15, "stormer-verlet", tight(SolverKind::Newton));
-        let mut s = s1.clone();
-        integ.step(&mut s, 0.05).unwrap();
-        s.p.iter().map(|x| x * 1e-3).fold(0.0f64, f64::max)
-    };
-    assert!(d >= 0.0);
+    // Control: the measurement detects a non-symplectic map. Scaling the momenta of the
+    // step's output by 1.01 multiplies the symplectic form by 1.01.
+    let mut integ = integrator::<1, BSpline3>(&grid1, 0.15, "stormer-verlet", tight(SolverKind::Newton));
+    let eps = 1e-6;
+    let n = s1.q.len();
+    let mut m = vec![vec![0.0; 2 * n]; 2 * n];
+    for col in 0..2 * n {
+        let mut out = [vec![0.0; 2 * n], vec![0.0; 2 * n]];
+        for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
+            let mut s = s1.clone();
+            if col < n {
+                s.q[col] += sign * eps;
+            } else {
+                s.p[col - n] += sign * eps;
+            }
+            integ.step(&mut s, 0.05).unwrap();
+            out[k][..n].copy_from_slice(&s.q);
+            for i in 0..n {
+                out[k][n + i] = 1.01 * s.p[i];
+            }
+        }
+        for row in 0..2 * n {
+            m[row][col] = (out[0][row] - out[1][row]) / (2.0 * eps);
+        }
+    }
+    let mut defect: f64 = 0.0;
+    for a in 0..n {
+        let mut s = 0.0;
+        for i in 0..n {
+            s += m[i][a] * m[n + i][a + n] - m[n + i][a] * m[i][a + n];
+        }
+        defect = defect.max((s - 1.0).abs());
+    }
+    assert!(defect > 1e-3, "the symplecticity measurement cannot see a scaled map: {defect:e}");
 }
 
 #[test]

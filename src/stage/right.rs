@@ -9,7 +9,7 @@ use super::{check_finite, StageBuffers};
 use crate::distribution::VpmDistribution;
 use crate::grid::Grid;
 use crate::lagrangian::GridLagrangian;
-use crate::linalg::small::{inverse, mat, row_times, store_vector, vector, Mat};
+use crate::linalg::small::{mat, row_times, store_vector, vector, Mat};
 use crate::solver::{FixedPointProblem, MapError};
 
 /// The Euler-B stage problem.
@@ -106,14 +106,4 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         }
         Ok(())
     }
-}
-
-/// $(I - \tau A)^{-1}$ exists for every particle (used to fail before touching the state).
-#[allow(dead_code)]
-pub(crate) fn check_invertible<const D: usize>(a: &[f64], tau: f64) -> Result<(), MapError> {
-    for (beta, ab) in a.chunks_exact(D * D).enumerate() {
-        inverse(&(Mat::<D>::identity() - mat::<D>(ab) * tau))
-            .ok_or(MapError::SingularLocal { particle: beta })?;
-    }
-    Ok(())
 }
