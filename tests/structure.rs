@@ -1,5 +1,6 @@
 //! Structure tests of every scheme × solver: P·J conservation, symplecticity,
 //! reversibility, bounded energy, solver agreement and typed failures.
+#![allow(clippy::needless_range_loop)]
 mod common;
 
 use common::*;
