@@ -3,9 +3,11 @@
 //! 0.25 < x < 0.5, 0.25 < y < 0.75, symplectic Euler A with fixed point (the paper's method).
 //!
 //! Prints the median ms per step over the measured steps, the cost per fixed-point
-//! iteration and per particle, and the thread count. Two variants: all 65536 particles
-//! integrated, and only the particles with non-zero momentum (exact: zero momentum is
-//! invariant and adds nothing to the grid momentum).
+//! iteration and per particle, the thread count, and the median cost of each pass of an
+//! iteration timed on its own. Two variants: all 65536 particles stepped (the integrator
+//! solves for the 8192 with non-zero momentum and moves the others as passive tracers after
+//! the solve), and only the particles with non-zero momentum (what `vpm run` integrates when
+//! no output needs the tracers' positions).
 //!
 //! Run: `cargo bench -p vpm --bench fig8_step` (`-- --steps 100` to change the count;
 //! `RAYON_NUM_THREADS=1` for one thread).
@@ -72,6 +74,57 @@ fn measure(active_only: bool, steps: usize) {
     );
 }
 
+/// Median milliseconds of `f` over `reps` calls (after one warm-up call).
+fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    t[reps / 2]
+}
+
+/// Cost of each pass of one Euler-A fixed-point iteration, timed separately.
+fn breakdown(active_only: bool) {
+    let (grid, state) = scene(active_only);
+    let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
+    terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
+    let mut lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
+    let mut dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
+    let nodes = grid.nodes();
+    let (mut b, mut u) = (GridField::<2>::zeros(nodes), GridField::<2>::zeros(nodes));
+    let mut c = state.p.clone();
+    let mut v = vec![0.0; state.p.len()];
+    let mut a = vec![0.0; 2 * state.p.len()];
+    let reps = 30;
+    let locate = median_ms(reps, || dist.locate(&state.q));
+    let spread = median_ms(reps, || dist.spread(&state.p, &mut b));
+    let solve = median_ms(reps, || lag.velocity(&b, &mut u).unwrap());
+    let gather = median_ms(reps, || dist.gather(&u, Some(&mut v), Some(&mut a)));
+    let fused = median_ms(reps, || {
+        dist.gradient_map_spread(
+            &u,
+            |beta, a, out, _| {
+                out[0] = state.p[2 * beta] - 1e-3 * a[0];
+                out[1] = state.p[2 * beta + 1] - 1e-3 * a[3];
+            },
+            &mut c,
+            &mut [],
+            0,
+            &mut b,
+        )
+    });
+    println!(
+        "  passes ({} particles, ms, median of {reps}): locate {locate:.3}, spread {spread:.3}, \
+         H solve {solve:.3}, gather v+A {gather:.3}, fused gradient-update-spread {fused:.3}",
+        state.len()
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps = args
@@ -81,5 +134,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(60);
     measure(false, steps);
+    breakdown(false);
     measure(true, steps);
+    breakdown(true);
 }

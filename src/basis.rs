@@ -92,10 +92,11 @@ impl<const P: usize> Basis1d for BSpline<P> {
             // The cubic in closed form (the paper's choice; the hottest path).
             let t = 1.0 - s;
             let s2 = s * s;
-            w[0] = t * t * t / 6.0;
-            w[1] = (4.0 - 6.0 * s2 + 3.0 * s2 * s) / 6.0;
-            w[2] = (1.0 + 3.0 * s + 3.0 * s2 - 3.0 * s2 * s) / 6.0;
-            w[3] = s2 * s / 6.0;
+            const SIXTH: f64 = 1.0 / 6.0;
+            w[0] = t * t * t * SIXTH;
+            w[1] = (4.0 - 6.0 * s2 + 3.0 * s2 * s) * SIXTH;
+            w[2] = (1.0 + 3.0 * s + 3.0 * s2 - 3.0 * s2 * s) * SIXTH;
+            w[3] = s2 * s * SIXTH;
             dw[0] = -0.5 * t * t;
             dw[1] = -2.0 * s + 1.5 * s2;
             dw[2] = 0.5 + s - 1.5 * s2;

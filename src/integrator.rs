@@ -8,7 +8,7 @@ use crate::grid::GridField;
 use crate::lagrangian::GridLagrangian;
 use crate::scheme::{ConstraintSample, Scheme};
 use crate::solver::{self, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace};
-use crate::stage::{LeftStage, MidpointStage, RightStage, StageBuffers};
+use crate::stage::{original_indices, LeftStage, MidpointStage, RightStage, StageBuffers, TracerSplit};
 use crate::state::ParticleState;
 
 /// A failed time step: where and why. The state is left as it was before the step.
@@ -60,6 +60,7 @@ pub struct Integrator<const D: usize, L, X> {
     u: GridField<D>,
     q_next: Vec<f64>,
     p_next: Vec<f64>,
+    tracers: TracerSplit<D>,
 }
 
 impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, L, X> {
@@ -83,6 +84,7 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
             u: GridField::zeros(nodes),
             q_next: Vec::new(),
             p_next: Vec::new(),
+            tracers: TracerSplit::default(),
         }
     }
 
@@ -157,6 +159,23 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
         let ws = &mut self.ws;
         let (qn, pn) = (&mut self.q_next, &mut self.p_next);
         let info = match sample {
+            // Zero-momentum particles are passive tracers: solve for the others only.
+            ConstraintSample::Left if self.tracers.select(p) => {
+                let tr = &mut self.tracers;
+                tr.compact(q, p, j.as_deref());
+                ws.x.resize(tr.q.len(), 0.0);
+                let tracked = j.is_some();
+                let TracerSplit { active, q: qa, p: pa, q_next: qa_next, p_next: pa_next, j: ja, .. } =
+                    &mut *tr;
+                let mut st = LeftStage { lag, dist, q0: qa, p0: pa, tau, buf };
+                st.prepare(&mut ws.x);
+                let info =
+                    solver::solve(&mut st, &self.solver, ws).map_err(|e| original_indices(active, e))?;
+                st.finish(&ws.gx, qa_next, pa_next, tracked.then_some(ja.as_mut_slice()));
+                tr.expand(qn, pn, j.as_deref_mut());
+                tr.advect(dist, &buf.u, tau, q, p, qn, pn, j.as_deref_mut());
+                info
+            }
             ConstraintSample::Left => {
                 ws.x.resize(n, 0.0);
                 let mut st = LeftStage { lag, dist, q0: q, p0: p, tau, buf };

@@ -5,15 +5,16 @@ use std::marker::PhantomData;
 use rayon::prelude::*;
 
 use super::kernels::{visit, visit_hessian, Stencil};
+use super::kernels2d;
 use super::VpmDistribution;
 use crate::basis::Basis1d;
 use crate::grid::{Grid, GridField};
 
 /// Particles per chunk below which spreading runs in one chunk.
-const PARTICLES_PER_CHUNK: usize = 16_384;
+const PARTICLES_PER_CHUNK: usize = 2048;
 /// Most scatter chunks. The chunking depends only on the particle count, never on the thread
 /// count, so results are bit-identical on any number of threads.
-const MAX_CHUNKS: usize = 16;
+const MAX_CHUNKS: usize = 8;
 /// Smallest rayon task in particle loops.
 const MIN_TASK: usize = 512;
 
@@ -53,6 +54,10 @@ struct Stencils {
     dw: Vec<f64>,
     /// Positions of the last `locate` (for second derivatives, computed on demand).
     q: Vec<f64>,
+    /// Per scatter chunk, the padded node range `[lo, hi)` its stencils touch. Particles
+    /// stored in spatial order give narrow bands, so zeroing and folding the chunk buffers
+    /// cost about one grid in total instead of one grid per chunk.
+    bands: Vec<(usize, usize)>,
 }
 
 impl<const D: usize> Padded<D> {
@@ -138,30 +143,29 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         }
     }
 
-    /// Sum the chunk buffers (fixed order) and fold the padded grid onto `b`.
+    /// Fold the chunk buffers onto the periodic grid `b`, chunk after chunk in a fixed order
+    /// (so the sums do not depend on the thread count), each over its band only; the
+    /// components run in parallel.
     fn reduce_into(&mut self, nchunks: usize, b: &mut GridField<D>) {
         let len = self.padded.len;
-        if nchunks > 1 {
-            let (first, rest) = self.chunks.split_at_mut(1);
-            let rest = &rest[..nchunks - 1];
-            first[0].par_chunks_mut(4096).enumerate().for_each(|(blk, out)| {
-                let off = blk * 4096;
-                let m = out.len();
-                for r in rest {
-                    for (o, x) in out.iter_mut().zip(&r[off..off + m]) {
-                        *o += x;
-                    }
-                }
-            });
-        }
-        b.fill_zero();
         let map = &self.padded.to_periodic;
-        let src = &self.chunks[0];
-        for c in 0..D {
-            let dst = b.component_mut(c);
-            for (x, &m) in src[c * len..(c + 1) * len].iter().zip(map) {
-                dst[m as usize] += x;
+        let chunks = &self.chunks[..nchunks];
+        let bands = &self.st.bands[..nchunks];
+        b.fill_zero();
+        b.components_mut().into_par_iter().enumerate().for_each(|(c, dst)| {
+            for (buf, &(lo, hi)) in chunks.iter().zip(bands) {
+                let src = &buf[c * len + lo..c * len + hi];
+                for (x, &m) in src.iter().zip(&map[lo..hi]) {
+                    dst[m as usize] += x;
+                }
             }
+        });
+    }
+
+    /// Zero the band of chunk `t` in its buffer, every component.
+    fn zero_band(buf: &mut [f64], len: usize, band: (usize, usize)) {
+        for c in 0..D {
+            buf[c * len + band.0..c * len + band.1].fill(0.0);
         }
     }
 
@@ -186,8 +190,9 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         let (nchunks, clen) = self.chunking();
         self.ensure_chunks(nchunks);
         let st = &self.st;
+        let len = self.padded.len;
         self.chunks[..nchunks].par_iter_mut().enumerate().for_each(|(t, buf)| {
-            buf.iter_mut().for_each(|x| *x = 0.0);
+            Self::zero_band(buf, len, st.bands[t]);
             let lo = (t * clen).min(st.n);
             let hi = ((t + 1) * clen).min(st.n);
             for beta in lo..hi {
@@ -218,23 +223,81 @@ fn scatter<const D: usize>(
     }
     if D == 2 {
         let (b0, b1) = buf.split_at_mut(len);
-        let (w0, w1) = (&s.w[..w], &s.w[w..2 * w]);
-        for j1 in 0..w {
-            let row = s.first + j1 * strides[1];
-            let (c0, c1) = (w1[j1] * c[0], w1[j1] * c[1]);
-            let (r0, r1) = (&mut b0[row..row + w], &mut b1[row..row + w]);
-            for j0 in 0..w {
-                r0[j0] += w0[j0] * c0;
-                r1[j0] += w0[j0] * c1;
-            }
+        let cc = [c[0], c[1]];
+        match w {
+            2 => return kernels2d::scatter::<2>(b0, b1, s.first, strides[1], s.w, cc),
+            3 => return kernels2d::scatter::<3>(b0, b1, s.first, strides[1], s.w, cc),
+            4 => return kernels2d::scatter::<4>(b0, b1, s.first, strides[1], s.w, cc),
+            5 => return kernels2d::scatter::<5>(b0, b1, s.first, strides[1], s.w, cc),
+            _ => {}
         }
-        return;
     }
     visit::<D, _>(s, width, strides, |k, wt, _| {
         for (comp, &cv) in c.iter().enumerate() {
             buf[comp * len + k] += wt * cv;
         }
     });
+}
+
+/// What a particle needs to find its stencil: cells, inverse spacings, padded strides.
+struct Locator<const D: usize> {
+    cells: [usize; D],
+    inv_h: [f64; D],
+    inv_cells: [f64; D],
+    strides: [usize; D],
+}
+
+impl<const D: usize> Locator<D> {
+    fn new(grid: &Grid<D>, strides: [usize; D]) -> Self {
+        let (cells, h) = (grid.cells(), grid.spacing());
+        Self {
+            cells,
+            inv_h: std::array::from_fn(|a| 1.0 / h[a]),
+            inv_cells: std::array::from_fn(|a| 1.0 / cells[a] as f64),
+            strides,
+        }
+    }
+
+    /// The stencil of a particle at `qb`: writes the 1D weights and derivatives (physical
+    /// units) per axis into `w`, `dw` (`a * W + j`) and returns the padded flat index of its
+    /// first node.
+    #[inline(always)]
+    fn stencil<K: Basis1d>(&self, qb: &[f64], w: &mut [f64], dw: &mut [f64]) -> usize {
+        let mut first = 0usize;
+        for a in 0..D {
+            // Wrap into [0, n) in floating point (cheaper than an integer modulo); the base
+            // index is corrected below should round-off put it one cell outside.
+            let n = self.cells[a] as f64;
+            let x = qb[a] * self.inv_h[a];
+            let xw = x - n * (x * self.inv_cells[a]).floor();
+            let (base, wa, dwa) = K::weights_and_derivative(xw);
+            let base = if base < 0 { base + self.cells[a] as i64 } else { base } as usize;
+            let base = if base >= self.cells[a] { base - self.cells[a] } else { base };
+            first += base * self.strides[a];
+            for j in 0..K::WIDTH {
+                w[a * K::WIDTH + j] = wa[j];
+                dw[a * K::WIDTH + j] = dwa[j] * self.inv_h[a];
+            }
+        }
+        first
+    }
+}
+
+/// Velocity (and, with `A`, its gradient) of padded field `pu` at one position, with the
+/// stencil computed on the stack.
+#[inline(always)]
+fn interpolate_one<const D: usize, K: Basis1d, const A: bool>(
+    geo: &Locator<D>,
+    pu: &[f64],
+    len: usize,
+    strides: &[usize; D],
+    qb: &[f64],
+) -> ([f64; D], [[f64; D]; D]) {
+    let mut w = [0.0; 3 * crate::basis::MAX_WIDTH];
+    let mut dw = [0.0; 3 * crate::basis::MAX_WIDTH];
+    let first = geo.stencil::<K>(qb, &mut w, &mut dw);
+    let s = Stencil { first, w: &w[..D * K::WIDTH], dw: &dw[..D * K::WIDTH] };
+    gather_one::<D, true, A>(pu, len, &s, K::WIDTH, strides)
 }
 
 impl Stencils {
@@ -245,13 +308,8 @@ impl Stencils {
     }
 }
 
-/// Velocity and gradient of padded field `pu` at one particle.
-///
-/// In 2D the tensor product is factored: with $r_c(j_1, \cdot)$ the stencil row $j_1$ of
-/// $u_c$, accumulate the lane vectors $R^w_c = \sum_{j_1} w_1(j_1)\, r_c(j_1,\cdot)$ and
-/// $R^d_c = \sum_{j_1} w_1'(j_1)\, r_c(j_1,\cdot)$ (element-wise over the contiguous row, so
-/// the compiler vectorizes it), then $v_c = w_0 \cdot R^w_c$, $A_{c0} = w_0' \cdot R^w_c$,
-/// $A_{c1} = w_0 \cdot R^d_c$.
+/// Velocity and gradient of padded field `pu` at one particle: 1D inline, 2D by the
+/// fixed-width row-factored kernels of [`kernels2d`], other dimensions by the odometer visit.
 #[inline(always)]
 fn gather_one<const D: usize, const V: bool, const A: bool>(
     pu: &[f64],
@@ -273,35 +331,22 @@ fn gather_one<const D: usize, const V: bool, const A: bool>(
         return (v, a);
     }
     if D == 2 {
-        const L: usize = crate::basis::MAX_WIDTH;
-        let (w0, w1) = (&s.w[..w], &s.w[w..2 * w]);
-        let (d0, d1) = (&s.dw[..w], &s.dw[w..2 * w]);
         let (u0, u1) = pu.split_at(len);
-        let (mut r0w, mut r0d, mut r1w, mut r1d) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
-        for j1 in 0..w {
-            let row = s.first + j1 * strides[1];
-            let (x0, x1) = (&u0[row..row + w], &u1[row..row + w]);
-            let (a, b) = (w1[j1], d1[j1]);
-            for l in 0..w {
-                r0w[l] += a * x0[l];
-                r0d[l] += b * x0[l];
-                r1w[l] += a * x1[l];
-                r1d[l] += b * x1[l];
+        let (f, st1) = (s.first, strides[1]);
+        let fixed = match w {
+            2 => Some(kernels2d::gather::<2, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            3 => Some(kernels2d::gather::<3, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            4 => Some(kernels2d::gather::<4, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            5 => Some(kernels2d::gather::<5, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            _ => None,
+        };
+        if let Some((v2, a2)) = fixed {
+            v[..2].copy_from_slice(&v2);
+            for i in 0..2 {
+                a[i][..2].copy_from_slice(&a2[i]);
             }
+            return (v, a);
         }
-        for l in 0..w {
-            if V {
-                v[0] += w0[l] * r0w[l];
-                v[1] += w0[l] * r1w[l];
-            }
-            if A {
-                a[0][0] += d0[l] * r0w[l];
-                a[0][1] += w0[l] * r0d[l];
-                a[1][0] += d0[l] * r1w[l];
-                a[1][1] += w0[l] * r1d[l];
-            }
-        }
-        return (v, a);
     }
     visit::<D, _>(s, width, strides, |k, wt, g| {
         for i in 0..D {
@@ -331,42 +376,61 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
     fn locate(&mut self, q: &[f64]) {
         assert_eq!(q.len() % D, 0, "locate: positions must be n_p * D");
         let n = q.len() / D;
-        let width = K::WIDTH;
+        let block = D * K::WIDTH;
         let st = &mut self.st;
         st.n = n;
         st.first.resize(n, 0);
-        st.w.resize(n * D * width, 0.0);
-        st.dw.resize(n * D * width, 0.0);
+        st.w.resize(n * block, 0.0);
+        st.dw.resize(n * block, 0.0);
         st.q.clear();
         st.q.extend_from_slice(q);
-        let cells = self.grid.cells();
-        let h = self.grid.spacing();
-        let strides = self.padded.strides;
-        let block = D * width;
+        let geo = Locator::<D>::new(&self.grid, self.padded.strides);
         st.first
             .par_iter_mut()
             .zip(st.w.par_chunks_mut(block).zip(st.dw.par_chunks_mut(block)))
             .zip(q.par_chunks(D))
             .with_min_len(MIN_TASK)
-            .for_each(|((first, (w, dw)), qb)| {
-                let mut f = 0usize;
-                for a in 0..D {
-                    // Wrap into [0, n) in floating point (cheaper than an integer modulo).
-                    let n = cells[a] as f64;
-                    let x = qb[a] / h[a];
-                    let xw = x - n * (x / n).floor();
-                    let (base, wa, dwa) = K::weights_and_derivative(xw);
-                    let base = if base < 0 { base + cells[a] as i64 } else { base } as usize;
-                    let base = if base >= cells[a] { base - cells[a] } else { base };
-                    f += base * strides[a];
-                    let inv_h = 1.0 / h[a];
-                    for j in 0..width {
-                        w[a * width + j] = wa[j];
-                        dw[a * width + j] = dwa[j] * inv_h;
-                    }
-                }
-                *first = f;
-            });
+            .for_each(|((first, (w, dw)), qb)| *first = geo.stencil::<K>(qb, w, dw));
+        let (nchunks, clen) = self.chunking();
+        let span = 1 + (K::WIDTH - 1) * self.padded.strides.iter().sum::<usize>();
+        let st = &mut self.st;
+        st.bands.clear();
+        st.bands.extend((0..nchunks).map(|t| {
+            let firsts = &st.first[(t * clen).min(n)..((t + 1) * clen).min(n)];
+            let lo = firsts.iter().copied().min().unwrap_or(0);
+            let hi = firsts.iter().copied().max().map_or(0, |m| m + span);
+            (lo, hi)
+        }));
+    }
+
+    fn interpolate(&mut self, u: &GridField<D>, q: &[f64], v: &mut [f64], a: Option<&mut [f64]>) {
+        assert_eq!(q.len() % D, 0, "interpolate: positions must be n_p * D");
+        assert_eq!(v.len(), q.len(), "interpolate: wrong velocity length");
+        self.fill_gathered(u);
+        let geo = Locator::<D>::new(&self.grid, self.padded.strides);
+        let (len, strides) = (self.padded.len, self.padded.strides);
+        let pu = &self.gathered;
+        let one = |qb: &[f64]| interpolate_one::<D, K, true>(&geo, pu, len, &strides, qb);
+        let one_v = |qb: &[f64]| interpolate_one::<D, K, false>(&geo, pu, len, &strides, qb).0;
+        match a {
+            Some(a) => {
+                assert_eq!(a.len(), q.len() * D, "interpolate: wrong gradient length");
+                v.par_chunks_mut(D)
+                    .zip(a.par_chunks_mut(D * D))
+                    .zip(q.par_chunks(D))
+                    .with_min_len(MIN_TASK)
+                    .for_each(|((vb, ab), qb)| {
+                        let (vv, aa) = one(qb);
+                        vb.copy_from_slice(&vv);
+                        for i in 0..D {
+                            ab[i * D..i * D + D].copy_from_slice(&aa[i]);
+                        }
+                    });
+            }
+            None => v.par_chunks_mut(D).zip(q.par_chunks(D)).with_min_len(MIN_TASK).for_each(|(vb, qb)| {
+                vb.copy_from_slice(&one_v(qb));
+            }),
+        }
     }
 
     fn spread(&mut self, c: &[f64], b: &mut GridField<D>) {
@@ -409,15 +473,14 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let strides = self.padded.strides;
         let st = &self.st;
         let pu = &self.gathered;
-        let width = K::WIDTH;
         match (v, a) {
             (Some(v), Some(a)) => {
                 assert_eq!(v.len(), st.n * D);
                 assert_eq!(a.len(), st.n * D * D);
                 v.par_chunks_mut(D).zip(a.par_chunks_mut(D * D)).enumerate().with_min_len(MIN_TASK).for_each(
                     |(beta, (vb, ab))| {
-                        let s = st.stencil(beta, width, D);
-                        let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, width, &strides);
+                        let s = st.stencil(beta, K::WIDTH, D);
+                        let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, K::WIDTH, &strides);
                         vb.copy_from_slice(&vv);
                         for i in 0..D {
                             ab[i * D..i * D + D].copy_from_slice(&aa[i]);
@@ -428,16 +491,16 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             (Some(v), None) => {
                 assert_eq!(v.len(), st.n * D);
                 v.par_chunks_mut(D).enumerate().with_min_len(MIN_TASK).for_each(|(beta, vb)| {
-                    let s = st.stencil(beta, width, D);
-                    let (vv, _) = gather_one::<D, true, false>(pu, len, &s, width, &strides);
+                    let s = st.stencil(beta, K::WIDTH, D);
+                    let (vv, _) = gather_one::<D, true, false>(pu, len, &s, K::WIDTH, &strides);
                     vb.copy_from_slice(&vv);
                 });
             }
             (None, Some(a)) => {
                 assert_eq!(a.len(), st.n * D * D);
                 a.par_chunks_mut(D * D).enumerate().with_min_len(MIN_TASK).for_each(|(beta, ab)| {
-                    let s = st.stencil(beta, width, D);
-                    let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
+                    let s = st.stencil(beta, K::WIDTH, D);
+                    let (_, aa) = gather_one::<D, false, true>(pu, len, &s, K::WIDTH, &strides);
                     for i in 0..D {
                         ab[i * D..i * D + D].copy_from_slice(&aa[i]);
                     }
@@ -458,7 +521,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let width = K::WIDTH;
         let h = self.grid.spacing();
         da.par_chunks_mut(D * D).enumerate().with_min_len(MIN_TASK).for_each(|(beta, dab)| {
-            let s = st.stencil(beta, width, D);
+            let s = st.stencil(beta, K::WIDTH, D);
             let mut d2w = [0.0; 5 * 3];
             for a in 0..D {
                 let wa = K::weights(st.q[beta * D + a] / h[a]);
@@ -509,30 +572,29 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let strides = self.padded.strides;
         let st = &self.st;
         let pu = &self.gathered;
-        let width = K::WIDTH;
         // One particle: gradient, user update, scatter of the new vector.
         let one = |buf: &mut [f64], beta: usize, cb: &mut [f64], eb: &mut [f64]| {
-            let s = st.stencil(beta, width, D);
-            let (_, aa) = gather_one::<D, false, true>(pu, len, &s, width, &strides);
+            let s = st.stencil(beta, K::WIDTH, D);
+            let (_, aa) = gather_one::<D, false, true>(pu, len, &s, K::WIDTH, &strides);
             let mut flat = [0.0; 9];
             for i in 0..D {
                 flat[i * D..i * D + D].copy_from_slice(&aa[i]);
             }
             f(beta, &flat[..D * D], cb, eb);
             let cv: [f64; D] = std::array::from_fn(|i| cb[i]);
-            scatter::<D>(buf, len, &s, width, &strides, &cv);
+            scatter::<D>(buf, len, &s, K::WIDTH, &strides, &cv);
         };
         let chunks = self.chunks[..nchunks].par_iter_mut().zip(c.par_chunks_mut(clen * D)).enumerate();
         if extra_stride == 0 {
             chunks.for_each(|(t, (buf, cchunk))| {
-                buf.iter_mut().for_each(|x| *x = 0.0);
+                Self::zero_band(buf, len, st.bands[t]);
                 for (off, cb) in cchunk.chunks_mut(D).enumerate() {
                     one(buf, t * clen + off, cb, &mut []);
                 }
             });
         } else {
             chunks.zip(extra.par_chunks_mut(clen * extra_stride)).for_each(|((t, (buf, cchunk)), echunk)| {
-                buf.iter_mut().for_each(|x| *x = 0.0);
+                Self::zero_band(buf, len, st.bands[t]);
                 for (off, (cb, eb)) in cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate() {
                     one(buf, t * clen + off, cb, eb);
                 }

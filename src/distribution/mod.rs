@@ -12,6 +12,7 @@
 
 mod bspline;
 mod kernels;
+mod kernels2d;
 
 pub use bspline::BSplineDistribution;
 
@@ -35,6 +36,14 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     fn spread_position_derivative(&mut self, c: &[f64], dq: &[f64], b: &mut GridField<D>);
     /// $v_\beta = [u]^P_\beta$ (optional) and $A_\beta$ (optional) at every particle.
     fn gather(&mut self, u: &GridField<D>, v: Option<&mut [f64]>, a: Option<&mut [f64]>);
+    /// $v = [u]^P$ and optionally $A$ at the positions `q` (`n D`), without changing the
+    /// located particles of the last [`locate`](Self::locate) (passive tracers, probes).
+    /// The default locates `q` and gathers, which *does* replace them; distributions
+    /// override it with a pass that stores nothing.
+    fn interpolate(&mut self, u: &GridField<D>, q: &[f64], v: &mut [f64], a: Option<&mut [f64]>) {
+        self.locate(q);
+        self.gather(u, Some(v), a);
+    }
     /// $\delta A_\beta = \sum_k u_k \otimes (\nabla\nabla\psi_k(Q_\beta)\, \delta q_\beta)$: the
     /// derivative of the velocity gradient with respect to the positions.
     fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]);

@@ -75,6 +75,9 @@ pub struct CirculantOperator<const D: usize> {
     inv: Vec<Arc<dyn Fft<f64>>>,
     /// $1 / (N \sigma)$ on the half spectrum, natural order (axis 0 fastest, length n_0/2+1).
     inv_symbol: Vec<f64>,
+    /// In 2D, `inv_symbol` transposed (axis 1 fastest): the symbol is applied between the
+    /// axis-1 transforms, in their line layout, which saves two transposes per solve.
+    inv_symbol_t: Vec<f64>,
     spec_dims: [usize; D],
     scratch: Vec<Scratch>,
 }
@@ -178,7 +181,15 @@ impl<const D: usize> CirculantOperator<D> {
                 fft_scratch: vec![Complex64::default(); fft_scratch_len],
             })
             .collect();
-        Ok(Self { grid, terms, r2c, c2r, fwd, inv, inv_symbol, spec_dims, scratch })
+        let inv_symbol_t = if D == 2 {
+            let (m0, n1) = (spec_dims[0], spec_dims[1]);
+            let mut t = vec![0.0; spec_len];
+            transpose::transpose(&inv_symbol, &mut t, m0, n1);
+            t
+        } else {
+            Vec::new()
+        };
+        Ok(Self { grid, terms, r2c, c2r, fwd, inv, inv_symbol, inv_symbol_t, spec_dims, scratch })
     }
 
     /// The grid.
@@ -239,7 +250,7 @@ impl<const D: usize> CirculantOperator<D> {
 
     /// Solve `H u = b` for every component (components in parallel).
     pub fn solve(&mut self, b: &GridField<D>, u: &mut GridField<D>) {
-        let inv_symbol = &self.inv_symbol;
+        let inv_symbol = if D == 2 { &self.inv_symbol_t } else { &self.inv_symbol };
         let spec_dims = self.spec_dims;
         let r2c = &self.r2c;
         let c2r = &self.c2r;
@@ -298,6 +309,19 @@ fn solve_one<const D: usize>(
         )
         .expect("FFT buffer sizes are fixed at construction");
     }
+    if D == 2 {
+        // Rows → (transpose) columns as contiguous lines → forward, symbol, inverse → back.
+        let n1 = spec_dims[1];
+        transpose::transpose(&s.spec, &mut s.lines, m0, n1);
+        fwd[0].process_with_scratch(&mut s.lines, &mut s.fft_scratch);
+        for (x, &w) in s.lines.iter_mut().zip(inv_symbol) {
+            *x *= w;
+        }
+        inv[0].process_with_scratch(&mut s.lines, &mut s.fft_scratch);
+        transpose::transpose(&s.lines, &mut s.spec, n1, m0);
+        inverse_rows(c2r, m0, n0, rows, s, out);
+        return;
+    }
     let mut stride = m0;
     for a in 1..D {
         let n = spec_dims[a];
@@ -316,6 +340,18 @@ fn solve_one<const D: usize>(
         inv[a - 1].process_with_scratch(&mut s.lines, &mut s.fft_scratch);
         transpose_lines(&mut s.spec, &mut s.lines, stride, n, true);
     }
+    inverse_rows(c2r, m0, n0, rows, s, out);
+}
+
+/// The inverse real FFTs along axis 0, from `s.spec` into `out`.
+fn inverse_rows(
+    c2r: &Arc<dyn ComplexToReal<f64>>,
+    m0: usize,
+    n0: usize,
+    rows: usize,
+    s: &mut Scratch,
+    out: &mut [f64],
+) {
     for r in 0..rows {
         let row = &mut s.spec[r * m0..(r + 1) * m0];
         // The inverse real FFT needs exactly real DC (and Nyquist) terms; round-off in the

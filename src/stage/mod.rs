@@ -8,10 +8,12 @@
 mod left;
 mod midpoint;
 mod right;
+mod tracers;
 
 pub(crate) use left::LeftStage;
 pub(crate) use midpoint::MidpointStage;
 pub(crate) use right::RightStage;
+pub(crate) use tracers::{original_indices, TracerSplit};
 
 use crate::grid::GridField;
 use crate::linalg::small::{inverse, mat, store_mat, Mat};

@@ -154,8 +154,6 @@ pub fn head_on(per_alpha: usize, scheme: &str, tol: f64) -> Result<HeadOn, RunEr
         total_momentum: 0.0,
         failure: None,
     };
-    let e0 = 0.5 * 4.0; // placeholder, replaced by the run's energy0
-    let mut energy = Vec::new();
     let res = run_1d(&cfg, &mut state, |t, u, s| {
         let d = (s.q[1] - s.q[0]).abs();
         out.min_separation = out.min_separation.min(d);
@@ -164,9 +162,7 @@ pub fn head_on(per_alpha: usize, scheme: &str, tol: f64) -> Result<HeadOn, RunEr
         out.final_max_u = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         out.total_momentum = s.p[0] + s.p[1];
         out.t_reached = t;
-        energy.push(u.len());
     });
-    let _ = e0;
     match res {
         Ok(rep) => out.energy_drift = rep.energy_drift,
         Err(RunError::Step(e)) => out.failure = Some(e.to_string()),

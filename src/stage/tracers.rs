@@ -1,0 +1,141 @@
+//! Passive tracers: particles with zero momentum, moved by the grid velocity but never solved
+//! for.
+//!
+//! Every scheme updates a particle's momentum by a linear map of its own momentum,
+//! $P'_\beta = P_\beta M_\beta$, so $P_\beta = 0$ stays exactly zero, and such a particle
+//! adds nothing to the grid momentum $b = [P]^G$. It is a passive tracer of $u$. The Euler-A
+//! stage therefore solves for the *active* particles only and afterwards moves the tracers by
+//! the same explicit formulas with the converged velocity,
+//! $Q'_\beta = Q_\beta + \tau [u]^P_\beta(Q)$, $J'_\beta = (I + \tau A_\beta) J_\beta$.
+//! The result equals the full solve up to the summation order of the spread; the cost of the
+//! implicit iterations scales with the active particles (the Fig 8 top hat: 1/8 of them).
+
+use crate::distribution::VpmDistribution;
+use crate::grid::GridField;
+use crate::linalg::small::{mat, store_mat, Mat};
+use crate::solver::{MapError, SolveError};
+
+/// The split of a state into active and passive particles, with compact copies of the active
+/// ones. Buffers are kept between steps (no allocation once sized).
+#[derive(Debug, Default)]
+pub(crate) struct TracerSplit<const D: usize> {
+    /// Indices of the active particles, in order.
+    pub active: Vec<usize>,
+    passive: Vec<usize>,
+    /// Compact active positions, momenta and (when tracked) deformation gradients.
+    pub q: Vec<f64>,
+    pub p: Vec<f64>,
+    pub j: Vec<f64>,
+    pub q_next: Vec<f64>,
+    pub p_next: Vec<f64>,
+    /// Tracer positions, velocities and velocity gradients.
+    tq: Vec<f64>,
+    tv: Vec<f64>,
+    ta: Vec<f64>,
+}
+
+impl<const D: usize> TracerSplit<D> {
+    /// Classify the particles by momentum; true when the split pays, i.e. some particles
+    /// are passive and some are active (with none active there is nothing to solve for).
+    pub fn select(&mut self, p: &[f64]) -> bool {
+        self.active.clear();
+        self.passive.clear();
+        for (beta, pb) in p.chunks_exact(D).enumerate() {
+            if pb.iter().all(|&x| x == 0.0) {
+                self.passive.push(beta);
+            } else {
+                self.active.push(beta);
+            }
+        }
+        !self.active.is_empty() && !self.passive.is_empty()
+    }
+
+    /// Copy the active particles into the compact buffers.
+    pub fn compact(&mut self, q: &[f64], p: &[f64], j: Option<&[f64]>) {
+        let n = self.active.len();
+        self.q.clear();
+        self.p.clear();
+        for &beta in &self.active {
+            self.q.extend_from_slice(&q[beta * D..beta * D + D]);
+            self.p.extend_from_slice(&p[beta * D..beta * D + D]);
+        }
+        self.j.clear();
+        if let Some(j) = j {
+            let dd = D * D;
+            for &beta in &self.active {
+                self.j.extend_from_slice(&j[beta * dd..beta * dd + dd]);
+            }
+        }
+        self.q_next.resize(n * D, 0.0);
+        self.p_next.resize(n * D, 0.0);
+    }
+
+    /// Write the solved active particles back into the full arrays `q_next`, `p_next`, `j`.
+    pub fn expand(&self, q_next: &mut [f64], p_next: &mut [f64], j: Option<&mut [f64]>) {
+        for (i, &beta) in self.active.iter().enumerate() {
+            q_next[beta * D..beta * D + D].copy_from_slice(&self.q_next[i * D..i * D + D]);
+            p_next[beta * D..beta * D + D].copy_from_slice(&self.p_next[i * D..i * D + D]);
+        }
+        if let Some(j) = j {
+            let dd = D * D;
+            for (i, &beta) in self.active.iter().enumerate() {
+                j[beta * dd..beta * dd + dd].copy_from_slice(&self.j[i * dd..i * dd + dd]);
+            }
+        }
+    }
+
+    /// Move the tracers with the grid velocity `u`: $Q' = Q + \tau [u]^P(Q)$, $P' = P$ (zero),
+    /// $J' = (I + \tau A) J$.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advect<X: VpmDistribution<D>>(
+        &mut self,
+        dist: &mut X,
+        u: &GridField<D>,
+        tau: f64,
+        q: &[f64],
+        p: &[f64],
+        q_next: &mut [f64],
+        p_next: &mut [f64],
+        j: Option<&mut [f64]>,
+    ) {
+        let m = self.passive.len();
+        self.tq.clear();
+        for &beta in &self.passive {
+            self.tq.extend_from_slice(&q[beta * D..beta * D + D]);
+        }
+        self.tv.resize(m * D, 0.0);
+        let dd = D * D;
+        if let Some(j) = j {
+            self.ta.resize(m * dd, 0.0);
+            dist.interpolate(u, &self.tq, &mut self.tv, Some(&mut self.ta));
+            for (i, &beta) in self.passive.iter().enumerate() {
+                let step = Mat::<D>::identity() + mat::<D>(&self.ta[i * dd..]) * tau;
+                let jm = step * mat::<D>(&j[beta * dd..]);
+                store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
+            }
+        } else {
+            dist.interpolate(u, &self.tq, &mut self.tv, None);
+        }
+        for (i, &beta) in self.passive.iter().enumerate() {
+            for a in 0..D {
+                q_next[beta * D + a] = q[beta * D + a] + tau * self.tv[i * D + a];
+            }
+            p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
+        }
+    }
+}
+
+/// An error of the compact solve over the particles `active`, with the particle indices
+/// of the full state.
+pub(crate) fn original_indices(active: &[usize], e: SolveError) -> SolveError {
+    match e {
+        SolveError::Map { solver, iterations, error: MapError::SingularLocal { particle } } => {
+            SolveError::Map {
+                solver,
+                iterations,
+                error: MapError::SingularLocal { particle: active[particle] },
+            }
+        }
+        other => other,
+    }
+}
