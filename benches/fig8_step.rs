@@ -108,7 +108,7 @@ fn breakdown(active_only: bool) {
     let fused = median_ms(reps, || {
         dist.gradient_map_spread(
             &u,
-            |beta, a, out, _| {
+            |beta, _, a, out, _| {
                 out[0] = state.p[2 * beta] - 1e-3 * a[0];
                 out[1] = state.p[2 * beta + 1] - 1e-3 * a[3];
             },

@@ -41,8 +41,12 @@ pub struct BSplineDistribution<const D: usize, K: Basis1d> {
 struct Padded<const D: usize> {
     strides: [usize; D],
     len: usize,
-    /// Periodic (unpadded) flat node of each padded node.
-    to_periodic: Vec<u32>,
+    /// Nodes per padded row (axis 0) and per periodic row.
+    row_len: usize,
+    n0: usize,
+    /// Periodic flat node of the start of each padded row: padded row `r` holds periodic
+    /// row `row_start[r]`, its first `n0` nodes and then the first `row_len - n0` again.
+    row_start: Vec<u32>,
 }
 
 /// Per-particle stencil data of the last `locate`.
@@ -71,17 +75,19 @@ impl<const D: usize> Padded<D> {
             strides[a] = len;
             len *= dims[a];
         }
-        let mut to_periodic = vec![0u32; len];
-        for (p, slot) in to_periodic.iter_mut().enumerate() {
-            let mut rest = p;
-            let mut idx = [0usize; D];
-            for a in 0..D {
-                idx[a] = (rest % dims[a]) % cells[a];
-                rest /= dims[a];
-            }
-            *slot = grid.flat(idx) as u32;
-        }
-        Self { strides, len, to_periodic }
+        let row_len = dims[0];
+        let row_start = (0..len / row_len)
+            .map(|r| {
+                let mut rest = r;
+                let mut idx = [0usize; D];
+                for a in 1..D {
+                    idx[a] = (rest % dims[a]) % cells[a];
+                    rest /= dims[a];
+                }
+                grid.flat(idx) as u32
+            })
+            .collect();
+        Self { strides, len, row_len, n0: cells[0], row_start }
     }
 }
 
@@ -130,15 +136,16 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         (n.div_ceil(clen).max(1), clen)
     }
 
-    /// Copy `u` onto the padded grid.
+    /// Copy `u` onto the padded grid, row by row.
     fn fill_gathered(&mut self, u: &GridField<D>) {
-        let len = self.padded.len;
-        let map = &self.padded.to_periodic;
+        let Padded { len, row_len, n0, ref row_start, .. } = self.padded;
         for c in 0..D {
             let src = u.component(c);
             let dst = &mut self.gathered[c * len..(c + 1) * len];
-            for (d, &m) in dst.iter_mut().zip(map) {
-                *d = src[m as usize];
+            for (row, &start) in dst.chunks_exact_mut(row_len).zip(row_start) {
+                let from = &src[start as usize..start as usize + n0];
+                row[..n0].copy_from_slice(from);
+                row[n0..].copy_from_slice(&from[..row_len - n0]);
             }
         }
     }
@@ -146,17 +153,26 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
     /// Fold the chunk buffers onto the periodic grid `b`, chunk after chunk in a fixed order
     /// (so the sums do not depend on the thread count), each over its band only; the
     /// components run in parallel.
+    ///
+    /// Bands are whole padded rows; a row adds its first `n0` nodes to its periodic row and
+    /// its last `row_len - n0` to the start of that row (the same order as node by node).
     fn reduce_into(&mut self, nchunks: usize, b: &mut GridField<D>) {
-        let len = self.padded.len;
-        let map = &self.padded.to_periodic;
+        let Padded { len, row_len, n0, ref row_start, .. } = self.padded;
         let chunks = &self.chunks[..nchunks];
         let bands = &self.st.bands[..nchunks];
         b.fill_zero();
         b.components_mut().into_par_iter().enumerate().for_each(|(c, dst)| {
             for (buf, &(lo, hi)) in chunks.iter().zip(bands) {
                 let src = &buf[c * len + lo..c * len + hi];
-                for (x, &m) in src.iter().zip(&map[lo..hi]) {
-                    dst[m as usize] += x;
+                let starts = &row_start[lo / row_len..hi / row_len];
+                for (row, &start) in src.chunks_exact(row_len).zip(starts) {
+                    let to = &mut dst[start as usize..start as usize + n0];
+                    for (t, x) in to.iter_mut().zip(&row[..n0]) {
+                        *t += x;
+                    }
+                    for (t, x) in to.iter_mut().zip(&row[n0..]) {
+                        *t += x;
+                    }
                 }
             }
         });
@@ -393,12 +409,14 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             .for_each(|((first, (w, dw)), qb)| *first = geo.stencil::<K>(qb, w, dw));
         let (nchunks, clen) = self.chunking();
         let span = 1 + (K::WIDTH - 1) * self.padded.strides.iter().sum::<usize>();
+        let row_len = self.padded.row_len;
         let st = &mut self.st;
         st.bands.clear();
         st.bands.extend((0..nchunks).map(|t| {
             let firsts = &st.first[(t * clen).min(n)..((t + 1) * clen).min(n)];
-            let lo = firsts.iter().copied().min().unwrap_or(0);
-            let hi = firsts.iter().copied().max().map_or(0, |m| m + span);
+            // Rounded out to whole padded rows (the fold works row by row).
+            let lo = firsts.iter().copied().min().unwrap_or(0) / row_len * row_len;
+            let hi = firsts.iter().copied().max().map_or(0, |m| (m + span).div_ceil(row_len) * row_len);
             (lo, hi)
         }));
     }
@@ -557,7 +575,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         extra_stride: usize,
         b: &mut GridField<D>,
     ) where
-        F: Fn(usize, &[f64], &mut [f64], &mut [f64]) + Sync,
+        F: Fn(usize, &[f64], &[f64], &mut [f64], &mut [f64]) + Sync,
     {
         assert_eq!(c.len(), self.st.n * D);
         assert_eq!(extra.len(), self.st.n * extra_stride, "gradient_map_spread: wrong extra length");
@@ -572,15 +590,15 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let strides = self.padded.strides;
         let st = &self.st;
         let pu = &self.gathered;
-        // One particle: gradient, user update, scatter of the new vector.
+        // One particle: velocity and gradient, user update, scatter of the new vector.
         let one = |buf: &mut [f64], beta: usize, cb: &mut [f64], eb: &mut [f64]| {
             let s = st.stencil(beta, K::WIDTH, D);
-            let (_, aa) = gather_one::<D, false, true>(pu, len, &s, K::WIDTH, &strides);
+            let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, K::WIDTH, &strides);
             let mut flat = [0.0; 9];
             for i in 0..D {
                 flat[i * D..i * D + D].copy_from_slice(&aa[i]);
             }
-            f(beta, &flat[..D * D], cb, eb);
+            f(beta, &vv, &flat[..D * D], cb, eb);
             let cv: [f64; D] = std::array::from_fn(|i| cb[i]);
             scatter::<D>(buf, len, &s, K::WIDTH, &strides, &cv);
         };

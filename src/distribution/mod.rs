@@ -47,10 +47,11 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     /// $\delta A_\beta = \sum_k u_k \otimes (\nabla\nabla\psi_k(Q_\beta)\, \delta q_\beta)$: the
     /// derivative of the velocity gradient with respect to the positions.
     fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]);
-    /// Fused pass: at each particle compute $A_\beta$, let `f(β, A_β, c_β, e_β)` write a new
-    /// particle vector $c_\beta$ (a `D`-slice of `c`) and per-particle extras $e_\beta$ (an
-    /// `extra_stride`-slice of `extra`; stride 0 with an empty `extra` for none), then spread the new `c` into `b`. One sweep over the
-    /// stencils instead of two.
+    /// Fused pass: at each particle compute $v_\beta = [u]^P_\beta$ and $A_\beta$, let
+    /// `f(β, v_β, A_β, c_β, e_β)` write a new particle vector $c_\beta$ (a `D`-slice of `c`)
+    /// and per-particle extras $e_\beta$ (an `extra_stride`-slice of `extra`; stride 0 with an
+    /// empty `extra` for none), then spread the new `c` into `b`. One sweep over the stencils
+    /// instead of three.
     fn gradient_map_spread<F>(
         &mut self,
         u: &GridField<D>,
@@ -60,5 +61,5 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
         extra_stride: usize,
         b: &mut GridField<D>,
     ) where
-        F: Fn(usize, &[f64], &mut [f64], &mut [f64]) + Sync;
+        F: Fn(usize, &[f64], &[f64], &mut [f64], &mut [f64]) + Sync;
 }

@@ -6,9 +6,10 @@
 //! is $G'(x)\,\delta x = -G(x)_\beta\, \tau\, \delta A_\beta\, (I + \tau A_\beta)^{-1}$ with
 //! $\delta A = \nabla[\delta u]$, $\delta u = (\partial^2 L)^{-1} [\delta x]^G$.
 //!
-//! The map itself stores nothing per particle but its output: $A$ at the last iterate is
-//! recomputed from the cached velocity when Newton or `finish` needs it (one gather), which
-//! keeps the fixed-point sweep to the minimum of memory traffic.
+//! The map stores per particle only its output and the particle velocity $[u]^P(Q)$ (which
+//! `finish` needs for $Q'$): $A$ at the last iterate is recomputed from the cached grid
+//! velocity when Newton or the $J$ update needs it (one gather), which keeps the fixed-point
+//! sweep to the minimum of memory traffic.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -44,12 +45,11 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> LeftStage<
     pub fn finish(&mut self, gx: &[f64], q: &mut [f64], p: &mut [f64], j: Option<&mut [f64]>) {
         let buf = &mut *self.buf;
         let tau = self.tau;
+        // The last map left $[u]^P(Q)$ in `buf.v`; J also needs A.
         if let Some(j) = j {
-            self.dist.gather(&buf.u, Some(&mut buf.v), Some(&mut buf.da));
+            self.dist.gather(&buf.u, None, Some(&mut buf.da));
             let da = &buf.da;
             super::left_multiply_j::<D>(j, |beta| Mat::<D>::identity() + mat::<D>(&da[beta * D * D..]) * tau);
-        } else {
-            self.dist.gather(&buf.u, Some(&mut buf.v), None);
         }
         for ((qi, q0), vi) in q.iter_mut().zip(self.q0).zip(&buf.v) {
             *qi = q0 + tau * vi;
@@ -83,7 +83,8 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         let singular = AtomicUsize::new(usize::MAX);
         self.dist.gradient_map_spread(
             &buf.u,
-            |beta, a, out, _| {
+            |beta, v, a, out, vb| {
+                vb.copy_from_slice(v);
                 let local = Mat::<D>::identity() + mat::<D>(a) * tau;
                 match inverse(&local) {
                     Some(inv) => store_vector(&row_times(&vector::<D>(&p0[beta * D..]), &inv), out),
@@ -94,8 +95,8 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
                 }
             },
             gx,
-            &mut [],
-            0,
+            &mut buf.v,
+            D,
             &mut buf.b_next,
         );
         let s = singular.into_inner();
