@@ -108,13 +108,17 @@ fn breakdown(active_only: bool) {
     let fused = median_ms(reps, || {
         dist.gradient_map_spread(
             &u,
-            |beta, _, a, out, _| {
-                out[0] = state.p[2 * beta] - 1e-3 * a[0];
-                out[1] = state.p[2 * beta + 1] - 1e-3 * a[3];
+            |beta, v, a, out, vb| {
+                // The Euler-A update P' = P (I + Δt A)⁻¹, keeping the velocity, as the stage.
+                vb.copy_from_slice(v);
+                let (m00, m01, m10, m11) = (1.0 + 1e-3 * a[0], 1e-3 * a[1], 1e-3 * a[2], 1.0 + 1e-3 * a[3]);
+                let det = m00 * m11 - m01 * m10;
+                out[0] = (state.p[2 * beta] * m11 - state.p[2 * beta + 1] * m10) / det;
+                out[1] = (state.p[2 * beta + 1] * m00 - state.p[2 * beta] * m01) / det;
             },
             &mut c,
-            &mut [],
-            0,
+            &mut v,
+            2,
             &mut b,
         )
     });
@@ -134,7 +138,9 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(60);
     measure(false, steps);
-    breakdown(false);
+    if std::env::var("NOBREAK").is_err() {
+        breakdown(false);
+    }
     measure(true, steps);
     breakdown(true);
 }

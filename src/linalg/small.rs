@@ -56,3 +56,63 @@ pub fn inverse<const D: usize>(m: &Mat<D>) -> Option<Mat<D>> {
     let inv = m.try_inverse()?;
     inv.iter().all(|x| x.is_finite()).then_some(inv)
 }
+
+/// $x = p\,(I + s A)^{-1}$ for a row vector `p` and a row-major `A` (the Euler-A update of
+/// one particle), written into `out`; false when $I + sA$ is singular or the result is not
+/// finite. Closed form in 1D and 2D (the hot path of every fixed-point sweep), nalgebra above.
+#[inline(always)]
+pub fn row_solve_shifted<const D: usize>(p: &[f64], a: &[f64], s: f64, out: &mut [f64]) -> bool {
+    if D == 1 {
+        out[0] = p[0] / (1.0 + s * a[0]);
+        return out[0].is_finite();
+    }
+    if D == 2 {
+        let (m00, m01, m10, m11) = (1.0 + s * a[0], s * a[1], s * a[2], 1.0 + s * a[3]);
+        let det = m00 * m11 - m01 * m10;
+        // x M = p  ⇔  x = p M⁻¹ with M⁻¹ = [[m11, −m01], [−m10, m00]] / det.
+        out[0] = (p[0] * m11 - p[1] * m10) / det;
+        out[1] = (p[1] * m00 - p[0] * m01) / det;
+        return det != 0.0 && out[0].is_finite() && out[1].is_finite();
+    }
+    match inverse(&shifted(&mat::<D>(a), s)) {
+        Some(inv) => {
+            store_vector(&row_times(&vector::<D>(p), &inv), out);
+            true
+        }
+        None => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check<const D: usize>() {
+        let a: Vec<f64> = (0..D * D).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.3).collect();
+        let p: Vec<f64> = (0..D).map(|i| 1.0 - 0.7 * i as f64).collect();
+        let s = 0.2;
+        let mut out = [0.0; 3];
+        assert!(row_solve_shifted::<D>(&p, &a, s, &mut out[..D]));
+        let inv = inverse(&shifted(&mat::<D>(&a), s)).unwrap();
+        let expect = row_times(&vector::<D>(&p), &inv);
+        for j in 0..D {
+            assert!(
+                (out[j] - expect[j]).abs() < 1e-14 * (1.0 + expect[j].abs()),
+                "D = {D}: {out:?} vs {expect}"
+            );
+        }
+        // I + sA singular: A = -I/s.
+        let mut sing = vec![0.0; D * D];
+        for i in 0..D {
+            sing[i * D + i] = -1.0 / s;
+        }
+        assert!(!row_solve_shifted::<D>(&p, &sing, s, &mut out[..D]), "D = {D}: singular not detected");
+    }
+
+    #[test]
+    fn closed_form_row_solve_matches_nalgebra() {
+        check::<1>();
+        check::<2>();
+        check::<3>();
+    }
+}

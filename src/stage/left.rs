@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use super::{check_finite, StageBuffers};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::GridLagrangian;
-use crate::linalg::small::{inverse, mat, row_times, store_vector, vector, Mat};
+use crate::linalg::small::{mat, row_solve_shifted, row_times, store_vector, vector, Mat};
 use crate::solver::{FixedPointProblem, MapError};
 
 /// The Euler-A stage problem.
@@ -85,13 +85,9 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
             &buf.u,
             |beta, v, a, out, vb| {
                 vb.copy_from_slice(v);
-                let local = Mat::<D>::identity() + mat::<D>(a) * tau;
-                match inverse(&local) {
-                    Some(inv) => store_vector(&row_times(&vector::<D>(&p0[beta * D..]), &inv), out),
-                    None => {
-                        singular.fetch_min(beta, Ordering::Relaxed);
-                        out.iter_mut().for_each(|o| *o = 0.0);
-                    }
+                if !row_solve_shifted::<D>(&p0[beta * D..beta * D + D], a, tau, out) {
+                    singular.fetch_min(beta, Ordering::Relaxed);
+                    out.iter_mut().for_each(|o| *o = 0.0);
                 }
             },
             gx,
