@@ -7,7 +7,8 @@
 //! iteration timed on its own. Two variants: all 65536 particles stepped (the integrator
 //! solves for the 8192 with non-zero momentum and moves the others as passive tracers after
 //! the solve), and only the particles with non-zero momentum (what `vpm run` integrates when
-//! no output needs the tracers' positions).
+//! no output needs the tracers' positions); then the latter for the smaller top hat of the
+//! shipped scene `scenes/fig08-tophat-2d.toml` (0.3 < x < 0.5, 0.3 < y < 0.7: 5202 particles).
 //!
 //! Run: `cargo bench -p vpm --bench fig8_step` (`-- --steps 100` to change the count;
 //! `RAYON_NUM_THREADS=1` for one thread).
@@ -16,7 +17,24 @@ use std::time::Instant;
 
 use vpm::prelude::*;
 
-fn scene(active_only: bool) -> (Grid<2>, ParticleState<2>) {
+/// The momentum-carrying box: the benchmark's (as `throughput` and the NumPy peer) or the one
+/// of the shipped scene `scenes/fig08-tophat-2d.toml`.
+#[derive(Clone, Copy, PartialEq)]
+enum Hat {
+    Bench,
+    Scene,
+}
+
+impl Hat {
+    fn contains(self, x: f64, y: f64) -> bool {
+        match self {
+            Hat::Bench => x > 0.25 && x < 0.5 && y > 0.25 && y < 0.75,
+            Hat::Scene => x > 0.3 && x < 0.5 && y > 0.3 && y < 0.7,
+        }
+    }
+}
+
+fn scene(active_only: bool, hat: Hat) -> (Grid<2>, ParticleState<2>) {
     let grid = Grid::new([128, 128], [1.0, 1.0]).unwrap();
     let h = grid.spacing();
     let (mut q, mut p) = (Vec::new(), Vec::new());
@@ -25,7 +43,7 @@ fn scene(active_only: bool) -> (Grid<2>, ParticleState<2>) {
         for i in 0..256 {
             let x = (i as f64 + 0.5) * h[0] / 2.0;
             let y = (j as f64 + 0.5) * h[1] / 2.0;
-            let inside = x > 0.25 && x < 0.5 && y > 0.25 && y < 0.75;
+            let inside = hat.contains(x, y);
             if active_only && !inside {
                 continue;
             }
@@ -36,8 +54,8 @@ fn scene(active_only: bool) -> (Grid<2>, ParticleState<2>) {
     (grid, ParticleState::new(q, p))
 }
 
-fn measure(active_only: bool, steps: usize) {
-    let (grid, mut state) = scene(active_only);
+fn measure(active_only: bool, hat: Hat, steps: usize) {
+    let (grid, mut state) = scene(active_only, hat);
     let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
     terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
     let lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
@@ -61,7 +79,11 @@ fn measure(active_only: bool, steps: usize) {
     println!(
         "fig8 {:>16}: {:6} particles, median {:7.3} ms/step (min {:.3}, max {:.3}) over {} steps, \
          {:.2} fixed-point iterations/step, {:.3} ms/iteration, {:.1} ns/particle/iteration, threads {}",
-        if active_only { "active particles" } else { "all particles" },
+        match (active_only, hat) {
+            (false, _) => "all particles",
+            (true, Hat::Bench) => "active particles",
+            (true, Hat::Scene) => "scene's top hat",
+        },
         state.len(),
         median,
         times[0],
@@ -90,7 +112,7 @@ fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
 
 /// Cost of each pass of one Euler-A fixed-point iteration, timed separately.
 fn breakdown(active_only: bool) {
-    let (grid, state) = scene(active_only);
+    let (grid, state) = scene(active_only, Hat::Bench);
     let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
     terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
     let mut lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
@@ -137,10 +159,13 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(60);
-    measure(false, steps);
-    if std::env::var("NOBREAK").is_err() {
+    let run = || {
+        measure(false, Hat::Bench, steps);
         breakdown(false);
-    }
-    measure(true, steps);
-    breakdown(true);
+        measure(true, Hat::Bench, steps);
+        breakdown(true);
+        measure(true, Hat::Scene, steps);
+    };
+    // On a pool worker, as `vpm run` does: parallel regions are forked inside the pool.
+    rayon::ThreadPoolBuilder::new().build().expect("thread pool").install(run);
 }

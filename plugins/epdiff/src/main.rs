@@ -4,5 +4,12 @@
 mod cli;
 
 fn main() {
-    std::process::exit(cli::main());
+    // Run on a worker of a rayon pool (sized by RAYON_NUM_THREADS, default: all cores), so
+    // the particle passes fork their parallel regions from inside the pool (work stealing)
+    // instead of injecting them from an outside thread that then blocks on each one.
+    let code = match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(cli::main),
+        Err(_) => cli::main(),
+    };
+    std::process::exit(code);
 }
