@@ -6,6 +6,8 @@ use rayon::prelude::*;
 
 use super::kernels::{visit, visit_hessian, Stencil};
 use super::kernels2d;
+use super::locate::Locator;
+use super::padded::Padded;
 use super::VpmDistribution;
 use crate::basis::Basis1d;
 use crate::grid::{Grid, GridField};
@@ -36,19 +38,6 @@ pub struct BSplineDistribution<const D: usize, K: Basis1d> {
     _basis: PhantomData<K>,
 }
 
-/// Geometry of the padded grid: `n_a + W - 1` nodes per axis.
-#[derive(Clone, Debug)]
-struct Padded<const D: usize> {
-    strides: [usize; D],
-    len: usize,
-    /// Nodes per padded row (axis 0) and per periodic row.
-    row_len: usize,
-    n0: usize,
-    /// Periodic flat node of the start of each padded row: padded row `r` holds periodic
-    /// row `row_start[r]`, its first `n0` nodes and then the first `row_len - n0` again.
-    row_start: Vec<u32>,
-}
-
 /// Per-particle stencil data of the last `locate`.
 #[derive(Clone, Debug, Default)]
 struct Stencils {
@@ -62,33 +51,6 @@ struct Stencils {
     /// stored in spatial order give narrow bands, so zeroing and folding the chunk buffers
     /// cost about one grid in total instead of one grid per chunk.
     bands: Vec<(usize, usize)>,
-}
-
-impl<const D: usize> Padded<D> {
-    fn new(grid: &Grid<D>, width: usize) -> Self {
-        let cells = grid.cells();
-        let mut dims = [0usize; D];
-        let mut strides = [0usize; D];
-        let mut len = 1;
-        for a in 0..D {
-            dims[a] = cells[a] + width - 1;
-            strides[a] = len;
-            len *= dims[a];
-        }
-        let row_len = dims[0];
-        let row_start = (0..len / row_len)
-            .map(|r| {
-                let mut rest = r;
-                let mut idx = [0usize; D];
-                for a in 1..D {
-                    idx[a] = (rest % dims[a]) % cells[a];
-                    rest /= dims[a];
-                }
-                grid.flat(idx) as u32
-            })
-            .collect();
-        Self { strides, len, row_len, n0: cells[0], row_start }
-    }
 }
 
 impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
@@ -136,53 +98,14 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         (n.div_ceil(clen).max(1), clen)
     }
 
-    /// Copy `u` onto the padded grid, row by row.
+    /// Copy `u` onto the padded grid.
     fn fill_gathered(&mut self, u: &GridField<D>) {
-        let Padded { len, row_len, n0, ref row_start, .. } = self.padded;
-        for c in 0..D {
-            let src = u.component(c);
-            let dst = &mut self.gathered[c * len..(c + 1) * len];
-            for (row, &start) in dst.chunks_exact_mut(row_len).zip(row_start) {
-                let from = &src[start as usize..start as usize + n0];
-                row[..n0].copy_from_slice(from);
-                row[n0..].copy_from_slice(&from[..row_len - n0]);
-            }
-        }
+        self.padded.fill(u, &mut self.gathered);
     }
 
-    /// Fold the chunk buffers onto the periodic grid `b`, chunk after chunk in a fixed order
-    /// (so the sums do not depend on the thread count), each over its band only; the
-    /// components run in parallel.
-    ///
-    /// Bands are whole padded rows; a row adds its first `n0` nodes to its periodic row and
-    /// its last `row_len - n0` to the start of that row (the same order as node by node).
+    /// Fold the chunk buffers onto `b` (see [`Padded::fold`]).
     fn reduce_into(&mut self, nchunks: usize, b: &mut GridField<D>) {
-        let Padded { len, row_len, n0, ref row_start, .. } = self.padded;
-        let chunks = &self.chunks[..nchunks];
-        let bands = &self.st.bands[..nchunks];
-        b.fill_zero();
-        b.components_mut().into_par_iter().enumerate().for_each(|(c, dst)| {
-            for (buf, &(lo, hi)) in chunks.iter().zip(bands) {
-                let src = &buf[c * len + lo..c * len + hi];
-                let starts = &row_start[lo / row_len..hi / row_len];
-                for (row, &start) in src.chunks_exact(row_len).zip(starts) {
-                    let to = &mut dst[start as usize..start as usize + n0];
-                    for (t, x) in to.iter_mut().zip(&row[..n0]) {
-                        *t += x;
-                    }
-                    for (t, x) in to.iter_mut().zip(&row[n0..]) {
-                        *t += x;
-                    }
-                }
-            }
-        });
-    }
-
-    /// Zero the band of chunk `t` in its buffer, every component.
-    fn zero_band(buf: &mut [f64], len: usize, band: (usize, usize)) {
-        for c in 0..D {
-            buf[c * len + band.0..c * len + band.1].fill(0.0);
-        }
+        self.padded.fold(&self.chunks[..nchunks], &self.st.bands[..nchunks], b);
     }
 
     fn ensure_chunks(&mut self, nchunks: usize) {
@@ -205,10 +128,9 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         }
         let (nchunks, clen) = self.chunking();
         self.ensure_chunks(nchunks);
-        let st = &self.st;
-        let len = self.padded.len;
+        let (st, padded) = (&self.st, &self.padded);
         self.chunks[..nchunks].par_iter_mut().enumerate().for_each(|(t, buf)| {
-            Self::zero_band(buf, len, st.bands[t]);
+            padded.zero_band(buf, st.bands[t]);
             let lo = (t * clen).min(st.n);
             let hi = ((t + 1) * clen).min(st.n);
             for beta in lo..hi {
@@ -253,50 +175,6 @@ fn scatter<const D: usize>(
             buf[comp * len + k] += wt * cv;
         }
     });
-}
-
-/// What a particle needs to find its stencil: cells, inverse spacings, padded strides.
-struct Locator<const D: usize> {
-    cells: [usize; D],
-    inv_h: [f64; D],
-    inv_cells: [f64; D],
-    strides: [usize; D],
-}
-
-impl<const D: usize> Locator<D> {
-    fn new(grid: &Grid<D>, strides: [usize; D]) -> Self {
-        let (cells, h) = (grid.cells(), grid.spacing());
-        Self {
-            cells,
-            inv_h: std::array::from_fn(|a| 1.0 / h[a]),
-            inv_cells: std::array::from_fn(|a| 1.0 / cells[a] as f64),
-            strides,
-        }
-    }
-
-    /// The stencil of a particle at `qb`: writes the 1D weights and derivatives (physical
-    /// units) per axis into `w`, `dw` (`a * W + j`) and returns the padded flat index of its
-    /// first node.
-    #[inline(always)]
-    fn stencil<K: Basis1d>(&self, qb: &[f64], w: &mut [f64], dw: &mut [f64]) -> usize {
-        let mut first = 0usize;
-        for a in 0..D {
-            // Wrap into [0, n) in floating point (cheaper than an integer modulo); the base
-            // index is corrected below should round-off put it one cell outside.
-            let n = self.cells[a] as f64;
-            let x = qb[a] * self.inv_h[a];
-            let xw = x - n * (x * self.inv_cells[a]).floor();
-            let (base, wa, dwa) = K::weights_and_derivative(xw);
-            let base = if base < 0 { base + self.cells[a] as i64 } else { base } as usize;
-            let base = if base >= self.cells[a] { base - self.cells[a] } else { base };
-            first += base * self.strides[a];
-            for j in 0..K::WIDTH {
-                w[a * K::WIDTH + j] = wa[j];
-                dw[a * K::WIDTH + j] = dwa[j] * self.inv_h[a];
-            }
-        }
-        first
-    }
 }
 
 /// Velocity (and, with `A`, its gradient) of padded field `pu` at one position, with the
@@ -409,7 +287,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             .for_each(|((first, (w, dw)), qb)| *first = geo.stencil::<K>(qb, w, dw));
         let (nchunks, clen) = self.chunking();
         let span = 1 + (K::WIDTH - 1) * self.padded.strides.iter().sum::<usize>();
-        let row_len = self.padded.row_len;
+        let row_len = self.padded.row_len();
         let st = &mut self.st;
         st.bands.clear();
         st.bands.extend((0..nchunks).map(|t| {
@@ -588,7 +466,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         self.ensure_chunks(nchunks);
         let len = self.padded.len;
         let strides = self.padded.strides;
-        let st = &self.st;
+        let (st, padded) = (&self.st, &self.padded);
         let pu = &self.gathered;
         // One particle: velocity and gradient, user update, scatter of the new vector.
         let one = |buf: &mut [f64], beta: usize, cb: &mut [f64], eb: &mut [f64]| {
@@ -605,14 +483,14 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let chunks = self.chunks[..nchunks].par_iter_mut().zip(c.par_chunks_mut(clen * D)).enumerate();
         if extra_stride == 0 {
             chunks.for_each(|(t, (buf, cchunk))| {
-                Self::zero_band(buf, len, st.bands[t]);
+                padded.zero_band(buf, st.bands[t]);
                 for (off, cb) in cchunk.chunks_mut(D).enumerate() {
                     one(buf, t * clen + off, cb, &mut []);
                 }
             });
         } else {
             chunks.zip(extra.par_chunks_mut(clen * extra_stride)).for_each(|((t, (buf, cchunk)), echunk)| {
-                Self::zero_band(buf, len, st.bands[t]);
+                padded.zero_band(buf, st.bands[t]);
                 for (off, (cb, eb)) in cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate() {
                     one(buf, t * clen + off, cb, eb);
                 }

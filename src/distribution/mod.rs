@@ -13,6 +13,8 @@
 mod bspline;
 mod kernels;
 mod kernels2d;
+mod locate;
+mod padded;
 
 pub use bspline::BSplineDistribution;
 
