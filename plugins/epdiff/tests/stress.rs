@@ -136,7 +136,12 @@ fn alpha_from_hundredth_to_hundred_h() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(16))]
+    // A fixed seed keeps CI reproducible; the full stress example explores 300 more seeds.
+    #![proptest_config(ProptestConfig {
+        cases: 16,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_216),
+        ..ProptestConfig::default()
+    })]
     #[test]
     fn random_momenta_typed_outcome(
         seed in any::<u64>(),
