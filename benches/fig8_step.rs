@@ -133,10 +133,7 @@ fn breakdown(active_only: bool) {
             |beta, v, a, out, vb| {
                 // The Euler-A update P' = P (I + Δt A)⁻¹, keeping the velocity, as the stage.
                 vb.copy_from_slice(v);
-                let (m00, m01, m10, m11) = (1.0 + 1e-3 * a[0], 1e-3 * a[1], 1e-3 * a[2], 1.0 + 1e-3 * a[3]);
-                let det = m00 * m11 - m01 * m10;
-                out[0] = (state.p[2 * beta] * m11 - state.p[2 * beta + 1] * m10) / det;
-                out[1] = (state.p[2 * beta + 1] * m00 - state.p[2 * beta] * m01) / det;
+                vpm::linalg::small::row_solve_shifted::<2>(&state.p[2 * beta..2 * beta + 2], a, 1e-3, out);
             },
             &mut c,
             &mut v,
