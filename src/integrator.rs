@@ -6,8 +6,11 @@ use std::fmt;
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::lagrangian::GridLagrangian;
+use crate::predictor::GuessHistory;
 use crate::scheme::{ConstraintSample, Scheme};
-use crate::solver::{self, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace};
+use crate::solver::{
+    self, FixedPointProblem, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace,
+};
 use crate::stage::{original_indices, LeftStage, MidpointStage, RightStage, StageBuffers, TracerSplit};
 use crate::state::ParticleState;
 
@@ -61,6 +64,8 @@ pub struct Integrator<const D: usize, L, X> {
     q_next: Vec<f64>,
     p_next: Vec<f64>,
     tracers: TracerSplit<D>,
+    history: GuessHistory,
+    own_guess: Vec<f64>,
 }
 
 impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, L, X> {
@@ -85,6 +90,8 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
             q_next: Vec::new(),
             p_next: Vec::new(),
             tracers: TracerSplit::default(),
+            history: GuessHistory::default(),
+            own_guess: Vec::new(),
         }
     }
 
@@ -95,6 +102,7 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
     /// Replace the scheme (one word: `Scheme::by_name("stormer-verlet")`).
     pub fn set_scheme(&mut self, scheme: Scheme) {
         self.scheme = scheme;
+        self.history.clear();
     }
     /// The solver parameters.
     pub fn solver(&self) -> &SolverParams {
@@ -106,6 +114,19 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
             panic!("{e}");
         }
         self.solver = solver;
+        self.history.clear();
+    }
+
+    /// What the predictor ([`SolverParams::predictor`]) remembers of the last steps. A
+    /// checkpoint that stores it (and restores it with
+    /// [`set_guess_history`](Self::set_guess_history)) resumes bit for bit.
+    pub fn guess_history(&self) -> &GuessHistory {
+        &self.history
+    }
+    /// Restore the predictor's memory, e.g. from a checkpoint. It is used only if the next
+    /// state continues it (same step count and time).
+    pub fn set_guess_history(&mut self, history: GuessHistory) {
+        self.history = history;
     }
 
     /// Advance `state` by `dt`. On error the state is unchanged.
@@ -115,10 +136,11 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
             self.backup.clone_from(state);
         }
         let mut total = SolveInfo::default();
+        self.history.begin_step(state.step, state.t, self.scheme.stages().len());
         for i in 0..self.scheme.stages().len() {
             let st = self.scheme.stages()[i];
             let tau = st.fraction * dt;
-            match self.stage(st.sample, tau, state) {
+            match self.stage(i, st.sample, tau, state) {
                 Ok(info) => total.absorb(&info),
                 Err(source) => {
                     let err = StepError {
@@ -131,18 +153,21 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
                     if multi {
                         std::mem::swap(state, &mut self.backup);
                     }
+                    self.history.clear();
                     return Err(err);
                 }
             }
         }
         state.t += dt;
         state.step += 1;
+        self.history.end_step(state.step, state.t);
         Ok(total)
     }
 
-    /// One stage of size `tau`, in place; on error the state is unchanged.
+    /// Stage `index` of the scheme, of size `tau`, in place; on error the state is unchanged.
     fn stage(
         &mut self,
+        index: usize,
         sample: ConstraintSample,
         tau: f64,
         state: &mut ParticleState<D>,
@@ -158,6 +183,8 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
         let buf = &mut self.buf;
         let ws = &mut self.ws;
         let (qn, pn) = (&mut self.q_next, &mut self.p_next);
+        let params = &self.solver;
+        let (history, own) = (&mut self.history, &mut self.own_guess);
         let info = match sample {
             // Zero-momentum particles are passive tracers: solve for the others only.
             ConstraintSample::Left if self.tracers.select(p) => {
@@ -169,8 +196,8 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
                     &mut *tr;
                 let mut st = LeftStage { lag, dist, q0: qa, p0: pa, tau, buf };
                 st.prepare(&mut ws.x);
-                let info =
-                    solver::solve(&mut st, &self.solver, ws).map_err(|e| original_indices(active, e))?;
+                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
+                    .map_err(|e| original_indices(active, e))?;
                 st.finish(&ws.gx, qa_next, pa_next, tracked.then_some(ja.as_mut_slice()));
                 tr.expand(qn, pn, j.as_deref_mut());
                 tr.advect(dist, &buf.u, tau, q, p, qn, pn, j.as_deref_mut());
@@ -180,7 +207,7 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
                 ws.x.resize(n, 0.0);
                 let mut st = LeftStage { lag, dist, q0: q, p0: p, tau, buf };
                 st.prepare(&mut ws.x);
-                let info = solver::solve(&mut st, &self.solver, ws)?;
+                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
                 st.finish(&ws.gx, qn, pn, j.as_deref_mut());
                 info
             }
@@ -188,7 +215,7 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
                 ws.x.resize(n, 0.0);
                 let mut st = RightStage { lag, dist, q0: q, p0: p, tau, buf };
                 st.prepare(&mut ws.x);
-                let info = solver::solve(&mut st, &self.solver, ws)?;
+                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
                 st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
                 info
             }
@@ -196,7 +223,7 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
                 ws.x.resize(2 * n, 0.0);
                 let mut st = MidpointStage { lag, dist, q0: q, p0: p, tau, buf };
                 st.prepare(&mut ws.x);
-                let info = solver::solve(&mut st, &self.solver, ws)?;
+                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
                 st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
                 info
             }
@@ -222,4 +249,33 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
         self.grid_fields(state)?;
         Ok(self.lagrangian.energy(&self.b, &self.u))
     }
+}
+
+/// Solve one stage from the guess in `ws.x` (the stage's own) moved by the predictor; a
+/// solve that fails from a predicted guess is retried from the stage's own guess. Records
+/// the correction for the next steps.
+fn solve_predicted<P: FixedPointProblem>(
+    problem: &mut P,
+    params: &SolverParams,
+    ws: &mut SolverWorkspace,
+    history: &mut GuessHistory,
+    own: &mut Vec<f64>,
+    stage: usize,
+    tau: f64,
+) -> Result<SolveInfo, SolveError> {
+    own.clear();
+    own.extend_from_slice(&ws.x);
+    let predicted = history.predict(params.predictor, stage, tau, &mut ws.x);
+    let info = match solver::solve(problem, params, ws) {
+        Ok(info) => info,
+        Err(first) if predicted => {
+            ws.x.copy_from_slice(own);
+            let mut info = solver::solve(problem, params, ws)?;
+            info.iterations += first.iterations();
+            info
+        }
+        Err(e) => return Err(e),
+    };
+    history.record(params.predictor, stage, tau, own, &ws.gx);
+    Ok(info)
 }

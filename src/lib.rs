@@ -16,7 +16,8 @@
 //!   [`BSplineDistribution`] over the [`basis`] B-splines of degree 1–4 in `D` dimensions;
 //! - [`scheme`]: the discrete constraint sample (left, right, midpoint) per stage as a value,
 //!   and compositions — symplectic Euler A/B, Störmer–Verlet, implicit midpoint, triple jump;
-//! - [`solver`]: fixed point (Anderson), Newton–Krylov and `auto` for the implicit stages;
+//! - [`solver`]: fixed point (Anderson), Newton–Krylov and `auto` for the implicit stages,
+//!   started from guesses the [`predictor`] extrapolates from earlier steps;
 //! - [`Integrator`]: the loop that steps a [`ParticleState`].
 //!
 //! ```
@@ -47,6 +48,7 @@ pub mod grid;
 pub mod integrator;
 pub mod lagrangian;
 pub mod linalg;
+pub mod predictor;
 pub mod quadratic;
 pub mod scheme;
 pub mod solver;
@@ -58,6 +60,7 @@ pub use distribution::{BSplineDistribution, VpmDistribution};
 pub use grid::{Grid, GridError, GridField};
 pub use integrator::{Integrator, StepError, StepInfo};
 pub use lagrangian::{GridLagrangian, LagrangianError, QuadraticLagrangian};
+pub use predictor::{GuessHistory, Predictor};
 pub use quadratic::CirculantLagrangian;
 pub use scheme::{ConstraintSample, Scheme, SchemeError, Stage};
 pub use solver::{SolveError, SolveInfo, SolverKind, SolverParams};
@@ -67,7 +70,7 @@ pub use state::ParticleState;
 pub mod prelude {
     pub use crate::{
         BSpline, BSpline1, BSpline2, BSpline3, BSpline4, BSplineDistribution, Basis1d, CirculantLagrangian,
-        ConstraintSample, Grid, GridField, GridLagrangian, Integrator, ParticleState, QuadraticLagrangian,
-        Scheme, SolverKind, SolverParams, VpmDistribution,
+        ConstraintSample, Grid, GridField, GridLagrangian, Integrator, ParticleState, Predictor,
+        QuadraticLagrangian, Scheme, SolverKind, SolverParams, VpmDistribution,
     };
 }

@@ -1,4 +1,9 @@
 //! Fixed-point (Picard) iteration with optional Anderson acceleration.
+//!
+//! Stops when the weighted residual $r_k = \lVert G(x_k) - x_k \rVert_w$ is at most the
+//! tolerance, or (plain Picard) when the contraction bound on the error of the returned
+//! $G(x_k)$, $\theta_k/(1-\theta_k)\, r_k$ with the observed rate $\theta_k = r_k/r_{k-1}$, is
+//! at most a tenth of it.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -53,7 +58,8 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         if r.is_nan() {
             return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
         }
-        if r <= effective_tol(params.tol, problem.weights(), &ws.gx) {
+        let tol = effective_tol(params.tol, problem.weights(), &ws.gx);
+        if r <= tol || (depth == 0 && contraction_bound(r, prev) <= CONTRACTION_SAFETY * tol) {
             return Ok(info);
         }
         if it == 0 {
@@ -84,6 +90,22 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         }
     }
     Err((SolveError::NotConverged { solver, iterations: info.iterations, residual: info.residual }, info))
+}
+
+/// Plain Picard stops early on the a-posteriori bound of a contraction: with the observed
+/// rate $\theta = r_k / r_{k-1} < 1$ the returned $G(x_k)$ lies within
+/// $\theta/(1-\theta)\, r_k$ of the fixed point (Hairer & Wanner, *Solving ODEs II*, IV.8),
+/// and the bound must be below this fraction of the tolerance (the rate is estimated).
+const CONTRACTION_SAFETY: f64 = 0.1;
+
+/// $\theta/(1-\theta)\, r$ with $\theta = r / r_{\text{prev}}$; infinite unless $r < r_{\text{prev}}$.
+fn contraction_bound(r: f64, prev: f64) -> f64 {
+    if r < prev && prev.is_finite() {
+        let theta = r / prev;
+        theta / (1.0 - theta) * r
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// One Anderson (type II) step: $x \leftarrow G(x) - \Delta G\,\gamma$ with

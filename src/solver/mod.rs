@@ -21,6 +21,7 @@ mod newton;
 use std::fmt;
 
 use crate::lagrangian::LagrangianError;
+use crate::predictor::Predictor;
 pub use fixed_point::AndersonWorkspace;
 pub use newton::NewtonWorkspace;
 
@@ -82,6 +83,9 @@ pub struct SolverParams {
     /// ...for this many consecutive iterations. Plain fixed point gives up after this many
     /// iterations without any decrease.
     pub stall_window: usize,
+    /// Starting guess of each stage: its own, or extrapolated from the last steps (see
+    /// [`crate::predictor`]); it changes the iteration count, not the tolerance met.
+    pub predictor: Predictor,
 }
 
 impl Default for SolverParams {
@@ -95,6 +99,7 @@ impl Default for SolverParams {
             max_krylov: 200,
             stall_factor: 0.9,
             stall_window: 4,
+            predictor: Predictor::default(),
         }
     }
 }
@@ -209,6 +214,17 @@ impl fmt::Display for SolveError {
 }
 
 impl std::error::Error for SolveError {}
+
+impl SolveError {
+    /// Iterations spent before the failure.
+    pub fn iterations(&self) -> usize {
+        match self {
+            SolveError::NotConverged { iterations, .. }
+            | SolveError::Diverged { iterations, .. }
+            | SolveError::Map { iterations, .. } => *iterations,
+        }
+    }
+}
 
 /// An implicit stage as a fixed-point problem $x = G(x)$ on a flat vector.
 ///

@@ -90,7 +90,9 @@ fn peakon_antipeakon_collision() {
         assert!(r.min_separation.is_finite() && r.max_momentum.is_finite() && r.final_max_u.is_finite());
         if r.failure.is_none() {
             assert!((r.t_reached - 15.0).abs() < 1e-6);
-            assert!(r.total_momentum.abs() < 1e-12);
+            // The mirror symmetry keeps P₁ + P₂ = 0 up to round-off relative to |P|, which
+            // grows without bound while the pair sticks (5e11 for Euler A here).
+            assert!(r.total_momentum.abs() < 1e-12 * r.max_momentum.max(1.0), "{scheme}: {r:?}");
         }
     }
 }

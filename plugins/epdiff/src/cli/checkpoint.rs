@@ -3,15 +3,20 @@
 //!
 //! Layout: `b"VPMCKPT1"`, then u64 words: scene hash, dimension, step, t (f64 bits),
 //! particle count n, has-J flag; then n particle indices, n·d positions, n·d momenta,
-//! [n·d² deformation gradients]; log count and lengths; wall seconds so far; checksum
-//! (FNV-1a of everything before).
+//! [n·d² deformation gradients]; log count and lengths; wall seconds so far; the
+//! predictor's history (step, t, stage count, per stage τ, count, length and the `count`
+//! corrections); checksum (FNV-1a of everything before). `VPMCKPT1` files (no predictor
+//! history) are still read: their run resumes with a fresh predictor.
 
 use std::path::{Path, PathBuf};
+
+use vpm::predictor::{GuessHistory, StageHistory};
 
 use super::error::{CliError, CliResult};
 use super::output::{atomic_write_with, step_tag, write_err};
 
-const MAGIC: &[u8; 8] = b"VPMCKPT1";
+const MAGIC: &[u8; 8] = b"VPMCKPT2";
+const MAGIC_V1: &[u8; 8] = b"VPMCKPT1";
 
 /// What a checkpoint holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,6 +31,8 @@ pub struct Checkpoint {
     pub j: Option<Vec<f64>>,
     pub logs: Vec<u64>,
     pub wall_s: f64,
+    /// The integrator's predictor history (for a bit-identical resume).
+    pub guess: GuessHistory,
 }
 
 /// FNV-1a 64-bit.
@@ -60,15 +67,28 @@ pub fn encode(c: &Checkpoint, buf: &mut Vec<u8>) {
         w(l);
     }
     w(c.wall_s.to_bits());
+    let g = &c.guess;
+    w(g.step);
+    w(g.t.to_bits());
+    w(g.stages.len() as u64);
+    for st in &g.stages {
+        w(st.tau.to_bits());
+        w(st.count as u64);
+        w(st.newest.len() as u64);
+        for x in [&st.newest, &st.older].into_iter().take(st.count).flatten() {
+            w(x.to_bits());
+        }
+    }
     let sum = fnv1a(buf);
     buf.extend_from_slice(&sum.to_le_bytes());
 }
 
 /// Decode, checking the magic, sizes and checksum.
 pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
-    if bytes.len() < 8 + 8 * 8 || &bytes[..8] != MAGIC {
+    if bytes.len() < 8 + 8 * 8 || (&bytes[..8] != MAGIC && &bytes[..8] != MAGIC_V1) {
         return Err("not a vpm checkpoint".into());
     }
+    let v1 = &bytes[..8] == MAGIC_V1;
     let (body, tail) = bytes.split_at(bytes.len() - 8);
     if fnv1a(body) != u64::from_le_bytes(tail.try_into().unwrap()) {
         return Err("checksum mismatch".into());
@@ -112,7 +132,33 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
         logs.push(next()?);
     }
     let wall_s = f64::from_bits(next()?);
-    Ok(Checkpoint { scene_hash, dim, step, t, idx, q, p, j, logs, wall_s })
+    let mut guess = GuessHistory::default();
+    if !v1 {
+        guess.step = next()?;
+        guess.t = f64::from_bits(next()?);
+        let stages = next()? as usize;
+        if stages > 64 {
+            return Err("corrupt predictor history".into());
+        }
+        for _ in 0..stages {
+            let tau = f64::from_bits(next()?);
+            let count = next()? as usize;
+            let len = next()? as usize;
+            if count > 2 || len > n * dim * 2 {
+                return Err("corrupt predictor history".into());
+            }
+            let mut corrections = [Vec::new(), Vec::new()];
+            for c in corrections.iter_mut().take(count) {
+                c.reserve(len);
+                for _ in 0..len {
+                    c.push(f64::from_bits(next()?));
+                }
+            }
+            let [newest, older] = corrections;
+            guess.stages.push(StageHistory { tau, count, newest, older });
+        }
+    }
+    Ok(Checkpoint { scene_hash, dim, step, t, idx, q, p, j, logs, wall_s, guess })
 }
 
 /// Path of the checkpoint at `step`.
@@ -191,6 +237,19 @@ mod tests {
             j: Some(vec![1.0; 8]),
             logs: vec![10, 20],
             wall_s: 1.5,
+            guess: GuessHistory {
+                step: 7,
+                t: 0.1 + 0.2,
+                stages: vec![
+                    StageHistory {
+                        tau: 0.05,
+                        count: 2,
+                        newest: vec![1e-3, -2e-3],
+                        older: vec![5e-300, 0.25],
+                    },
+                    StageHistory { tau: 0.025, count: 1, newest: vec![7.0; 4], older: Vec::new() },
+                ],
+            },
         };
         let mut buf = Vec::new();
         encode(&c, &mut buf);
@@ -202,5 +261,30 @@ mod tests {
         assert_eq!(d, c);
         buf[20] ^= 1;
         assert!(decode(&buf).is_err());
+    }
+
+    #[test]
+    fn version_1_files_resume_with_a_fresh_predictor() {
+        let c = Checkpoint {
+            scene_hash: 1,
+            dim: 1,
+            step: 3,
+            t: 0.3,
+            idx: vec![0],
+            q: vec![0.5],
+            p: vec![1.0],
+            j: None,
+            logs: vec![4],
+            wall_s: 0.5,
+            guess: GuessHistory::default(),
+        };
+        let mut buf = Vec::new();
+        encode(&c, &mut buf);
+        // A version-1 file: no predictor words (step, t, stage count) and the old magic.
+        let mut v1 = buf[..buf.len() - 8 - 3 * 8].to_vec();
+        v1[..8].copy_from_slice(MAGIC_V1);
+        let sum = fnv1a(&v1);
+        v1.extend_from_slice(&sum.to_le_bytes());
+        assert_eq!(decode(&v1).unwrap(), c);
     }
 }

@@ -9,7 +9,7 @@ use std::time::{Instant, SystemTime};
 use epdiff::diagnostics::{self, DiagnosticsError};
 use epdiff::peakons::{find_peaks_into, Peak, Refine};
 use vpm::prelude::*;
-use vpm::{BSpline1, BSpline2, BSpline3, BSpline4, SolveInfo, SolverKind};
+use vpm::{BSpline1, BSpline2, BSpline3, BSpline4, GuessHistory, SolveInfo, SolverKind};
 
 use super::checkpoint::{self, Checkpoint};
 use super::diag::{self, Loop};
@@ -123,6 +123,7 @@ fn solver_params(res: &Resolved) -> CliResult<SolverParams> {
         tol: s.tol,
         max_iter: s.max_iter as usize,
         anderson_depth: s.anderson_depth as usize,
+        predictor: Predictor::from_name(&s.predictor).expect("validated"),
         ..SolverParams::default()
     };
     params.validate().map_err(CliError::input)?;
@@ -433,7 +434,13 @@ impl<const D: usize> Outputs<D> {
         self.write_u(&path, cells)
     }
 
-    fn checkpoint(&mut self, state: &ParticleState<D>, hash: u64, wall_s: f64) -> CliResult<()> {
+    fn checkpoint(
+        &mut self,
+        state: &ParticleState<D>,
+        guess: &GuessHistory,
+        hash: u64,
+        wall_s: f64,
+    ) -> CliResult<()> {
         self.diag.sync();
         let c = Checkpoint {
             scene_hash: hash,
@@ -450,6 +457,7 @@ impl<const D: usize> Outputs<D> {
                 self.peaks.as_ref().map_or(0, |l| l.len()),
             ],
             wall_s,
+            guess: guess.clone(),
         };
         checkpoint::save(&self.dir, &c, &mut self.ckpt_buf)
     }
@@ -553,6 +561,7 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
 
     let start = SystemTime::now();
     let mut wall_before = 0.0;
+    let mut resumed_guess = None;
     let (diag_log, pj_log, peak_log, resumed_from) = if opts.resume {
         let c = checkpoint::load_newest(&dir)?;
         if c.scene_hash != hash {
@@ -576,6 +585,7 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
         state.j = c.j;
         state.t = c.t;
         state.step = c.step;
+        resumed_guess = Some(c.guess);
         wall_before = c.wall_s;
         output::remove_temporaries(&dir);
         for sub in ["snapshots", "final", "checkpoints", "vtk"] {
@@ -695,11 +705,14 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
             out.final_files(res, state, &cells)?;
         }
         if s % res.checkpoint_every == 0 || s == total {
-            out.checkpoint(state, hash, elapsed)?;
+            out.checkpoint(state, integ.guess_history(), hash, elapsed)?;
         }
         Ok(())
     };
 
+    if let Some(guess) = resumed_guess {
+        integ.set_guess_history(guess);
+    }
     if !opts.resume {
         emit(&mut out, &mut integ, &state, &SolveInfo::default(), 0.0)?;
     }
@@ -710,7 +723,7 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
             Err(e) => {
                 progress.finish();
                 let wall = t0.elapsed().as_secs_f64();
-                out.checkpoint(&state, hash, wall_before + wall)?;
+                out.checkpoint(&state, integ.guess_history(), hash, wall_before + wall)?;
                 info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
                 return Err(CliError::run(format!(
                     "solver failure at {e}; diagnostics are flushed and a checkpoint of step {} is in {}",

@@ -225,7 +225,7 @@ fn check(path: &Path, set: &[String]) -> CliResult<()> {
 }
 
 fn list() {
-    use vpm::{Scheme, SolverKind};
+    use vpm::{Predictor, Scheme, SolverKind};
     println!("schemes:");
     for n in Scheme::NAMES {
         let s = Scheme::by_name(n).expect("listed scheme");
@@ -233,6 +233,10 @@ fn list() {
     }
     println!("solvers:");
     for k in SolverKind::ALL {
+        println!("  {:<22} {}", k.name(), k.describe());
+    }
+    println!("predictors (solver.predictor: each stage's starting guess):");
+    for k in Predictor::ALL {
         println!("  {:<22} {}", k.name(), k.describe());
     }
     println!("bases:");

@@ -15,6 +15,7 @@ pub const MODELS: [&str; 1] = ["epdiff-h1"];
 pub const BASES: [&str; 4] = ["bspline1", "bspline2", "bspline3", "bspline4"];
 pub const FES: [&str; 1] = ["p1"];
 pub const SOLVERS: [&str; 3] = ["fixed-point", "newton", "auto"];
+pub const PREDICTORS: [&str; 3] = ["none", "linear", "quadratic"];
 pub const LAYOUTS: [&str; 2] = ["lattice", "jittered"];
 pub const PROFILES: [&str; 4] = ["sech2", "gaussian", "tophat", "constant"];
 pub const FIELDS: [&str; 4] = ["q", "p", "u", "j"];
@@ -165,11 +166,19 @@ pub struct Solver {
     pub max_iter: i64,
     #[serde(default)]
     pub anderson_depth: i64,
+    #[serde(default = "default_predictor")]
+    pub predictor: String,
 }
 
 impl Default for Solver {
     fn default() -> Self {
-        Self { kind: default_solver(), tol: default_tol(), max_iter: default_max_iter(), anderson_depth: 0 }
+        Self {
+            kind: default_solver(),
+            tol: default_tol(),
+            max_iter: default_max_iter(),
+            anderson_depth: 0,
+            predictor: default_predictor(),
+        }
     }
 }
 
@@ -253,6 +262,9 @@ fn default_scheme() -> String {
 }
 fn default_solver() -> String {
     "fixed-point".into()
+}
+fn default_predictor() -> String {
+    "quadratic".into()
 }
 fn default_tol() -> f64 {
     1e-12
@@ -699,6 +711,7 @@ impl Scene {
 
         // Solver.
         check_name("solver.kind", &self.solver.kind, &SOLVERS)?;
+        check_name("solver.predictor", &self.solver.predictor, &PREDICTORS)?;
         positive("solver.tol", self.solver.tol)?;
         positive_int("solver.max_iter", self.solver.max_iter)?;
         if self.solver.anderson_depth < 0 {

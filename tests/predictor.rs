@@ -1,0 +1,93 @@
+//! The predictor (each stage's starting guess extrapolated from the last steps) changes
+//! where the iteration starts, not what it converges to: every scheme and solver gives the
+//! same trajectory with and without it, in fewer iterations with it, and a state that does
+//! not continue the last step (or a changed step size) starts afresh.
+mod common;
+
+use common::*;
+use vpm::prelude::*;
+
+fn with_predictor(kind: SolverKind, predictor: Predictor) -> SolverParams {
+    SolverParams { kind, tol: 1e-13, max_iter: 400, predictor, ..SolverParams::default() }
+}
+
+/// Run `steps` steps and return the final state and the total iteration count.
+fn run(scheme: &str, params: SolverParams, steps: usize) -> (ParticleState<2>, usize) {
+    let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
+    let mut state = random_state(&grid, 256, 0.05, 5).with_deformation();
+    let mut integ = integrator::<2, BSpline3>(&grid, 0.2, scheme, params);
+    let mut iterations = 0;
+    for _ in 0..steps {
+        iterations += integ.step(&mut state, 0.01).unwrap().iterations;
+    }
+    (state, iterations)
+}
+
+#[test]
+fn same_trajectory_in_fewer_iterations() {
+    for scheme in SCHEMES {
+        for kind in [SolverKind::FixedPoint, SolverKind::Newton] {
+            let (base, it_none) = run(scheme, with_predictor(kind, Predictor::None), 30);
+            for predictor in [Predictor::Linear, Predictor::Quadratic] {
+                let (s, it) = run(scheme, with_predictor(kind, predictor), 30);
+                let scale = max_abs_diff(&base.p, &vec![0.0; base.p.len()]);
+                let dq = max_abs_diff(&s.q, &base.q);
+                let dp = max_abs_diff(&s.p, &base.p) / scale;
+                assert!(dq < 1e-12 && dp < 1e-11, "{scheme} {kind:?} {predictor:?}: dq {dq:e} dp {dp:e}");
+                println!(
+                    "{scheme:>20} {:>12} {:>10}: {it_none} -> {it} iterations",
+                    kind.name(),
+                    predictor.name()
+                );
+                assert!(it <= it_none, "{scheme} {kind:?} {predictor:?}: {it} iterations, {it_none} without");
+                // P·J stays conserved to round-off: the guess never enters the update formulas.
+                let pj0 = random_state(&Grid::new([16, 16], [1.0, 1.0]).unwrap(), 256, 0.05, 5).p;
+                let pj = s.p_dot_j().unwrap();
+                let drift = max_abs_diff(&pj, &pj0) / scale;
+                assert!(drift < 1e-13, "{scheme} {kind:?} {predictor:?}: P·J drift {drift:e}");
+            }
+        }
+    }
+    // The paper's scheme and solver gain strictly.
+    let (_, it_none) = run("symplectic-euler-a", with_predictor(SolverKind::FixedPoint, Predictor::None), 30);
+    let (_, it_quad) =
+        run("symplectic-euler-a", with_predictor(SolverKind::FixedPoint, Predictor::Quadratic), 30);
+    assert!(
+        it_quad < it_none,
+        "Euler A fixed point: {it_quad} iterations with the predictor, {it_none} without"
+    );
+}
+
+#[test]
+fn history_applies_only_to_the_continuing_state_and_step() {
+    let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
+    let params = with_predictor(SolverKind::FixedPoint, Predictor::Quadratic);
+    let mut integ = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
+    let mut state = random_state(&grid, 256, 0.05, 5);
+    let first = integ.step(&mut state, 0.01).unwrap().iterations;
+    integ.step(&mut state, 0.01).unwrap();
+    let warm = integ.step(&mut state, 0.01).unwrap().iterations;
+    assert!(warm < first, "warm start {warm} iterations, cold {first}");
+    assert_eq!(integ.guess_history().step, state.step);
+
+    // A fresh integrator with the same history continues identically (a resumed run)...
+    let mut resumed = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
+    resumed.set_guess_history(integ.guess_history().clone());
+    let mut copy = state.clone();
+    let a = integ.step(&mut state, 0.01).unwrap();
+    let b = resumed.step(&mut copy, 0.01).unwrap();
+    assert_eq!(a.iterations, b.iterations);
+    assert!(state.q.iter().zip(&copy.q).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(state.p.iter().zip(&copy.p).all(|(x, y)| x.to_bits() == y.to_bits()));
+
+    // ...while a state that does not continue it (another start) or another step size
+    // starts from the stage's own guess, exactly as an integrator without history does.
+    for (other, dt) in [(state.clone(), 0.005), (random_state(&grid, 256, 0.05, 6), 0.01)] {
+        let mut fresh = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
+        let (mut s1, mut s2) = (other.clone(), other);
+        let i1 = integ.step(&mut s1, dt).unwrap();
+        let i2 = fresh.step(&mut s2, dt).unwrap();
+        assert_eq!(i1.iterations, i2.iterations, "dt {dt}");
+        assert!(s1.p.iter().zip(&s2.p).all(|(x, y)| x.to_bits() == y.to_bits()), "dt {dt}");
+    }
+}
