@@ -141,10 +141,22 @@ fn breakdown(active_only: bool) {
             &mut b,
         )
     });
+    // Moving the zero-momentum particles after the solve: one interpolation of v at each.
+    let tq: Vec<f64> = state
+        .q
+        .chunks_exact(2)
+        .zip(state.p.chunks_exact(2))
+        .filter(|(_, p)| p.iter().all(|&x| x == 0.0))
+        .flat_map(|(q, _)| q.to_vec())
+        .collect();
+    let mut tv = vec![0.0; tq.len()];
+    let tracers = median_ms(reps, || dist.interpolate(&u, &tq, &mut tv, None));
     println!(
         "  passes ({} particles, ms, median of {reps}): locate {locate:.3}, spread {spread:.3}, \
-         H solve {solve:.3}, gather v+A {gather:.3}, fused gradient-update-spread {fused:.3}",
-        state.len()
+         H solve {solve:.3}, gather v+A {gather:.3}, fused gradient-update-spread {fused:.3}, \
+         interpolate v at the {} tracers {tracers:.3}",
+        state.len(),
+        tq.len() / 2
     );
 }
 

@@ -120,6 +120,13 @@ fn main() {
     for scheme in SCHEMES {
         for r in if quick { vec![4usize] } else { vec![4, 8, 16] } {
             let (res, w) = timed(|| epdiff::scenes::head_on(r, scheme, 1e-12));
+            let desc = match &res {
+                Ok(hd) => format!(
+                    "n/alpha = {r}: collapse rate {:.3} (m k = {:.3}), dipole m {:.3}, min sep {:.1e}, max |P| {:.1e}",
+                    hd.collapse_rate, hd.predicted_rate, hd.dipole, hd.min_separation, hd.max_momentum
+                ),
+                Err(_) => format!("n/alpha = {r}"),
+            };
             let o = match res {
                 Ok(hd) => match hd.failure {
                     None if hd.final_max_u.is_finite() => Outcome::Ok {
@@ -135,7 +142,7 @@ fn main() {
                 },
                 Err(e) => Outcome::Failed { step: 0, t: 0.0, residual: f64::NAN, reason: e.to_string() },
             };
-            add(&mut recs, "head-on", scheme, "auto", format!("n/alpha = {r}"), o, w);
+            add(&mut recs, "head-on", scheme, "auto", desc, o, w);
         }
     }
 

@@ -84,17 +84,35 @@ fn dt_sweep_typed_outcomes() {
 
 #[test]
 fn peakon_antipeakon_collision() {
+    // The pair sticks within a grid width and then collapses exponentially: the separation
+    // decays at the rate its linearized dynamics predicts, λ = m k (m = P₁δ the dipole
+    // moment, k = ψ'ᵀH⁻¹ψ'), while P = m/δ grows. Euler A's step map conserves m exactly
+    // and shrinks δ by 1 − τkm' per step, m' the root of τk m'² − m' + m = 0; Störmer–Verlet
+    // (second order) follows the continuous rate.
     for scheme in ["stormer-verlet", "symplectic-euler-a"] {
         let r = epdiff::scenes::head_on(4, scheme, 1e-12).expect("run set-up");
         eprintln!("head-on {scheme}: {r:?}");
         assert!(r.min_separation.is_finite() && r.max_momentum.is_finite() && r.final_max_u.is_finite());
+        assert!(r.min_separation < r.h / 100.0, "{scheme}: the pair does not stick: {r:?}");
+        assert!(r.collapse_rate.is_finite() && r.predicted_rate > 0.0, "{scheme}: {r:?}");
+        let expected = if scheme == "symplectic-euler-a" {
+            let tau = r.h / 4.0;
+            let tkm = (1.0 - (1.0 - 4.0 * tau * r.predicted_rate).sqrt()) / 2.0;
+            -(1.0 - tkm).ln() / tau
+        } else {
+            r.predicted_rate
+        };
+        let rel = (r.collapse_rate / expected - 1.0).abs();
+        eprintln!("{scheme}: collapse rate {:.4}, expected {expected:.4} (rel. {rel:.1e})", r.collapse_rate);
+        assert!(rel < 0.05, "{scheme}: collapse rate {} against {expected}", r.collapse_rate);
         if r.failure.is_none() {
             assert!((r.t_reached - 15.0).abs() < 1e-6);
-            // The mirror symmetry keeps P₁ + P₂ = 0 up to round-off relative to |P|, which
-            // grows without bound while the pair sticks (5e11 for Euler A here).
+            // The mirror symmetry keeps P₁ + P₂ = 0 up to round-off relative to |P|.
             assert!(r.total_momentum.abs() < 1e-12 * r.max_momentum.max(1.0), "{scheme}: {r:?}");
         }
     }
+    // The paper's scheme runs to the end at 4 nodes per α.
+    assert!(epdiff::scenes::head_on(4, "symplectic-euler-a", 1e-12).unwrap().failure.is_none());
 }
 
 #[test]

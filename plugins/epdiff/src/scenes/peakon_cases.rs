@@ -2,10 +2,14 @@
 //! speed, the sech² datum's first peakon speed (Fig 5), the overtaking phase shift (Fig 7),
 //! and the head-on peakon–antipeakon collision.
 
-use vpm::{ParticleState, Scheme, SolverKind, SolverParams};
+use vpm::{
+    BSpline3, BSplineDistribution, Grid, GridField, GridLagrangian, ParticleState, Scheme, SolverKind,
+    SolverParams, VpmDistribution,
+};
 
 use super::{run_1d, Line1d, RunError};
 use crate::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
+use crate::model::h1_lagrangian;
 use crate::peakons::{find_peaks, fit_line, phase_shift, NPeakon, PeakTrack, Refine};
 
 fn line(alpha: f64, length: f64, per_alpha: usize, dt_over_h: f64, t_end: f64, sample_dt: f64) -> Line1d {
@@ -130,6 +134,17 @@ pub struct HeadOn {
     pub energy_drift: f64,
     /// Final total momentum (exactly 0 initially).
     pub total_momentum: f64,
+    /// Measured collapse rate $\lambda = -\mathrm{d}\ln\delta/\mathrm{d}t$ of the
+    /// separation $\delta$ once the pair is stuck ($\delta < h/4$, above round-off); NaN
+    /// with fewer than 3 such samples.
+    pub collapse_rate: f64,
+    /// The rate the stuck pair's linearized dynamics predicts, $\lambda = m\,k$ with the
+    /// dipole moment $m = P_1 \delta$ and $k = \psi'(\bar q)^{\mathsf T} H^{-1} \psi'(\bar q)$
+    /// at the pair's centre (last sample).
+    pub predicted_rate: f64,
+    /// Dipole moment $m = P_1 \delta$ at the last sample (stays O(1) while
+    /// $P \to \infty$, $\delta \to 0$).
+    pub dipole: f64,
     /// The typed step error, if a step failed (the run stops there; no NaN is produced).
     pub failure: Option<String>,
 }
@@ -137,6 +152,13 @@ pub struct HeadOn {
 /// Peakon ($P = 2$ at $x = 10$) against antipeakon ($P = -2$ at $x = 20$), $\alpha = 1$,
 /// $L = 40$, step $\Delta t = h/4$ with `scheme` and the `auto` solver at tolerance `tol`,
 /// until $t = 15$ (collision near $t = 5$).
+///
+/// Once the pair is within a grid width it sticks: with $b = P_1(\psi(q_1) - \psi(q_2))
+/// \approx -m\,\psi'(\bar q)$ the velocity is $u \approx -m H^{-1}\psi'$ and the separation
+/// obeys $\dot\delta = u(q_2) - u(q_1) \approx \delta\,\partial_x u(\bar q) = -m k\,\delta$:
+/// it decays exponentially while $P_1 = m/\delta$ grows, until $\delta$ reaches what
+/// floating point resolves (about $\varepsilon |q|$ for the explicit position update of
+/// Euler A, far more for the position-implicit stages, whose Jacobian grows with $|P|$).
 pub fn head_on(per_alpha: usize, scheme: &str, tol: f64) -> Result<HeadOn, RunError> {
     let mut cfg = line(1.0, 40.0, per_alpha, 0.25, 15.0, 0.05);
     cfg.solver.tol = tol;
@@ -152,8 +174,13 @@ pub fn head_on(per_alpha: usize, scheme: &str, tol: f64) -> Result<HeadOn, RunEr
         final_max_u: 0.0,
         energy_drift: 0.0,
         total_momentum: 0.0,
+        collapse_rate: f64::NAN,
+        predicted_rate: f64::NAN,
+        dipole: f64::NAN,
         failure: None,
     };
+    let (mut stuck_t, mut stuck_ln) = (Vec::new(), Vec::new());
+    let mut centre = 15.0;
     let res = run_1d(&cfg, &mut state, |t, u, s| {
         let d = (s.q[1] - s.q[0]).abs();
         out.min_separation = out.min_separation.min(d);
@@ -162,11 +189,40 @@ pub fn head_on(per_alpha: usize, scheme: &str, tol: f64) -> Result<HeadOn, RunEr
         out.final_max_u = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         out.total_momentum = s.p[0] + s.p[1];
         out.t_reached = t;
+        out.dipole = s.p[0] * (s.q[1] - s.q[0]);
+        centre = 0.5 * (s.q[0] + s.q[1]);
+        if d < h / 4.0 && d > 1e3 * f64::EPSILON * s.q[0].abs() {
+            stuck_t.push(t);
+            stuck_ln.push(d.ln());
+        }
     });
     match res {
         Ok(rep) => out.energy_drift = rep.energy_drift,
         Err(RunError::Step(e)) => out.failure = Some(e.to_string()),
         Err(e) => return Err(e),
     }
+    if stuck_t.len() >= 3 {
+        let fit = fit_line(&stuck_t, &stuck_ln, (f64::NEG_INFINITY, f64::INFINITY))
+            .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
+        out.collapse_rate = -fit.slope;
+        out.predicted_rate = out.dipole * dipole_strain(&cfg, centre)?;
+    }
     Ok(out)
+}
+
+/// $k = \psi'(x)^{\mathsf T} H^{-1} \psi'(x)$: the strain rate $-\partial_x u(x)$ per unit
+/// dipole moment of a collapsed pair at $x$ (one spread of $\psi'$, one H¹ solve, one gather
+/// of the gradient).
+fn dipole_strain(cfg: &Line1d, x: f64) -> Result<f64, RunError> {
+    let grid = Grid::new([cfg.cells], [cfg.length])
+        .map_err(|e| RunError::BadParameter { reason: format!("grid: {e}") })?;
+    let mut lag = h1_lagrangian(&grid, cfg.alpha)?;
+    let mut dist = BSplineDistribution::<1, BSpline3>::new(grid.clone());
+    let (mut b, mut u) = (GridField::zeros(grid.nodes()), GridField::zeros(grid.nodes()));
+    dist.locate(&[x]);
+    dist.spread_position_derivative(&[1.0], &[1.0], &mut b);
+    lag.velocity(&b, &mut u).map_err(crate::diagnostics::DiagnosticsError::from)?;
+    let mut a = [0.0];
+    dist.gather(&u, None, Some(&mut a));
+    Ok(a[0])
 }
