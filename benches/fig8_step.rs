@@ -9,6 +9,9 @@
 //! the solve), and only the particles with non-zero momentum (what `vpm run` integrates when
 //! no output needs the tracers' positions); then the latter for the smaller top hat of the
 //! shipped scene `scenes/fig08-tophat-2d.toml` (0.3 < x < 0.5, 0.3 < y < 0.7: 5202 particles).
+//! All with the default quadratic predictor (stage guesses extrapolated from the last steps),
+//! then the two active-only cases again with the stage's own guess (`Predictor::None`), for
+//! the ratio in one run.
 //!
 //! Run: `cargo bench -p vpm --bench fig8_step` (`-- --steps 100` to change the count;
 //! `RAYON_NUM_THREADS=1` for one thread).
@@ -54,13 +57,14 @@ fn scene(active_only: bool, hat: Hat) -> (Grid<2>, ParticleState<2>) {
     (grid, ParticleState::new(q, p))
 }
 
-fn measure(active_only: bool, hat: Hat, steps: usize) {
+fn measure(active_only: bool, hat: Hat, predictor: Predictor, steps: usize) {
     let (grid, mut state) = scene(active_only, hat);
     let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
     terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
     let lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
     let dist = BSplineDistribution::<2, BSpline3>::new(grid);
-    let mut integ = Integrator::new(lag, dist, Scheme::symplectic_euler_a(), SolverParams::default());
+    let params = SolverParams { predictor, ..SolverParams::default() };
+    let mut integ = Integrator::new(lag, dist, Scheme::symplectic_euler_a(), params);
     for _ in 0..5 {
         integ.step(&mut state, 1e-3).unwrap();
     }
@@ -77,13 +81,14 @@ fn measure(active_only: bool, hat: Hat, steps: usize) {
     let it = iters as f64 / steps as f64;
     let per_iter = median / it;
     println!(
-        "fig8 {:>16}: {:6} particles, median {:7.3} ms/step (min {:.3}, max {:.3}) over {} steps, \
+        "fig8 {:>16} (predictor {:>9}): {:6} particles, median {:7.3} ms/step (min {:.3}, max {:.3}) over {} steps, \
          {:.2} fixed-point iterations/step, {:.3} ms/iteration, {:.1} ns/particle/iteration, threads {}",
         match (active_only, hat) {
             (false, _) => "all particles",
             (true, Hat::Bench) => "active particles",
             (true, Hat::Scene) => "scene's top hat",
         },
+        predictor.name(),
         state.len(),
         median,
         times[0],
@@ -169,11 +174,15 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(60);
     let run = || {
-        measure(false, Hat::Bench, steps);
+        let quad = Predictor::Quadratic;
+        measure(false, Hat::Bench, quad, steps);
         breakdown(false);
-        measure(true, Hat::Bench, steps);
+        measure(true, Hat::Bench, quad, steps);
         breakdown(true);
-        measure(true, Hat::Scene, steps);
+        measure(true, Hat::Scene, quad, steps);
+        // The stage's own starting guess (P' = P), as in session 2 and the paper.
+        measure(true, Hat::Bench, Predictor::None, steps);
+        measure(true, Hat::Scene, Predictor::None, steps);
     };
     // On a pool worker, as `vpm run` does: parallel regions are forked inside the pool.
     rayon::ThreadPoolBuilder::new().build().expect("thread pool").install(run);
