@@ -233,7 +233,7 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
         Ok(info)
     }
 
-    /// Grid momentum $b = [P]^G$ and velocity $u$ of a state (into internal buffers).
+    /// Grid momentum $b = \[P\]^G$ and velocity $u$ of a state (into internal buffers).
     pub fn grid_fields(
         &mut self,
         state: &ParticleState<D>,

@@ -2,7 +2,7 @@
 //! Legendre map.
 //!
 //! VPM puts the whole Lagrangian on the Eulerian grid (eq 4). The particle momenta enter only
-//! through the grid momentum $b = [P]^G$ (eq 9), and the grid velocity solves
+//! through the grid momentum $b = \[P\]^G$ (eq 9), and the grid velocity solves
 //! $\partial L / \partial u\,(u) = b$. The Hamiltonian is the Legendre transform
 //! $H = \langle b, u \rangle - L(u)$ (eq 11).
 

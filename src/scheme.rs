@@ -9,9 +9,9 @@
 //!
 //! | [`ConstraintSample`] | $\bar Q$ | equations (step $\tau$) |
 //! |---|---|---|
-//! | `Left` (eqs 12–14) | $Q$ | $P' = P\,(I + \tau A)^{-1}$ with $A = A(Q, u(Q, P'))$; $Q' = Q + \tau [u]^P(Q)$ |
-//! | `Right` | $Q'$ | $Q' = Q + \tau [u]^P(Q')$, $u = u(Q', P)$; $P' = P\,(I - \tau A(Q'))$ |
-//! | `Midpoint` | $\tfrac12(Q + Q')$ | $Q' = Q + \tau [u]^P(\bar Q)$, $P' = P - \tau \bar P A(\bar Q)$, $\bar P = \tfrac12(P+P')$ |
+//! | `Left` (eqs 12–14) | $Q$ | $P' = P\,(I + \tau A)^{-1}$ with $A = A(Q, u(Q, P'))$; $Q' = Q + \tau \[u\]^P(Q)$ |
+//! | `Right` | $Q'$ | $Q' = Q + \tau \[u\]^P(Q')$, $u = u(Q', P)$; $P' = P\,(I - \tau A(Q'))$ |
+//! | `Midpoint` | $\tfrac12(Q + Q')$ | $Q' = Q + \tau \[u\]^P(\bar Q)$, $P' = P - \tau \bar P A(\bar Q)$, $\bar P = \tfrac12(P+P')$ |
 //!
 //! `Left` is symplectic Euler A (implicit in P), `Right` its adjoint symplectic Euler B
 //! (implicit in Q), `Midpoint` the implicit midpoint rule. Every scheme is a sequence of

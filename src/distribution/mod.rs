@@ -1,8 +1,8 @@
 //! Nonholonomic distributions of VPM type: how grid velocities move particles.
 //!
-//! A VPM distribution restricts particle velocities to $\dot Q_\beta = [u]^P_\beta =
+//! A VPM distribution restricts particle velocities to $\dot Q_\beta = \[u\]^P_\beta =
 //! \sum_k u_k \psi_k(Q_\beta)$ (eq 3). Its adjoint spreads particle vectors onto the grid,
-//! $[c]^G_k = \sum_\beta c_\beta \psi_k(Q_\beta)$ (eq 9, the left momentum map). The schemes
+//! $\[c\]^G_k = \sum_\beta c_\beta \psi_k(Q_\beta)$ (eq 9, the left momentum map). The schemes
 //! also need the velocity gradient at particles $A_\beta = \sum_k u_k \otimes \nabla\psi_k(Q_\beta)$,
 //! $A_{ij} = \partial u_i / \partial x_j$, and, for Newton, the derivatives of these maps with
 //! respect to particle positions.
@@ -36,9 +36,9 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     /// $b_k = \sum_\beta c_\beta\, (\nabla\psi_k(Q_\beta) \cdot \delta q_\beta)$: the derivative of
     /// [`spread`](Self::spread) with respect to the positions, in direction `dq`.
     fn spread_position_derivative(&mut self, c: &[f64], dq: &[f64], b: &mut GridField<D>);
-    /// $v_\beta = [u]^P_\beta$ (optional) and $A_\beta$ (optional) at every particle.
+    /// $v_\beta = \[u\]^P_\beta$ (optional) and $A_\beta$ (optional) at every particle.
     fn gather(&mut self, u: &GridField<D>, v: Option<&mut [f64]>, a: Option<&mut [f64]>);
-    /// $v = [u]^P$ and optionally $A$ at the positions `q` (`n D`), without changing the
+    /// $v = \[u\]^P$ and optionally $A$ at the positions `q` (`n D`), without changing the
     /// located particles of the last [`locate`](Self::locate) (passive tracers, probes).
     /// The default locates `q` and gathers, which *does* replace them; distributions
     /// override it with a pass that stores nothing.
@@ -49,7 +49,7 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     /// $\delta A_\beta = \sum_k u_k \otimes (\nabla\nabla\psi_k(Q_\beta)\, \delta q_\beta)$: the
     /// derivative of the velocity gradient with respect to the positions.
     fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]);
-    /// Fused pass: at each particle compute $v_\beta = [u]^P_\beta$ and $A_\beta$, let
+    /// Fused pass: at each particle compute $v_\beta = \[u\]^P_\beta$ and $A_\beta$, let
     /// `f(β, v_β, A_β, c_β, e_β)` write a new particle vector $c_\beta$ (a `D`-slice of `c`)
     /// and per-particle extras $e_\beta$ (an `extra_stride`-slice of `extra`; stride 0 with an
     /// empty `extra` for none), then spread the new `c` into `b`. One sweep over the stencils

@@ -6,7 +6,10 @@
 //! [`FixedPointProblem`]); the *locally preconditioned* Newton residual is $F(x) = x - G(x)$,
 //! whose Jacobian $I - G'(x)$ is applied matrix-free. Convergence is measured on the weighted
 //! fixed-point residual $r(x) = \max_i w_i\,|G(x)_i - x_i|$, the same number for every solver,
-//! so their tolerances mean the same thing.
+//! so their tolerances mean the same thing; plain fixed point may also stop earlier on its
+//! contraction bound $\theta/(1-\theta)\,r \le \mathrm{tol}/10$ on the error of the
+//! returned $G(x)$ (see `fixed_point`). The starting guess comes from the stage, moved by the
+//! [`Predictor`].
 //!
 //! A tolerance below what the arithmetic can resolve is raised to the round-off floor:
 //! $8\varepsilon \max_i w_i |x_i|$ always ([`effective_tol`]), and, when Newton's line search

@@ -2,7 +2,7 @@
 //!
 //! A scene is read as a TOML table, overridden key by key (`--set a.b=value`), deserialized
 //! into [`Scene`] (unknown keys rejected with the nearest valid key suggested, type errors
-//! naming the dotted key), then checked value by value ([`Scene::validate`]) and resolved
+//! naming the dotted key), then checked value by value ([`Scene::resolve`]) and resolved
 //! (defaults filled, relative paths made absolute against the scene file's folder).
 
 use std::path::{Path, PathBuf};
