@@ -69,20 +69,24 @@ fn measure(active_only: bool, hat: Hat, predictor: Predictor, steps: usize) {
         integ.step(&mut state, 1e-3).unwrap();
     }
     let mut times = Vec::with_capacity(steps);
+    let mut first = Vec::with_capacity(steps);
     let mut iters = 0;
     for _ in 0..steps {
         let t0 = Instant::now();
         let info = integ.step(&mut state, 1e-3).unwrap();
         times.push(t0.elapsed().as_secs_f64() * 1e3);
         iters += info.iterations;
+        first.push(info.initial_residual);
     }
+    first.sort_by(|a, b| a.partial_cmp(b).unwrap());
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let median = times[steps / 2];
     let it = iters as f64 / steps as f64;
     let per_iter = median / it;
     println!(
         "fig8 {:>16} (predictor {:>9}): {:6} particles, median {:7.3} ms/step (min {:.3}, max {:.3}) over {} steps, \
-         {:.2} fixed-point iterations/step, {:.3} ms/iteration, {:.1} ns/particle/iteration, threads {}",
+         {:.2} fixed-point iterations/step (first residual {:.1e}), {:.3} ms/iteration, \
+         {:.1} ns/particle/iteration, threads {}",
         match (active_only, hat) {
             (false, _) => "all particles",
             (true, Hat::Bench) => "active particles",
@@ -95,6 +99,7 @@ fn measure(active_only: bool, hat: Hat, predictor: Predictor, steps: usize) {
         times[steps - 1],
         steps,
         it,
+        first[steps / 2],
         per_iter,
         per_iter * 1e6 / state.len() as f64,
         rayon::current_num_threads()

@@ -7,9 +7,11 @@
 //!
 //! $$ \text{linear: } x^{(0)} + d_n, \qquad \text{quadratic: } x^{(0)} + 2 d_n - d_{n-1}. $$
 //!
-//! On the paper's Fig 8 scene (Euler A, $\Delta t = 10^{-3}$) the first fixed-point residual
-//! drops from $1.6\cdot 10^{-3}$ with the stage's own guess to $3\cdot 10^{-6}$ (linear) and
-//! $7\cdot 10^{-8}$ (quadratic): two sweeps fewer per step at the same tolerance.
+//! On the paper's Fig 8 scene (Euler A, $\Delta t = 10^{-3}$) the residual at the starting
+//! guess ([`SolveInfo::initial_residual`](crate::SolveInfo::initial_residual)) drops from
+//! $\approx 1.5\cdot 10^{-3}$ with the stage's own guess to $\approx 10^{-7}$ with the quadratic
+//! predictor: two sweeps fewer per step at the same tolerance (`benches/fig8_step.rs` prints
+//! both).
 //!
 //! The guess changes where the iteration starts, not what it must reach: the result meets
 //! the same tolerance. A solve that fails from an extrapolated guess is retried from the

@@ -64,10 +64,13 @@ fn history_applies_only_to_the_continuing_state_and_step() {
     let params = with_predictor(SolverKind::FixedPoint, Predictor::Quadratic);
     let mut integ = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
     let mut state = random_state(&grid, 256, 0.05, 5);
-    let first = integ.step(&mut state, 0.01).unwrap().iterations;
+    let cold = integ.step(&mut state, 0.01).unwrap();
     integ.step(&mut state, 0.01).unwrap();
-    let warm = integ.step(&mut state, 0.01).unwrap().iterations;
-    assert!(warm < first, "warm start {warm} iterations, cold {first}");
+    let warm = integ.step(&mut state, 0.01).unwrap();
+    assert!(warm.iterations < cold.iterations, "warm start {warm:?}, cold {cold:?}");
+    // The extrapolated guess is closer: the first residual drops (14× on this rough random
+    // state at Δt = 0.01; ≈ 1.5e4× on the smooth Fig 8 flow, see benches/fig8_step.rs).
+    assert!(warm.initial_residual < 0.2 * cold.initial_residual, "warm start {warm:?}, cold {cold:?}");
     assert_eq!(integ.guess_history().step, state.step);
 
     // A fresh integrator with the same history continues identically (a resumed run)...

@@ -55,6 +55,9 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         info.iterations = it + 1;
         let r = residual(problem.weights(), &ws.x, &ws.gx);
         info.residual = r;
+        if info.map_evals == 1 {
+            info.initial_residual = r;
+        }
         if r.is_nan() {
             return Err((SolveError::Diverged { solver, iterations: it + 1, residual: r }, info));
         }

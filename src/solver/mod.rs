@@ -137,6 +137,9 @@ pub struct SolveInfo {
     pub iterations: usize,
     /// Final weighted fixed-point residual.
     pub residual: f64,
+    /// Weighted residual at the starting guess (the first evaluation of $G$): how good the
+    /// guess was (see [`Predictor`]).
+    pub initial_residual: f64,
     /// Evaluations of $G$.
     pub map_evals: usize,
     /// Applications of $G'$ (Jacobian-vector products).
@@ -146,10 +149,11 @@ pub struct SolveInfo {
 }
 
 impl SolveInfo {
-    /// Accumulate another solve's counts (residual: the larger).
+    /// Accumulate another solve's counts (residuals: the larger).
     pub fn absorb(&mut self, other: &SolveInfo) {
         self.iterations += other.iterations;
         self.residual = self.residual.max(other.residual);
+        self.initial_residual = self.initial_residual.max(other.initial_residual);
         self.map_evals += other.map_evals;
         self.jacobian_evals += other.jacobian_evals;
         self.switched_to_newton |= other.switched_to_newton;

@@ -41,6 +41,9 @@ pub(super) fn newton<P: FixedPointProblem>(
     info.map_evals += 1;
     let mut r = residual(problem.weights(), &ws.x, &ws.gx);
     info.residual = r;
+    if info.map_evals == 1 {
+        info.initial_residual = r;
+    }
     nw.weights.clear();
     nw.weights.extend_from_slice(problem.weights());
     let weights = &nw.weights;
