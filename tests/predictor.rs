@@ -94,3 +94,33 @@ fn history_applies_only_to_the_continuing_state_and_step() {
         assert!(s1.p.iter().zip(&s2.p).all(|(x, y)| x.to_bits() == y.to_bits()), "dt {dt}");
     }
 }
+
+#[test]
+fn a_solve_that_fails_from_the_predicted_guess_is_retried_from_the_stage_guess() {
+    // Poison the history so that the predicted guess is NaN: the first solve fails, the
+    // retry from the stage's own guess succeeds and gives exactly what an integrator
+    // without history gives.
+    let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
+    let params = with_predictor(SolverKind::FixedPoint, Predictor::Quadratic);
+    let mut integ = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
+    let mut state = random_state(&grid, 256, 0.05, 5);
+    for _ in 0..3 {
+        integ.step(&mut state, 0.01).unwrap();
+    }
+    let mut poisoned = integ.guess_history().clone();
+    assert_eq!(poisoned.stages[0].count, 2);
+    poisoned.stages[0].newest.iter_mut().for_each(|d| *d = f64::NAN);
+    integ.set_guess_history(poisoned);
+    let mut fresh = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params);
+    let mut copy = state.clone();
+    let retried = integ.step(&mut state, 0.01).expect("retried from the stage's own guess");
+    let cold = fresh.step(&mut copy, 0.01).unwrap();
+    // (The NaN guess fails in the first map, before a completed iteration: the count adds
+    // the failed attempt's completed iterations, here none.)
+    assert!(retried.iterations >= cold.iterations, "retried {retried:?}, cold {cold:?}");
+    assert_eq!(retried.residual.to_bits(), cold.residual.to_bits());
+    assert!(state.q.iter().zip(&copy.q).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(state.p.iter().zip(&copy.p).all(|(x, y)| x.to_bits() == y.to_bits()));
+    // The history recorded after the retry is clean again.
+    assert!(integ.guess_history().stages[0].newest.iter().all(|d| d.is_finite()));
+}
