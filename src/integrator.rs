@@ -6,7 +6,7 @@ use std::fmt;
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::lagrangian::GridLagrangian;
-use crate::predictor::GuessHistory;
+use crate::predictor::{GuessHistory, Predictor};
 use crate::scheme::{ConstraintSample, Scheme};
 use crate::solver::{
     self, FixedPointProblem, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace,
@@ -263,8 +263,11 @@ fn solve_predicted<P: FixedPointProblem>(
     stage: usize,
     tau: f64,
 ) -> Result<SolveInfo, SolveError> {
-    own.clear();
-    own.extend_from_slice(&ws.x);
+    if params.predictor != Predictor::None {
+        // Kept for the recorded correction and for a retry.
+        own.clear();
+        own.extend_from_slice(&ws.x);
+    }
     let predicted = history.predict(params.predictor, stage, tau, &mut ws.x);
     let info = match solver::solve(problem, params, ws) {
         Ok(info) => info,

@@ -23,6 +23,26 @@ fn run(scheme: &str, params: SolverParams, steps: usize) -> (ParticleState<2>, u
     (state, iterations)
 }
 
+/// The Euler-A fixed-point integrator with the quadratic predictor on a 16² grid, and a random
+/// state for it (the set-up of the history tests).
+fn euler_a_case() -> (
+    Grid<2>,
+    SolverParams,
+    Integrator<2, CirculantLagrangian<2>, BSplineDistribution<2, BSpline3>>,
+    ParticleState<2>,
+) {
+    let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
+    let params = with_predictor(SolverKind::FixedPoint, Predictor::Quadratic);
+    let integ = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
+    let state = random_state(&grid, 256, 0.05, 5);
+    (grid, params, integ, state)
+}
+
+/// Equal bit for bit.
+fn bit_identical(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 #[test]
 fn same_trajectory_in_fewer_iterations() {
     for scheme in SCHEMES {
@@ -60,10 +80,7 @@ fn same_trajectory_in_fewer_iterations() {
 
 #[test]
 fn history_applies_only_to_the_continuing_state_and_step() {
-    let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
-    let params = with_predictor(SolverKind::FixedPoint, Predictor::Quadratic);
-    let mut integ = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
-    let mut state = random_state(&grid, 256, 0.05, 5);
+    let (grid, params, mut integ, mut state) = euler_a_case();
     let cold = integ.step(&mut state, 0.01).unwrap();
     integ.step(&mut state, 0.01).unwrap();
     let warm = integ.step(&mut state, 0.01).unwrap();
@@ -80,8 +97,8 @@ fn history_applies_only_to_the_continuing_state_and_step() {
     let a = integ.step(&mut state, 0.01).unwrap();
     let b = resumed.step(&mut copy, 0.01).unwrap();
     assert_eq!(a.iterations, b.iterations);
-    assert!(state.q.iter().zip(&copy.q).all(|(x, y)| x.to_bits() == y.to_bits()));
-    assert!(state.p.iter().zip(&copy.p).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(bit_identical(&state.q, &copy.q));
+    assert!(bit_identical(&state.p, &copy.p));
 
     // ...while a state that does not continue it (another start) or another step size
     // starts from the stage's own guess, exactly as an integrator without history does.
@@ -91,7 +108,7 @@ fn history_applies_only_to_the_continuing_state_and_step() {
         let i1 = integ.step(&mut s1, dt).unwrap();
         let i2 = fresh.step(&mut s2, dt).unwrap();
         assert_eq!(i1.iterations, i2.iterations, "dt {dt}");
-        assert!(s1.p.iter().zip(&s2.p).all(|(x, y)| x.to_bits() == y.to_bits()), "dt {dt}");
+        assert!(bit_identical(&s1.p, &s2.p), "dt {dt}");
     }
 }
 
@@ -100,10 +117,7 @@ fn a_solve_that_fails_from_the_predicted_guess_is_retried_from_the_stage_guess()
     // Poison the history so that the predicted guess is NaN: the first solve fails, the
     // retry from the stage's own guess succeeds and gives exactly what an integrator
     // without history gives.
-    let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
-    let params = with_predictor(SolverKind::FixedPoint, Predictor::Quadratic);
-    let mut integ = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
-    let mut state = random_state(&grid, 256, 0.05, 5);
+    let (grid, params, mut integ, mut state) = euler_a_case();
     for _ in 0..3 {
         integ.step(&mut state, 0.01).unwrap();
     }
@@ -119,8 +133,8 @@ fn a_solve_that_fails_from_the_predicted_guess_is_retried_from_the_stage_guess()
     // the failed attempt's completed iterations, here none.)
     assert!(retried.iterations >= cold.iterations, "retried {retried:?}, cold {cold:?}");
     assert_eq!(retried.residual.to_bits(), cold.residual.to_bits());
-    assert!(state.q.iter().zip(&copy.q).all(|(x, y)| x.to_bits() == y.to_bits()));
-    assert!(state.p.iter().zip(&copy.p).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(bit_identical(&state.q, &copy.q));
+    assert!(bit_identical(&state.p, &copy.p));
     // The history recorded after the retry is clean again.
     assert!(integ.guess_history().stages[0].newest.iter().all(|d| d.is_finite()));
 }
