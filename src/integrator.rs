@@ -5,13 +5,16 @@ use std::fmt;
 
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
-use crate::lagrangian::GridLagrangian;
+use crate::lagrangian::{FluidLagrangian, LagrangianError};
 use crate::predictor::{GuessHistory, Predictor};
 use crate::scheme::{ConstraintSample, Scheme};
 use crate::solver::{
     self, FixedPointProblem, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace,
 };
-use crate::stage::{original_indices, LeftStage, MidpointStage, RightStage, StageBuffers, TracerSplit};
+use crate::stage::{
+    original_indices, GenericBuffers, GenericStage, LeftStage, MidpointStage, RightStage, StageBuffers,
+    TracerSplit,
+};
 use crate::state::ParticleState;
 
 /// A failed time step: where and why. The state is left as it was before the step.
@@ -48,7 +51,30 @@ impl std::error::Error for StepError {
 /// A successful step.
 pub type StepInfo = SolveInfo;
 
+/// What one stage computed, kept when recording is on (see
+/// [`crate::action::check_discrete_action`]): the nodes $Q^n, Q^{n+1}$, the multiplier $\Pi$
+/// and the grid velocity $u$ of the stage's discrete action term.
+#[derive(Clone, Debug)]
+pub struct StageRecord<const D: usize> {
+    /// The stage's φ map.
+    pub sample: ConstraintSample,
+    /// Its step $\tau$.
+    pub tau: f64,
+    /// Positions at the start and the end of the stage.
+    pub q0: Vec<f64>,
+    pub q1: Vec<f64>,
+    /// The multiplier $\Pi$ of the stage (`n_p * D`).
+    pub pi: Vec<f64>,
+    /// The grid velocity of the stage.
+    pub u: GridField<D>,
+}
+
 /// Steps particles with `scheme`, solving each implicit stage with `solver`.
+///
+/// Stages of a Lagrangian without density ([`FluidLagrangian::uses_density`] false), or of a
+/// state without positive masses, with the built-in samples run the hand-derived stages of
+/// `src/stage/` (`left.rs`, `right.rs`, `midpoint.rs`); every other stage runs the generic
+/// discrete-action stage (`generic.rs`), which agrees with them to solver tolerance.
 pub struct Integrator<const D: usize, L, X> {
     /// The grid Lagrangian.
     pub lagrangian: L,
@@ -66,9 +92,13 @@ pub struct Integrator<const D: usize, L, X> {
     tracers: TracerSplit<D>,
     history: GuessHistory,
     own_guess: Vec<f64>,
+    generic: GenericBuffers<D>,
+    rho: Vec<f64>,
+    records: Option<Vec<StageRecord<D>>>,
+    force_generic: bool,
 }
 
-impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, L, X> {
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D, L, X> {
     /// An integrator. Panics if the Lagrangian and distribution use different grids or the
     /// solver parameters are invalid.
     pub fn new(lagrangian: L, distribution: X, scheme: Scheme, solver: SolverParams) -> Self {
@@ -92,6 +122,10 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
             tracers: TracerSplit::default(),
             history: GuessHistory::default(),
             own_guess: Vec::new(),
+            generic: GenericBuffers::new(nodes),
+            rho: Vec::new(),
+            records: None,
+            force_generic: false,
         }
     }
 
@@ -129,6 +163,23 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
         self.history = history;
     }
 
+    /// Run every stage through the generic discrete-action stage, also where a hand-derived
+    /// fast stage exists (for cross-checks of the two).
+    pub fn set_force_generic(&mut self, on: bool) {
+        self.force_generic = on;
+        self.history.clear();
+    }
+
+    /// Start (or stop, with `false`) keeping a [`StageRecord`] of every successful stage.
+    pub fn record_stages(&mut self, on: bool) {
+        self.records = on.then(Vec::new);
+    }
+
+    /// The records kept since recording started (emptied by this call).
+    pub fn take_stage_records(&mut self) -> Vec<StageRecord<D>> {
+        self.records.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+
     /// Advance `state` by `dt`. On error the state is unchanged.
     pub fn step(&mut self, state: &mut ParticleState<D>, dt: f64) -> Result<StepInfo, StepError> {
         let multi = self.scheme.stages().len() > 1;
@@ -138,9 +189,9 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
         let mut total = SolveInfo::default();
         self.history.begin_step(state.step, state.t, self.scheme.stages().len());
         for i in 0..self.scheme.stages().len() {
-            let st = self.scheme.stages()[i];
+            let st = self.scheme.stages()[i].clone();
             let tau = st.fraction * dt;
-            match self.stage(i, st.sample, tau, state) {
+            match self.stage(i, &st.sample, tau, state) {
                 Ok(info) => total.absorb(&info),
                 Err(source) => {
                     let err = StepError {
@@ -168,14 +219,83 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
     fn stage(
         &mut self,
         index: usize,
-        sample: ConstraintSample,
+        sample: &ConstraintSample,
+        tau: f64,
+        state: &mut ParticleState<D>,
+    ) -> Result<SolveInfo, SolveError> {
+        let n = state.q.len();
+        self.q_next.resize(n, 0.0);
+        self.p_next.resize(n, 0.0);
+        let density = self.lagrangian.uses_density() && state.has_mass();
+        let generic = density || self.force_generic || matches!(sample, ConstraintSample::Custom(_));
+        let info = if generic {
+            self.generic_stage(index, sample, tau, state, density)?
+        } else {
+            self.fast_stage(index, sample, tau, state)?
+        };
+        let ParticleState { q, p, .. } = state;
+        if let Some(records) = self.records.as_mut() {
+            let (pi, u) = match sample {
+                _ if generic => (self.ws.gx[n..].to_vec(), self.generic.u.clone()),
+                ConstraintSample::Left => (self.p_next.clone(), self.buf.u.clone()),
+                ConstraintSample::Right => (p.clone(), self.buf.u.clone()),
+                _ => (self.ws.gx[n..].to_vec(), self.buf.u.clone()),
+            };
+            records.push(StageRecord {
+                sample: sample.clone(),
+                tau,
+                q0: q.clone(),
+                q1: self.q_next.clone(),
+                pi,
+                u,
+            });
+        }
+        std::mem::swap(q, &mut self.q_next);
+        std::mem::swap(p, &mut self.p_next);
+        Ok(info)
+    }
+
+    /// The generic discrete-action stage into `q_next`, `p_next` (and J in place).
+    fn generic_stage(
+        &mut self,
+        index: usize,
+        sample: &ConstraintSample,
+        tau: f64,
+        state: &mut ParticleState<D>,
+        density: bool,
+    ) -> Result<SolveInfo, SolveError> {
+        let ParticleState { q, p, j, m, .. } = state;
+        let kind = self.solver.kind;
+        let map_err = |error: MapError| SolveError::Map { solver: kind, iterations: 0, error };
+        let m: &[f64] = if density { m.as_deref().unwrap_or(&[]) } else { &[] };
+        self.ws.x.resize(2 * q.len(), 0.0);
+        let mut st = GenericStage {
+            lag: &mut self.lagrangian,
+            dist: &mut self.distribution,
+            phi: sample.phi(),
+            q0: q,
+            p0: p,
+            m,
+            tau,
+            buf: &mut self.generic,
+        };
+        st.prepare(&mut self.ws.x);
+        let (history, own) = (&mut self.history, &mut self.own_guess);
+        let info = solve_predicted(&mut st, &self.solver, &mut self.ws, history, own, index, tau)?;
+        st.finish(&self.ws.gx, &mut self.q_next, &mut self.p_next, j.as_deref_mut()).map_err(map_err)?;
+        Ok(info)
+    }
+
+    /// A hand-derived stage (`Left`, `Right`, `Midpoint` without density).
+    fn fast_stage(
+        &mut self,
+        index: usize,
+        sample: &ConstraintSample,
         tau: f64,
         state: &mut ParticleState<D>,
     ) -> Result<SolveInfo, SolveError> {
         let ParticleState { q, p, j, .. } = state;
         let n = q.len();
-        self.q_next.resize(n, 0.0);
-        self.p_next.resize(n, 0.0);
         let kind = self.solver.kind;
         let map_err = |error: MapError| SolveError::Map { solver: kind, iterations: 0, error };
         let lag = &mut self.lagrangian;
@@ -227,9 +347,8 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
                 st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
                 info
             }
+            ConstraintSample::Custom(_) => unreachable!("custom φ maps run the generic stage"),
         };
-        std::mem::swap(q, qn);
-        std::mem::swap(p, pn);
         Ok(info)
     }
 
@@ -237,17 +356,38 @@ impl<const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> Integrator<D, 
     pub fn grid_fields(
         &mut self,
         state: &ParticleState<D>,
-    ) -> Result<(&GridField<D>, &GridField<D>), crate::lagrangian::LagrangianError> {
+    ) -> Result<(&GridField<D>, &GridField<D>), LagrangianError> {
         self.distribution.locate(&state.q);
+        self.locate_density(state);
         self.distribution.spread(&state.p, &mut self.b);
-        self.lagrangian.velocity(&self.b, &mut self.u)?;
+        self.lagrangian.velocity(&self.b, &self.rho, &mut self.u)?;
         Ok((&self.b, &self.u))
     }
 
-    /// The Hamiltonian $H(Q, P) = \langle b, u \rangle - L(u)$ (eq 11).
-    pub fn energy(&mut self, state: &ParticleState<D>) -> Result<f64, crate::lagrangian::LagrangianError> {
+    /// The grid density $\rho = [m]^G/V$ of a state (empty when the Lagrangian does not use
+    /// it or the state has no masses).
+    pub fn grid_density(&mut self, state: &ParticleState<D>) -> &[f64] {
+        self.distribution.locate(&state.q);
+        self.locate_density(state);
+        &self.rho
+    }
+
+    /// $\rho$ at the located positions of `state`, into `self.rho`.
+    fn locate_density(&mut self, state: &ParticleState<D>) {
+        self.rho.clear();
+        if self.lagrangian.uses_density() && state.has_mass() {
+            let m = state.m.as_deref().unwrap_or(&[]);
+            self.rho.resize(self.lagrangian.grid().nodes(), 0.0);
+            self.distribution.spread_scalar(m, &mut self.rho);
+            let vol = self.lagrangian.grid().cell_volume();
+            self.rho.iter_mut().for_each(|r| *r /= vol);
+        }
+    }
+
+    /// The Hamiltonian $H(Q, P) = \langle b, u \rangle - L(u, \rho)$ (eq 11).
+    pub fn energy(&mut self, state: &ParticleState<D>) -> Result<f64, LagrangianError> {
         self.grid_fields(state)?;
-        Ok(self.lagrangian.energy(&self.b, &self.u))
+        Ok(self.lagrangian.energy(&self.b, &self.u, &self.rho))
     }
 }
 

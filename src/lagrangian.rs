@@ -12,11 +12,15 @@ use crate::grid::{Grid, GridField};
 
 /// Why the inverse Legendre map failed.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum LagrangianError {
     /// The Lagrangian's own nonlinear solve did not converge.
     NotConverged { iterations: usize, residual: f64 },
     /// The input or output contained NaN or infinity.
     NonFinite,
+    /// A grid node carries no mass where the Lagrangian needs one (e.g. shallow water,
+    /// whose inverse Legendre map divides by the grid mass).
+    NoMass { node: usize },
 }
 
 impl fmt::Display for LagrangianError {
@@ -28,6 +32,10 @@ impl fmt::Display for LagrangianError {
                  (residual {residual:e})"
             ),
             LagrangianError::NonFinite => write!(f, "inverse Legendre map produced NaN or Inf"),
+            LagrangianError::NoMass { node } => write!(
+                f,
+                "grid node {node} carries no mass; every node must be covered by particles with mass"
+            ),
         }
     }
 }
@@ -101,5 +109,118 @@ impl<const D: usize, T: QuadraticLagrangian<D>> GridLagrangian<D> for T {
     fn energy(&self, b: &GridField<D>, u: &GridField<D>) -> f64 {
         // For a quadratic L with H u = b: <b,u> - ½ u·Hu = ½ <b,u>.
         0.5 * b.dot(u)
+    }
+}
+
+/// A Lagrangian $L(u, \rho)$ of the grid velocity and the grid density of the particles'
+/// advected masses: the setting of fluids with an advected density (shallow water, EPDiff
+/// with potential energy).
+///
+/// The density is $\rho_k = [m]^G_k / V$ ($V$ the cell volume), one value per node. The
+/// constrained action $\int L(u, \rho(Q)) + \sum_\beta P_\beta \cdot (\dot Q_\beta - [u]^P_\beta)\,dt$
+/// gives the inverse Legendre map $\partial L/\partial u\,(u, \rho) = [P]^G$, $\dot Q = [u]^P$
+/// and $\dot P_\beta = F_\beta - P_\beta A_\beta$ with the force
+/// $F_\beta = m_\beta \sum_k (\partial L/\partial \rho_k / V)\, \nabla\psi_k(Q_\beta)$.
+///
+/// Every [`GridLagrangian`] is a `FluidLagrangian` that ignores $\rho$
+/// ([`uses_density`](Self::uses_density) is false, and the integrator never forms $\rho$ for
+/// it). A Lagrangian that uses $\rho$ implements this trait directly; the integrator then
+/// runs the generic discrete-action stage (`crate::stage::generic`) with the force.
+/// Write [`crate::action::check_discrete_action`] as its first test.
+///
+/// Slices `rho`, `drho` and `out` of the density methods hold one value per grid node; when
+/// `uses_density` is false the integrator passes empty slices.
+pub trait FluidLagrangian<const D: usize>: Send {
+    /// The grid.
+    fn grid(&self) -> &Grid<D>;
+    /// Whether $L$ depends on $\rho$. When false, $\partial L/\partial\rho = 0$ and the
+    /// density methods below are never called.
+    fn uses_density(&self) -> bool;
+    /// $L(u, \rho)$.
+    fn value(&self, u: &GridField<D>, rho: &[f64]) -> f64;
+    /// $b = \partial L / \partial u\,(u, \rho)$.
+    fn momentum(&self, u: &GridField<D>, rho: &[f64], b: &mut GridField<D>);
+    /// Inverse Legendre map at fixed $\rho$: solve $\partial L/\partial u\,(u, \rho) = b$ for
+    /// `u` (`u` holds a guess).
+    fn velocity(
+        &mut self,
+        b: &GridField<D>,
+        rho: &[f64],
+        u: &mut GridField<D>,
+    ) -> Result<(), LagrangianError>;
+    /// Its derivative at the solution `u`: $\delta u = (\partial^2_{uu} L)^{-1}
+    /// (\delta b - \partial^2_{u\rho} L\, \delta\rho)$. `drho` is empty when $L$ does not use
+    /// $\rho$ or the density does not change.
+    fn velocity_derivative(
+        &mut self,
+        u: &GridField<D>,
+        rho: &[f64],
+        db: &GridField<D>,
+        drho: &[f64],
+        du: &mut GridField<D>,
+    ) -> Result<(), LagrangianError>;
+    /// $\partial L / \partial \rho_k$ at $(u, \rho)$, into `out` (one per node).
+    fn density_derivative(&self, u: &GridField<D>, rho: &[f64], out: &mut [f64]);
+    /// Its derivative: $\partial^2_{\rho u} L\,\delta u + \partial^2_{\rho\rho} L\,\delta\rho$.
+    fn density_derivative_derivative(
+        &self,
+        u: &GridField<D>,
+        rho: &[f64],
+        du: &GridField<D>,
+        drho: &[f64],
+        out: &mut [f64],
+    );
+    /// The Hamiltonian $\langle b, u \rangle - L(u, \rho)$ for a velocity `u` with momentum `b`.
+    fn energy(&self, b: &GridField<D>, u: &GridField<D>, rho: &[f64]) -> f64 {
+        b.dot(u) - self.value(u, rho)
+    }
+}
+
+impl<const D: usize, T: GridLagrangian<D>> FluidLagrangian<D> for T {
+    fn grid(&self) -> &Grid<D> {
+        GridLagrangian::grid(self)
+    }
+    fn uses_density(&self) -> bool {
+        false
+    }
+    fn value(&self, u: &GridField<D>, _rho: &[f64]) -> f64 {
+        GridLagrangian::value(self, u)
+    }
+    fn momentum(&self, u: &GridField<D>, _rho: &[f64], b: &mut GridField<D>) {
+        GridLagrangian::momentum(self, u, b)
+    }
+    fn velocity(
+        &mut self,
+        b: &GridField<D>,
+        _rho: &[f64],
+        u: &mut GridField<D>,
+    ) -> Result<(), LagrangianError> {
+        GridLagrangian::velocity(self, b, u)
+    }
+    fn velocity_derivative(
+        &mut self,
+        u: &GridField<D>,
+        _rho: &[f64],
+        db: &GridField<D>,
+        _drho: &[f64],
+        du: &mut GridField<D>,
+    ) -> Result<(), LagrangianError> {
+        GridLagrangian::velocity_derivative(self, u, db, du)
+    }
+    fn density_derivative(&self, _u: &GridField<D>, _rho: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|o| *o = 0.0);
+    }
+    fn density_derivative_derivative(
+        &self,
+        _u: &GridField<D>,
+        _rho: &[f64],
+        _du: &GridField<D>,
+        _drho: &[f64],
+        out: &mut [f64],
+    ) {
+        out.iter_mut().for_each(|o| *o = 0.0);
+    }
+    fn energy(&self, b: &GridField<D>, u: &GridField<D>, _rho: &[f64]) -> f64 {
+        GridLagrangian::energy(self, b, u)
     }
 }

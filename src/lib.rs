@@ -42,12 +42,14 @@
 // the math.
 #![allow(clippy::needless_range_loop)]
 
+pub mod action;
 pub mod basis;
 pub mod distribution;
 pub mod grid;
 pub mod integrator;
 pub mod lagrangian;
 pub mod linalg;
+pub mod phi;
 pub mod predictor;
 pub mod quadratic;
 pub mod scheme;
@@ -55,22 +57,24 @@ pub mod solver;
 mod stage;
 pub mod state;
 
+pub use action::{check_discrete_action, ActionCheck};
 pub use basis::{BSpline, BSpline1, BSpline2, BSpline3, BSpline4, Basis1d, BasisKind};
 pub use distribution::{BSplineDistribution, VpmDistribution};
 pub use grid::{Grid, GridError, GridField};
-pub use integrator::{Integrator, StepError, StepInfo};
-pub use lagrangian::{GridLagrangian, LagrangianError, QuadraticLagrangian};
+pub use integrator::{Integrator, StageRecord, StepError, StepInfo};
+pub use lagrangian::{FluidLagrangian, GridLagrangian, LagrangianError, QuadraticLagrangian};
+pub use phi::{DiscretePhi, ThetaPhi};
 pub use predictor::{GuessHistory, Predictor};
 pub use quadratic::CirculantLagrangian;
 pub use scheme::{ConstraintSample, Scheme, SchemeError, Stage};
 pub use solver::{SolveError, SolveInfo, SolverKind, SolverParams};
-pub use state::ParticleState;
+pub use state::{ParticleState, StateError};
 
 /// Everything a typical user needs.
 pub mod prelude {
     pub use crate::{
         BSpline, BSpline1, BSpline2, BSpline3, BSpline4, BSplineDistribution, Basis1d, CirculantLagrangian,
-        ConstraintSample, Grid, GridField, GridLagrangian, Integrator, ParticleState, Predictor,
-        QuadraticLagrangian, Scheme, SolverKind, SolverParams, VpmDistribution,
+        ConstraintSample, DiscretePhi, Grid, GridField, GridLagrangian, Integrator, ParticleState, Predictor,
+        QuadraticLagrangian, Scheme, SolverKind, SolverParams, ThetaPhi, VpmDistribution,
     };
 }

@@ -23,9 +23,19 @@
 //! $J' = (I - \tfrac12\tau A)^{-1}(I + \tfrac12\tau A) J$.
 
 use std::fmt;
+use std::sync::Arc;
 
-/// Where the VPM constraint of one stage is sampled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg(doc)]
+use crate::phi::ThetaPhi;
+use crate::phi::{self, DiscretePhi};
+
+/// Where the VPM constraint of one stage is sampled: the stage's discrete φ map.
+///
+/// `Left`, `Right` and `Midpoint` are the [`ThetaPhi`] values θ = 0, 1, ½ (see
+/// [`crate::phi`]), with hand-derived fast stages for Lagrangians without density; every
+/// other φ, and every stage of a Lagrangian with density, runs the generic discrete-action
+/// stage.
+#[derive(Clone, Debug)]
 pub enum ConstraintSample {
     /// At the start point: symplectic Euler A (implicit in P, explicit in Q).
     Left,
@@ -33,10 +43,34 @@ pub enum ConstraintSample {
     Right,
     /// At the midpoint: implicit midpoint (implicit in both).
     Midpoint,
+    /// Any other discrete φ map.
+    Custom(Arc<dyn DiscretePhi>),
+}
+
+impl ConstraintSample {
+    /// The φ map of this sample.
+    pub fn phi(&self) -> &dyn DiscretePhi {
+        match self {
+            ConstraintSample::Left => &phi::LEFT,
+            ConstraintSample::Right => &phi::RIGHT,
+            ConstraintSample::Midpoint => &phi::MIDPOINT,
+            ConstraintSample::Custom(p) => p.as_ref(),
+        }
+    }
+}
+
+impl PartialEq for ConstraintSample {
+    /// Built-in samples by kind; custom maps by identity (the same `Arc`).
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (ConstraintSample::Custom(a), ConstraintSample::Custom(b)) => Arc::ptr_eq(a, b),
+            (a, b) => std::mem::discriminant(a) == std::mem::discriminant(b),
+        }
+    }
 }
 
 /// One stage: a constraint sample over `fraction · Δt`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Stage {
     /// Which discrete constraint.
     pub sample: ConstraintSample,
@@ -161,7 +195,7 @@ impl Scheme {
         let stages = gammas
             .iter()
             .flat_map(|g| {
-                base.stages.iter().map(move |s| Stage { sample: s.sample, fraction: s.fraction * g })
+                base.stages.iter().map(move |s| Stage { sample: s.sample.clone(), fraction: s.fraction * g })
             })
             .collect();
         Ok(Self::new(name, order, symmetric, stages))
@@ -225,12 +259,12 @@ impl Scheme {
         let implicit = |s: &Stage| match s.sample {
             ConstraintSample::Left => "P",
             ConstraintSample::Right => "Q",
-            ConstraintSample::Midpoint => "Q,P",
+            ConstraintSample::Midpoint | ConstraintSample::Custom(_) => "Q,P",
         };
         let parts: Vec<String> = self
             .stages
             .iter()
-            .map(|s| format!("{:?}({:.4}, implicit in {})", s.sample, s.fraction, implicit(s)))
+            .map(|s| format!("{}({:.4}, implicit in {})", sample_name(&s.sample), s.fraction, implicit(s)))
             .collect();
         format!(
             "order {}, {}; stages: {}",
@@ -238,5 +272,15 @@ impl Scheme {
             if self.symmetric { "symmetric" } else { "not symmetric" },
             parts.join(" → ")
         )
+    }
+}
+
+/// Name of a sample in descriptions.
+fn sample_name(s: &ConstraintSample) -> String {
+    match s {
+        ConstraintSample::Left => "Left".into(),
+        ConstraintSample::Right => "Right".into(),
+        ConstraintSample::Midpoint => "Midpoint".into(),
+        ConstraintSample::Custom(p) => p.name(),
     }
 }

@@ -1,4 +1,32 @@
-//! The particle state $(Q, P)$, with the optional deformation gradient $J$.
+//! The particle state $(Q, P)$, with the optional deformation gradient $J$ and the optional
+//! advected masses $m$.
+
+use std::fmt;
+
+/// Why masses could not be attached to a state.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum StateError {
+    /// The mass array does not have one entry per particle.
+    MassCount { expected: usize, got: usize },
+    /// A mass is negative, NaN or infinite.
+    BadMass { particle: usize, value: f64 },
+}
+
+impl fmt::Display for StateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StateError::MassCount { expected, got } => {
+                write!(f, "{got} masses given for {expected} particles")
+            }
+            StateError::BadMass { particle, value } => {
+                write!(f, "mass of particle {particle} is {value}; masses must be finite and >= 0")
+            }
+        }
+    }
+}
+
+impl std::error::Error for StateError {}
 
 /// Particles at one time level: positions $Q$, momenta $P$ (momentum × volume, row vectors),
 /// and optionally $J_\beta = \partial x / \partial X$ (starts at the identity).
@@ -12,6 +40,11 @@ pub struct ParticleState<const D: usize> {
     pub p: Vec<f64>,
     /// Deformation gradients, when tracked.
     pub j: Option<Vec<f64>>,
+    /// Advected masses $m_\beta \ge 0$ (one per particle, constant in time), when the model
+    /// has a density. Further advected scalars (e.g. buoyancy) follow the same pattern: a
+    /// per-particle array spread onto the grid by
+    /// [`crate::VpmDistribution::spread_scalar`].
+    pub m: Option<Vec<f64>>,
     /// Time.
     pub t: f64,
     /// Steps taken.
@@ -23,7 +56,7 @@ impl<const D: usize> ParticleState<D> {
     pub fn new(q: Vec<f64>, p: Vec<f64>) -> Self {
         assert_eq!(q.len(), p.len(), "q and p must have the same length");
         assert_eq!(q.len() % D, 0, "arrays must hold n_p * D entries");
-        Self { q, p, j: None, t: 0.0, step: 0 }
+        Self { q, p, j: None, m: None, t: 0.0, step: 0 }
     }
 
     /// Start tracking $J$ at the identity.
@@ -37,6 +70,28 @@ impl<const D: usize> ParticleState<D> {
         }
         self.j = Some(j);
         self
+    }
+
+    /// Attach masses (one per particle, each finite and $\ge 0$).
+    pub fn with_masses(mut self, m: Vec<f64>) -> Result<Self, StateError> {
+        if m.len() != self.len() {
+            return Err(StateError::MassCount { expected: self.len(), got: m.len() });
+        }
+        if let Some((particle, &value)) = m.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+            return Err(StateError::BadMass { particle, value });
+        }
+        self.m = Some(m);
+        Ok(self)
+    }
+
+    /// Whether some particle carries a positive mass.
+    pub fn has_mass(&self) -> bool {
+        self.m.as_ref().is_some_and(|m| m.iter().any(|&x| x > 0.0))
+    }
+
+    /// Total mass $\sum_\beta m_\beta$ (0 without masses).
+    pub fn total_mass(&self) -> f64 {
+        self.m.as_ref().map_or(0.0, |m| m.iter().sum())
     }
 
     /// Number of particles.

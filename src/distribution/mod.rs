@@ -49,6 +49,44 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     /// $\delta A_\beta = \sum_k u_k \otimes (\nabla\nabla\psi_k(Q_\beta)\, \delta q_\beta)$: the
     /// derivative of the velocity gradient with respect to the positions.
     fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]);
+    /// Scalar spread $\rho_k = \sum_\beta c_\beta \psi_k(Q_\beta)$ (`c`: one per particle;
+    /// `out`: one per node), e.g. the grid mass $[m]^G$. The default spreads the vector
+    /// $(c_\beta, 0, \dots)$ with [`spread`](Self::spread).
+    fn spread_scalar(&mut self, c: &[f64], out: &mut [f64]) {
+        let field = scalar_as_vectors::<D>(c);
+        let mut b_field = GridField::<D>::zeros(out.len());
+        self.spread(&field, &mut b_field);
+        out.copy_from_slice(b_field.component(0));
+    }
+    /// Its derivative with respect to the positions in direction `dq`:
+    /// $\sum_\beta c_\beta (\nabla\psi_k(Q_\beta)\cdot\delta q_\beta)$.
+    fn spread_scalar_position_derivative(&mut self, c: &[f64], dq: &[f64], out: &mut [f64]) {
+        let field = scalar_as_vectors::<D>(c);
+        let mut b_field = GridField::<D>::zeros(out.len());
+        self.spread_position_derivative(&field, dq, &mut b_field);
+        out.copy_from_slice(b_field.component(0));
+    }
+    /// Gradient of a scalar grid field at the particles, $g_\beta = \sum_k f_k
+    /// \nabla\psi_k(Q_\beta)$ (`f`: one per node; `g`: `n_p * D`). The default gathers the
+    /// velocity gradient of the field $(f, 0, \dots)$ and keeps its first row.
+    fn gather_scalar_gradient(&mut self, f: &[f64], g: &mut [f64]) {
+        let u = scalar_field::<D>(f);
+        let mut a = vec![0.0; self.particles() * D * D];
+        self.gather(&u, None, Some(&mut a));
+        for (gb, ab) in g.chunks_exact_mut(D).zip(a.chunks_exact(D * D)) {
+            gb.copy_from_slice(&ab[..D]);
+        }
+    }
+    /// Its derivative with respect to the positions, $\sum_k f_k
+    /// (\nabla\nabla\psi_k(Q_\beta)\,\delta q_\beta)$.
+    fn gather_scalar_gradient_position_derivative(&mut self, f: &[f64], dq: &[f64], dg: &mut [f64]) {
+        let u = scalar_field::<D>(f);
+        let mut da = vec![0.0; self.particles() * D * D];
+        self.gradient_position_derivative(&u, dq, &mut da);
+        for (gb, ab) in dg.chunks_exact_mut(D).zip(da.chunks_exact(D * D)) {
+            gb.copy_from_slice(&ab[..D]);
+        }
+    }
     /// Fused pass: at each particle compute $v_\beta = \[u\]^P_\beta$ and $A_\beta$, let
     /// `f(β, v_β, A_β, c_β, e_β)` write a new particle vector $c_\beta$ (a `D`-slice of `c`)
     /// and per-particle extras $e_\beta$ (an `extra_stride`-slice of `extra`; stride 0 with an
@@ -64,4 +102,20 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
         b: &mut GridField<D>,
     ) where
         F: Fn(usize, &[f64], &[f64], &mut [f64], &mut [f64]) + Sync;
+}
+
+/// The particle vectors $(c_\beta, 0, \dots)$ of a scalar per particle.
+fn scalar_as_vectors<const D: usize>(c: &[f64]) -> Vec<f64> {
+    let mut v = vec![0.0; c.len() * D];
+    for (vb, &cb) in v.chunks_exact_mut(D).zip(c) {
+        vb[0] = cb;
+    }
+    v
+}
+
+/// The vector field $(f, 0, \dots)$ of a scalar grid field.
+fn scalar_field<const D: usize>(f: &[f64]) -> GridField<D> {
+    let mut u = GridField::<D>::zeros(f.len());
+    u.component_mut(0).copy_from_slice(f);
+    u
 }

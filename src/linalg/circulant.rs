@@ -262,6 +262,14 @@ impl<const D: usize> CirculantOperator<D> {
             solve_one(r2c, c2r, fwd, inv, inv_symbol, &spec_dims, s, out);
         });
     }
+
+    /// Solve `H u = b` for one scalar field (`b`, `u`: one value per node).
+    pub fn solve_scalar(&mut self, b: &[f64], u: &mut [f64]) {
+        let inv_symbol = if D == 2 { &self.inv_symbol_t } else { &self.inv_symbol };
+        let s = &mut self.scratch[0];
+        s.real.copy_from_slice(b);
+        solve_one(&self.r2c, &self.c2r, &self.fwd, &self.inv, inv_symbol, &self.spec_dims, s, u);
+    }
 }
 
 /// Gather the lines along `axis` (stride `stride`, length `n`) of `spec` into `lines`

@@ -5,3 +5,4 @@ pub mod circulant;
 pub mod fe;
 pub mod gmres;
 pub mod small;
+pub mod smoothing;

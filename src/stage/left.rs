@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::{check_finite, StageBuffers};
 use crate::distribution::VpmDistribution;
-use crate::lagrangian::GridLagrangian;
+use crate::lagrangian::FluidLagrangian;
 use crate::linalg::small::{mat, row_solve_shifted, row_times, store_vector, vector, Mat};
 use crate::solver::{FixedPointProblem, MapError};
 
@@ -29,7 +29,7 @@ pub(crate) struct LeftStage<'a, const D: usize, L, X> {
     pub buf: &'a mut StageBuffers<D>,
 }
 
-impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> LeftStage<'a, D, L, X> {
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> LeftStage<'a, D, L, X> {
     /// Locate the (fixed) positions and set the residual weights; the guess is $P' = P$.
     pub fn prepare(&mut self, guess: &mut [f64]) {
         self.dist.locate(self.q0);
@@ -58,7 +58,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> LeftStage<
     }
 }
 
-impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPointProblem
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPointProblem
     for LeftStage<'a, D, L, X>
 {
     fn dim(&self) -> usize {
@@ -77,7 +77,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
             self.dist.spread(x, &mut buf.b);
         }
         buf.b_next_valid = false;
-        self.lag.velocity(&buf.b, &mut buf.u)?;
+        self.lag.velocity(&buf.b, &[], &mut buf.u)?;
         let tau = self.tau;
         let p0 = self.p0;
         let singular = AtomicUsize::new(usize::MAX);
@@ -117,7 +117,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
             buf.a_valid = true;
         }
         self.dist.spread(dx, &mut buf.db);
-        self.lag.velocity_derivative(&buf.u, &buf.db, &mut buf.du)?;
+        self.lag.velocity_derivative(&buf.u, &[], &buf.db, &[], &mut buf.du)?;
         self.dist.gather(&buf.du, None, Some(&mut buf.da));
         let dd = D * D;
         for (beta, ob) in out.chunks_exact_mut(D).enumerate() {

@@ -8,7 +8,7 @@
 use super::right::position_weight;
 use super::{check_finite, StageBuffers};
 use crate::distribution::VpmDistribution;
-use crate::lagrangian::GridLagrangian;
+use crate::lagrangian::FluidLagrangian;
 use crate::linalg::small::{inverse, mat, row_times, store_mat, store_vector, vector, Mat};
 use crate::solver::{FixedPointProblem, MapError};
 
@@ -22,7 +22,7 @@ pub(crate) struct MidpointStage<'a, const D: usize, L, X> {
     pub buf: &'a mut StageBuffers<D>,
 }
 
-impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> MidpointStage<'a, D, L, X> {
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MidpointStage<'a, D, L, X> {
     /// Set weights; the guess is $(\bar Q, \bar P) = (Q, P)$.
     pub fn prepare(&mut self, guess: &mut [f64]) {
         let n = self.q0.len();
@@ -75,7 +75,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> MidpointSt
     }
 }
 
-impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPointProblem
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPointProblem
     for MidpointStage<'a, D, L, X>
 {
     fn dim(&self) -> usize {
@@ -94,7 +94,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         self.dist.locate(xq);
         buf.pbar.copy_from_slice(xp);
         self.dist.spread(xp, &mut buf.b);
-        self.lag.velocity(&buf.b, &mut buf.u)?;
+        self.lag.velocity(&buf.b, &[], &mut buf.u)?;
         self.dist.gather(&buf.u, Some(&mut buf.v), Some(&mut buf.da));
         let (gq, gp) = gx.split_at_mut(n);
         for ((g, q), v) in gq.iter_mut().zip(self.q0).zip(&buf.v) {
@@ -122,7 +122,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         for (a, b) in buf.db.as_mut_slice().iter_mut().zip(buf.db2.as_slice()) {
             *a += b;
         }
-        self.lag.velocity_derivative(&buf.u, &buf.db, &mut buf.du)?;
+        self.lag.velocity_derivative(&buf.u, &[], &buf.db, &[], &mut buf.du)?;
         self.dist.gather(&buf.du, Some(&mut buf.dv), Some(&mut buf.da));
         self.dist.gradient_position_derivative(&buf.u, dq, &mut buf.da2);
         let dd = D * D;

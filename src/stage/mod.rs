@@ -5,11 +5,13 @@
 //! [`crate::solver`], and `finish`, which forms $(Q', P', J')$ from the *last* map evaluation
 //! so that $P' \cdot J' = P \cdot J$ holds to round-off whatever the solver tolerance.
 
+mod generic;
 mod left;
 mod midpoint;
 mod right;
 mod tracers;
 
+pub(crate) use generic::{GenericBuffers, GenericStage};
 pub(crate) use left::LeftStage;
 pub(crate) use midpoint::MidpointStage;
 pub(crate) use right::RightStage;

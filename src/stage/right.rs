@@ -8,7 +8,7 @@
 use super::{check_finite, StageBuffers};
 use crate::distribution::VpmDistribution;
 use crate::grid::Grid;
-use crate::lagrangian::GridLagrangian;
+use crate::lagrangian::FluidLagrangian;
 use crate::linalg::small::{mat, row_times, store_vector, vector, Mat};
 use crate::solver::{FixedPointProblem, MapError};
 
@@ -27,7 +27,7 @@ pub(crate) fn position_weight<const D: usize>(grid: &Grid<D>) -> f64 {
     1.0 / grid.min_spacing()
 }
 
-impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> RightStage<'a, D, L, X> {
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> RightStage<'a, D, L, X> {
     /// Set the weights; the guess is $Q' = Q$.
     pub fn prepare(&mut self, guess: &mut [f64]) {
         self.buf.resize(self.q0.len() / D);
@@ -67,7 +67,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> RightStage
     }
 }
 
-impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPointProblem
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPointProblem
     for RightStage<'a, D, L, X>
 {
     fn dim(&self) -> usize {
@@ -82,7 +82,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
         let buf = &mut *self.buf;
         self.dist.locate(x);
         self.dist.spread(self.p0, &mut buf.b);
-        self.lag.velocity(&buf.b, &mut buf.u)?;
+        self.lag.velocity(&buf.b, &[], &mut buf.u)?;
         // The velocity gradient of this map lives in `da` (read by `finish` and the derivative).
         self.dist.gather(&buf.u, Some(&mut buf.v), Some(&mut buf.da));
         for ((g, q), v) in gx.iter_mut().zip(self.q0).zip(&buf.v) {
@@ -94,7 +94,7 @@ impl<'a, const D: usize, L: GridLagrangian<D>, X: VpmDistribution<D>> FixedPoint
     fn map_derivative(&mut self, dq: &[f64], out: &mut [f64]) -> Result<(), MapError> {
         let buf = &mut *self.buf;
         self.dist.spread_position_derivative(self.p0, dq, &mut buf.db);
-        self.lag.velocity_derivative(&buf.u, &buf.db, &mut buf.du)?;
+        self.lag.velocity_derivative(&buf.u, &[], &buf.db, &[], &mut buf.du)?;
         self.dist.gather(&buf.du, Some(&mut buf.dv), None);
         let dd = D * D;
         for (beta, ob) in out.chunks_exact_mut(D).enumerate() {

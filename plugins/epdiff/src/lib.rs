@@ -5,7 +5,8 @@
 //! discretized by the Variational Particle-Mesh method of Cotter & Holm: particles carry
 //! momenta $P_\beta$, the periodic grid carries $u$ with $H u = \sum_\beta P_\beta\psi(Q_\beta)$.
 //!
-//! - [`model`]: the grid Lagrangian $H = M + \alpha^2 K$ (P1/Q1), FFT and sparse-Cholesky paths;
+//! - [`model`]: the grid Lagrangian $H = M + \alpha^2 K$ (P1/Q1), FFT and sparse-Cholesky paths,
+//!   and [`H1Potential`], EPDiff-H¹ with the potential energy of an advected density;
 //! - [`init`]: particle lattices and momenta from momentum/velocity profiles or peakons;
 //! - [`diagnostics`]: energy, momenta, $P\cdot J$, Kelvin circulation, the discrete
 //!   Euler–Poincaré covector;
@@ -18,4 +19,4 @@ pub mod model;
 pub mod peakons;
 pub mod scenes;
 
-pub use model::{h1_lagrangian, ModelError, SparseH1};
+pub use model::{h1_lagrangian, H1Potential, ModelError, SparseH1};

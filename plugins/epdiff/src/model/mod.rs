@@ -8,6 +8,7 @@
 //! - [`SparseH1`]: element-by-element assembly into a sparse CSC matrix, factored once by
 //!   faer's sparse Cholesky $H = L L^\top$ (the path that carries over to non-uniform grids).
 
+mod potential;
 mod sparse;
 
 use std::fmt;
@@ -15,6 +16,7 @@ use std::fmt;
 use vpm::linalg::circulant::{CirculantError, SeparableTerm};
 use vpm::{CirculantLagrangian, Grid};
 
+pub use potential::H1Potential;
 pub use sparse::SparseH1;
 
 /// Why the H¹ Lagrangian could not be built.
@@ -28,6 +30,10 @@ pub enum ModelError {
     Circulant(CirculantError),
     /// The sparse matrix could not be assembled or factored.
     Sparse { reason: String },
+    /// Gravity $g$ must be a finite number $\ge 0$.
+    BadGravity { g: f64 },
+    /// The smoothing length $\ell$ must be a finite number $\ge 0$.
+    BadSmoothing { ell: f64 },
 }
 
 impl fmt::Display for ModelError {
@@ -41,6 +47,10 @@ impl fmt::Display for ModelError {
             }
             ModelError::Circulant(e) => write!(f, "FFT Helmholtz operator: {e}"),
             ModelError::Sparse { reason } => write!(f, "sparse Helmholtz matrix: {reason}"),
+            ModelError::BadGravity { g } => write!(f, "g = {g}: gravity must be a finite number >= 0"),
+            ModelError::BadSmoothing { ell } => {
+                write!(f, "smoothing = {ell}: the smoothing length must be a finite number >= 0")
+            }
         }
     }
 }
