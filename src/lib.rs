@@ -56,6 +56,7 @@ pub mod scheme;
 pub mod solver;
 mod stage;
 pub mod state;
+pub mod symplectic;
 
 pub use action::{check_discrete_action, ActionCheck};
 pub use basis::{BSpline, BSpline1, BSpline2, BSpline3, BSpline4, Basis1d, BasisKind};

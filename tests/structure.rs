@@ -47,44 +47,7 @@ fn symplecticity_defect<const D: usize, K: Basis1d>(
     dt: f64,
 ) -> f64 {
     let mut integ = integrator::<D, K>(grid, 0.15, scheme, tight(SolverKind::Newton));
-    let n = state.q.len();
-    let dim = 2 * n;
-    let eps = 1e-6;
-    let z0: Vec<f64> = state.q.iter().chain(&state.p).copied().collect();
-    let mut m = vec![vec![0.0; dim]; dim]; // m[row][col]
-    for col in 0..dim {
-        let mut out = [vec![0.0; dim], vec![0.0; dim]];
-        for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
-            let mut z = z0.clone();
-            z[col] += sign * eps;
-            let mut s = ParticleState::<D>::new(z[..n].to_vec(), z[n..].to_vec());
-            integ.step(&mut s, dt).unwrap();
-            out[k][..n].copy_from_slice(&s.q);
-            out[k][n..].copy_from_slice(&s.p);
-        }
-        for row in 0..dim {
-            m[row][col] = (out[0][row] - out[1][row]) / (2.0 * eps);
-        }
-    }
-    // (MᵀΩM)_{ab} = Σ_i M_{i a} M_{n+i, b} − M_{n+i, a} M_{i b}
-    let mut defect: f64 = 0.0;
-    for a in 0..dim {
-        for b in 0..dim {
-            let mut s = 0.0;
-            for i in 0..n {
-                s += m[i][a] * m[n + i][b] - m[n + i][a] * m[i][b];
-            }
-            let omega = if a < n && b == a + n {
-                1.0
-            } else if a >= n && b + n == a {
-                -1.0
-            } else {
-                0.0
-            };
-            defect = defect.max((s - omega).abs());
-        }
-    }
-    defect
+    vpm::symplectic::symplecticity_defect(&mut integ, state, dt, 1e-6).unwrap()
 }
 
 #[test]
@@ -102,36 +65,14 @@ fn one_step_maps_are_symplectic() {
     // Control: the measurement detects a non-symplectic map. Scaling the momenta of the
     // step's output by 1.01 multiplies the symplectic form by 1.01.
     let mut integ = integrator::<1, BSpline3>(&grid1, 0.15, "stormer-verlet", tight(SolverKind::Newton));
-    let eps = 1e-6;
     let n = s1.q.len();
-    let mut m = vec![vec![0.0; 2 * n]; 2 * n];
-    for col in 0..2 * n {
-        let mut out = [vec![0.0; 2 * n], vec![0.0; 2 * n]];
-        for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
-            let mut s = s1.clone();
-            if col < n {
-                s.q[col] += sign * eps;
-            } else {
-                s.p[col - n] += sign * eps;
-            }
-            integ.step(&mut s, 0.05).unwrap();
-            out[k][..n].copy_from_slice(&s.q);
-            for i in 0..n {
-                out[k][n + i] = 1.01 * s.p[i];
-            }
-        }
-        for row in 0..2 * n {
-            m[row][col] = (out[0][row] - out[1][row]) / (2.0 * eps);
-        }
-    }
-    let mut defect: f64 = 0.0;
-    for a in 0..n {
-        let mut s = 0.0;
-        for i in 0..n {
-            s += m[i][a] * m[n + i][a + n] - m[n + i][a] * m[i][a + n];
-        }
-        defect = defect.max((s - 1.0).abs());
-    }
+    let z0: Vec<f64> = s1.q.iter().chain(&s1.p).copied().collect();
+    let defect = vpm::symplectic::map_defect(&z0, 1e-6, |z| {
+        let mut s = ParticleState::<1>::new(z[..n].to_vec(), z[n..].to_vec());
+        integ.step(&mut s, 0.05)?;
+        Ok::<_, vpm::StepError>(s.q.iter().copied().chain(s.p.iter().map(|p| 1.01 * p)).collect())
+    })
+    .unwrap();
     assert!(defect > 1e-3, "the symplecticity measurement cannot see a scaled map: {defect:e}");
 }
 
@@ -314,4 +255,44 @@ fn forced_non_convergence_returns_typed_error_and_keeps_state() {
             assert!(msg.contains("step") && msg.contains("residual"), "{msg}");
         }
     }
+}
+
+#[path = "../examples/theta_phi.rs"]
+mod theta_phi;
+
+/// A φ map defined outside the framework (`examples/theta_phi.rs`, θ = 0.3) gives a
+/// symplectic scheme through the generic stage, conserves P·J, and its action is stationary.
+#[test]
+fn a_user_phi_map_is_symplectic() {
+    let grid1 = Grid::new([10], [1.0]).unwrap();
+    let s1 = random_state(&grid1, 4, 0.05, 21);
+    let grid2 = Grid::new([6, 6], [1.0, 1.0]).unwrap();
+    let s2 = random_state(&grid2, 3, 0.02, 5);
+    let scheme = theta_phi::scheme(0.3);
+    let mut i1 = Integrator::new(
+        h1(&grid1, 0.15),
+        BSplineDistribution::<1, BSpline3>::new(grid1.clone()),
+        scheme.clone(),
+        tight(SolverKind::Newton),
+    );
+    let mut i2 = Integrator::new(
+        h1(&grid2, 0.15),
+        BSplineDistribution::<2, BSpline3>::new(grid2.clone()),
+        scheme,
+        tight(SolverKind::Newton),
+    );
+    let d1 = vpm::symplectic::symplecticity_defect(&mut i1, &s1, 0.05, 1e-6).unwrap();
+    let d2 = vpm::symplectic::symplecticity_defect(&mut i2, &s2, 0.05, 1e-6).unwrap();
+    println!("sampled(0.3) ‖MᵀΩM − Ω‖: 1D {d1:.2e}, 2D {d2:.2e}");
+    assert!(d1 <= 1e-8 && d2 <= 1e-8, "θ = 0.3: symplecticity defect {d1:e} / {d2:e}");
+    let c = vpm::check_discrete_action(&mut i2, &s2, 0.05, 3).unwrap();
+    assert!(c.passes(1e-7), "θ = 0.3: {c:?}");
+    let mut s = s2.clone().with_deformation();
+    let pj0 = s.p_dot_j().unwrap();
+    for _ in 0..100 {
+        i2.step(&mut s, 0.02).unwrap();
+    }
+    let scale = pj0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let drift = max_abs_diff(&s.p_dot_j().unwrap(), &pj0) / scale;
+    assert!(drift <= 1e-13, "θ = 0.3: P·J drift {drift:e}");
 }

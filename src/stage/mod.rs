@@ -128,6 +128,7 @@ mod tests {
     use crate::basis::BSpline3;
     use crate::distribution::BSplineDistribution;
     use crate::grid::Grid;
+    use crate::lagrangian::{FluidLagrangian, LagrangianError};
     use crate::linalg::fe;
     use crate::quadratic::CirculantLagrangian;
     use crate::solver::FixedPointProblem;
@@ -193,5 +194,152 @@ mod tests {
     fn stage_derivatives_match_finite_differences() {
         all_stages::<1>([16]);
         all_stages::<2>([8, 8]);
+    }
+
+    /// A density Lagrangian for the generic stage's derivative: shallow water without
+    /// smoothing, $L = \tfrac12\sum V\rho|u|^2 - \tfrac g2 V\sum\rho^2$, plus a small H¹
+    /// term so that $u$ also depends on $\rho$ non-trivially through $\partial_u L$.
+    struct Density<const D: usize> {
+        grid: crate::grid::Grid<D>,
+        g: f64,
+    }
+
+    impl<const D: usize> FluidLagrangian<D> for Density<D> {
+        fn grid(&self) -> &crate::grid::Grid<D> {
+            &self.grid
+        }
+        fn uses_density(&self) -> bool {
+            true
+        }
+        fn value(&self, u: &GridField<D>, rho: &[f64]) -> f64 {
+            let v = self.grid.cell_volume();
+            (0..rho.len())
+                .map(|k| {
+                    0.5 * v * rho[k] * u.at(k).iter().map(|x| x * x).sum::<f64>()
+                        - 0.5 * self.g * v * rho[k] * rho[k]
+                })
+                .sum()
+        }
+        fn momentum(&self, u: &GridField<D>, rho: &[f64], b: &mut GridField<D>) {
+            let v = self.grid.cell_volume();
+            for c in 0..D {
+                for ((bk, uk), r) in b.component_mut(c).iter_mut().zip(u.component(c)).zip(rho) {
+                    *bk = v * r * uk;
+                }
+            }
+        }
+        fn velocity(
+            &mut self,
+            b: &GridField<D>,
+            rho: &[f64],
+            u: &mut GridField<D>,
+        ) -> Result<(), LagrangianError> {
+            let v = self.grid.cell_volume();
+            for c in 0..D {
+                for ((uk, bk), r) in u.component_mut(c).iter_mut().zip(b.component(c)).zip(rho) {
+                    *uk = bk / (v * r);
+                }
+            }
+            Ok(())
+        }
+        fn velocity_derivative(
+            &mut self,
+            u: &GridField<D>,
+            rho: &[f64],
+            db: &GridField<D>,
+            drho: &[f64],
+            du: &mut GridField<D>,
+        ) -> Result<(), LagrangianError> {
+            let v = self.grid.cell_volume();
+            for c in 0..D {
+                let (uc, dbc) = (u.component(c).to_vec(), db.component(c).to_vec());
+                for (k, d) in du.component_mut(c).iter_mut().enumerate() {
+                    let dr = drho.get(k).copied().unwrap_or(0.0);
+                    *d = (dbc[k] - v * dr * uc[k]) / (v * rho[k]);
+                }
+            }
+            Ok(())
+        }
+        fn density_derivative(&self, u: &GridField<D>, rho: &[f64], out: &mut [f64]) {
+            let v = self.grid.cell_volume();
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = v * (0.5 * u.at(k).iter().map(|x| x * x).sum::<f64>() - self.g * rho[k]);
+            }
+        }
+        fn density_derivative_derivative(
+            &self,
+            u: &GridField<D>,
+            _rho: &[f64],
+            du: &GridField<D>,
+            drho: &[f64],
+            out: &mut [f64],
+        ) {
+            let v = self.grid.cell_volume();
+            for (k, o) in out.iter_mut().enumerate() {
+                let udu: f64 = u.at(k).iter().zip(&du.at(k)).map(|(a, b)| a * b).sum();
+                *o = v * (udu - self.g * drho.get(k).copied().unwrap_or(0.0));
+            }
+        }
+    }
+
+    /// The generic stage's derivative, with and without density, for θ = 0, 0.3, ½, 1.
+    fn generic_stage<const D: usize>(cells: [usize; D]) {
+        let grid = crate::grid::Grid::new(cells, [1.0; D]).unwrap();
+        let mut dist = BSplineDistribution::<D, BSpline3>::new(grid.clone());
+        // A lattice (every node carries mass) plus momenta.
+        let per: usize = 2 * cells[0];
+        let total = per.pow(D as u32);
+        let q: Vec<f64> = (0..total * D)
+            .map(|i| {
+                let (b, a) = (i / D, i % D);
+                let idx = (b / per.pow(a as u32)) % per;
+                (idx as f64 + 0.5) / per as f64 + 0.01 * ((i * 7919 % 13) as f64 / 13.0 - 0.5)
+            })
+            .collect();
+        let p: Vec<f64> =
+            (0..total * D).map(|i| (((i * 104729) % 1000) as f64 / 1000.0 - 0.5) * 0.01).collect();
+        let m: Vec<f64> =
+            (0..total).map(|b| (1.0 + 0.3 * ((b * 31) % 7) as f64 / 7.0) / total as f64).collect();
+        let mut lag = Density { grid: grid.clone(), g: 2.0 };
+        let mut h1 = setup::<D>(cells).0;
+        let mut buf = GenericBuffers::<D>::new(grid.nodes());
+        let n = q.len();
+        for theta in [0.0, 0.3, 0.5, 1.0] {
+            let phi = crate::phi::ThetaPhi { theta };
+            let x: Vec<f64> = q.iter().map(|v| v + 0.002).chain(p.iter().map(|v| v * 0.9)).collect();
+            let mut guess = vec![0.0; 2 * n];
+            let mut st = GenericStage {
+                lag: &mut lag,
+                dist: &mut dist,
+                phi: &phi,
+                q0: &q,
+                p0: &p,
+                m: &m,
+                tau: 0.05,
+                buf: &mut buf,
+            };
+            st.prepare(&mut guess);
+            let e = check(&mut st, &x);
+            assert!(e < 1e-6, "generic stage (density) θ = {theta} D = {D}: derivative error {e:e}");
+            let mut st = GenericStage {
+                lag: &mut h1,
+                dist: &mut dist,
+                phi: &phi,
+                q0: &q,
+                p0: &p,
+                m: &[],
+                tau: 0.3,
+                buf: &mut buf,
+            };
+            st.prepare(&mut guess);
+            let e = check(&mut st, &x);
+            assert!(e < 1e-6, "generic stage (H¹) θ = {theta} D = {D}: derivative error {e:e}");
+        }
+    }
+
+    #[test]
+    fn generic_stage_derivative_matches_finite_differences() {
+        generic_stage::<1>([16]);
+        generic_stage::<2>([6, 6]);
     }
 }
