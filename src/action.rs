@@ -3,19 +3,19 @@
 //!
 //! Every scheme of the framework is a critical point of the discrete action (see
 //! [`crate::phi`]), summed over the stages $i$ of the steps taken,
-//! $$A_d = \sum_i \tau_i \Big[ L\big(u_i, \rho(\bar Q_i)\big) + \Pi_i\cdot\big(\phi_i(Q_i, Q_{i+1}) - [u_i]^P(\bar Q_i)\big)\Big].$$
+//! $$A_d = \sum_i \tau_i \Big\[ L\big(u_i, \rho(\bar Q_i)\big) + \Pi_i\cdot\big(\phi_i(Q_i, Q_{i+1}) - [u_i\]^P(\bar Q_i)\big)\Big].$$
 //! [`check_discrete_action`] integrates a few steps while recording $(Q_i, \Pi_i, u_i)$, then
 //! measures by central finite differences the directional derivatives of $A_d$ with respect
 //! to every interior node $Q_i$, every multiplier $\Pi_i$ and every grid velocity $u_i$ in a
 //! pseudo-random direction. Each is reported relative to the sum of the magnitudes of the
-//! derivatives of the action's three terms ($\tau L$, $\tau\Pi\cdot\phi$, $\tau\Pi\cdot[u]^P$),
+//! derivatives of the action's three terms ($\tau L$, $\tau\Pi\cdot\phi$, $\tau\Pi\cdot\[u\]^P$),
 //! so 0 means stationary and 1 means one term is left unbalanced. Along a correct trajectory
 //! solved to tolerance 1e-12 the values are ≈ 1e-9 or smaller; a wrong derivative of the
 //! Lagrangian (e.g. of $\partial L/\partial\rho$, which drives the force) shows as O(1e-2…1).
 //!
 //! The check uses only [`FluidLagrangian::value`], the distribution's
 //! [`VpmDistribution::gather`] and [`VpmDistribution::spread_scalar`], and the φ maps'
-//! [`DiscretePhi::sample`] and [`DiscretePhi::velocity`], so it is independent of the
+//! [`crate::DiscretePhi::sample`] and [`crate::DiscretePhi::velocity`], so it is independent of the
 //! derivatives the stages use.
 
 use crate::distribution::VpmDistribution;
@@ -116,7 +116,7 @@ struct Vars<'r, const D: usize> {
 }
 
 impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Evaluator<'a, D, L, X> {
-    /// $(\tau L, \tau\Pi\cdot\phi, -\tau\Pi\cdot[u]^P)$ of a stage.
+    /// $(\tau L, \tau\Pi\cdot\phi, -\tau\Pi\cdot\[u\]^P)$ of a stage.
     fn terms(&mut self, rec: &StageRecord<D>, v: &Vars<'_, D>) -> [f64; 3] {
         let n = v.q0.len();
         let phi = rec.sample.phi();

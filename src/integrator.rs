@@ -364,7 +364,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         Ok((&self.b, &self.u))
     }
 
-    /// The grid density $\rho = [m]^G/V$ of a state (empty when the Lagrangian does not use
+    /// The grid density $\rho = \[m\]^G/V$ of a state (empty when the Lagrangian does not use
     /// it or the state has no masses).
     pub fn grid_density(&mut self, state: &ParticleState<D>) -> &[f64] {
         self.distribution.locate(&state.q);

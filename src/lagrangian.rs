@@ -116,9 +116,9 @@ impl<const D: usize, T: QuadraticLagrangian<D>> GridLagrangian<D> for T {
 /// advected masses: the setting of fluids with an advected density (shallow water, EPDiff
 /// with potential energy).
 ///
-/// The density is $\rho_k = [m]^G_k / V$ ($V$ the cell volume), one value per node. The
-/// constrained action $\int L(u, \rho(Q)) + \sum_\beta P_\beta \cdot (\dot Q_\beta - [u]^P_\beta)\,dt$
-/// gives the inverse Legendre map $\partial L/\partial u\,(u, \rho) = [P]^G$, $\dot Q = [u]^P$
+/// The density is $\rho_k = \[m\]^G_k / V$ ($V$ the cell volume), one value per node. The
+/// constrained action $\int L(u, \rho(Q)) + \sum_\beta P_\beta \cdot (\dot Q_\beta - \[u\]^P_\beta)\,dt$
+/// gives the inverse Legendre map $\partial L/\partial u\,(u, \rho) = \[P\]^G$, $\dot Q = \[u\]^P$
 /// and $\dot P_\beta = F_\beta - P_\beta A_\beta$ with the force
 /// $F_\beta = m_\beta \sum_k (\partial L/\partial \rho_k / V)\, \nabla\psi_k(Q_\beta)$.
 ///

@@ -2,14 +2,14 @@
 //! $\bar Q$ where the VPM constraint and the density are sampled.
 //!
 //! One stage of size $\tau$ from $(Q^n, P^n)$ is the discrete action
-//! $$A_d = \tau\Big[L\big(u, \rho(\bar Q)\big) + \Pi\cdot\big(\phi(Q^n, Q^{n+1}) - [u]^P(\bar Q)\big)\Big],
+//! $$A_d = \tau\Big\[L\big(u, \rho(\bar Q)\big) + \Pi\cdot\big(\phi(Q^n, Q^{n+1}) - [u\]^P(\bar Q)\big)\Big],
 //! \qquad \bar Q = \bar Q(Q^n, Q^{n+1}),$$
 //! summed over the stages of all steps. With $G = F - \Pi A$ (force minus $\Pi A$, both at
 //! $\bar Q$; a row vector per particle), $C_0 = \partial\bar Q/\partial Q^n$,
 //! $C_1 = \partial\bar Q/\partial Q^{n+1}$, $\Phi_0 = \partial\phi/\partial Q^n$,
 //! $\Phi_1 = \partial\phi/\partial Q^{n+1}$ (all $D\times D$ per particle), its discrete
 //! Euler–Lagrange equations and discrete Legendre transforms are
-//! $$\partial_u L(u, \rho(\bar Q)) = [\Pi]^G(\bar Q),\qquad \phi(Q^n, Q^{n+1}) = [u]^P(\bar Q),$$
+//! $$\partial_u L(u, \rho(\bar Q)) = \[\Pi\]^G(\bar Q),\qquad \phi(Q^n, Q^{n+1}) = \[u\]^P(\bar Q),$$
 //! $$P^n = -\tau\,(\Pi\,\Phi_0 + G\,C_0),\qquad P^{n+1} = \tau\,(\Pi\,\Phi_1 + G\,C_1),$$
 //! so $\Pi = (P^n + \tau F C_0)\,M^{-1}$ with $M = \tau(A C_0 - \Phi_0)$, and the deformation
 //! gradient (the linearised flow map) is $J' = (\Phi_1 - A C_1)^{-1}(A C_0 - \Phi_0)\,J$,

@@ -1,26 +1,33 @@
-//! Time discretizations as values: which discrete constraint each stage samples, and
-//! compositions of stages.
+//! Time discretizations as values: which discrete φ map each stage uses, and compositions
+//! of stages.
 //!
-//! The discrete constrained action (paper §3.3) is
-//! $$A_d = \Delta t \sum_n \Big[ L(u^n) + P^n \cdot \big(\phi(Q^n, Q^{n-1}) - [u^n]^P(\bar Q^n)\big)\Big],
+//! The discrete constrained action (paper §3.3), with an advected density $\rho = \[m\]^G/V$,
+//! is
+//! $$A_d = \Delta t \sum_n \Big\[ L\big(u^n, \rho(\bar Q^n)\big) + P^n \cdot \big(\phi(Q^n, Q^{n-1}) - [u^n\]^P(\bar Q^n)\big)\Big],
 //! \qquad \phi(Q^n, Q^{n-1}) = \frac{Q^n - Q^{n-1}}{\Delta t}.$$
-//! The point $\bar Q$ where the VPM constraint is sampled picks the scheme; its discrete
-//! Euler–Lagrange equations, with $u = u(\bar Q, \bar P)$ from the inverse Legendre map, are:
+//! The point $\bar Q$ where the VPM constraint and the density are sampled picks the scheme
+//! (general φ maps and their equations: [`crate::phi`]). With the force
+//! $F_\beta = m_\beta\nabla\[\partial_\rho L/V\]^P(Q_\beta)$ (zero for $L(u)$) and
+//! $u = u(\bar Q, \cdot)$ from the inverse Legendre map at $\rho(\bar Q)$:
 //!
 //! | [`ConstraintSample`] | $\bar Q$ | equations (step $\tau$) |
 //! |---|---|---|
-//! | `Left` (eqs 12–14) | $Q$ | $P' = P\,(I + \tau A)^{-1}$ with $A = A(Q, u(Q, P'))$; $Q' = Q + \tau \[u\]^P(Q)$ |
-//! | `Right` | $Q'$ | $Q' = Q + \tau \[u\]^P(Q')$, $u = u(Q', P)$; $P' = P\,(I - \tau A(Q'))$ |
-//! | `Midpoint` | $\tfrac12(Q + Q')$ | $Q' = Q + \tau \[u\]^P(\bar Q)$, $P' = P - \tau \bar P A(\bar Q)$, $\bar P = \tfrac12(P+P')$ |
+//! | `Left` (eqs 12–14) | $Q$ | $P' = (P + \tau F)(I + \tau A)^{-1}$ with $A, F$ at $(Q, u(Q, P'))$; $Q' = Q + \tau \[u\]^P(Q)$ |
+//! | `Right` | $Q'$ | $Q' = Q + \tau \[u\]^P(Q')$, $u = u(Q', P)$; $P' = P + \tau\,(F - P A)(Q')$ |
+//! | `Midpoint` | $\tfrac12(Q + Q')$ | $Q' = Q + \tau \[u\]^P(\bar Q)$, $P' = P + \tau (F - \Pi A)(\bar Q)$, $\Pi = P + \tfrac12\tau(F - \Pi A)$ |
 //!
 //! `Left` is symplectic Euler A (implicit in P), `Right` its adjoint symplectic Euler B
-//! (implicit in Q), `Midpoint` the implicit midpoint rule. Every scheme is a sequence of
-//! stages `(sample, fraction of Δt)`: Störmer–Verlet is `Left(½)` then `Right(½)`, and any
-//! symmetric scheme composes into higher order ([`Scheme::compose`]).
+//! (implicit in Q), `Midpoint` the implicit midpoint rule; `Custom` is any other
+//! [`DiscretePhi`]. Every scheme is a sequence of stages `(sample, fraction of Δt)`:
+//! Störmer–Verlet is `Left(½)` then `Right(½)`, and any symmetric scheme composes into higher
+//! order ([`Scheme::compose`]). Without density the built-in samples run hand-derived fast
+//! stages; with density, and for custom maps, the generic stage derived from the action
+//! (`src/stage/generic.rs`); the two agree to round-off (`tests/generic_stage.rs`).
 //!
-//! Each stage also updates the deformation gradient $J$ exactly so that $P \cdot J$ is
-//! invariant: `Left` $J' = (I + \tau A) J$, `Right` $J' = (I - \tau A)^{-1} J$, `Midpoint`
-//! $J' = (I - \tfrac12\tau A)^{-1}(I + \tfrac12\tau A) J$.
+//! Each stage also updates the deformation gradient $J$ by the linearised flow map:
+//! `Left` $J' = (I + \tau A) J$, `Right` $J' = (I - \tau A)^{-1} J$, `Midpoint`
+//! $J' = (I - \tfrac12\tau A)^{-1}(I + \tfrac12\tau A) J$; without a force this keeps
+//! $P \cdot J$ invariant to round-off.
 
 use std::fmt;
 use std::sync::Arc;

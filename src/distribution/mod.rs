@@ -50,7 +50,7 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     /// derivative of the velocity gradient with respect to the positions.
     fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]);
     /// Scalar spread $\rho_k = \sum_\beta c_\beta \psi_k(Q_\beta)$ (`c`: one per particle;
-    /// `out`: one per node), e.g. the grid mass $[m]^G$. The default spreads the vector
+    /// `out`: one per node), e.g. the grid mass $\[m\]^G$. The default spreads the vector
     /// $(c_\beta, 0, \dots)$ with [`spread`](Self::spread).
     fn spread_scalar(&mut self, c: &[f64], out: &mut [f64]) {
         let field = scalar_as_vectors::<D>(c);

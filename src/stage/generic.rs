@@ -2,8 +2,8 @@
 //! [`FluidLagrangian`], derived from the discrete action (equations in [`crate::phi`]).
 //!
 //! Unknowns $x = (Q^{n+1}, \Pi)$; the fixed-point map, with $\bar Q = \bar Q(Q^n, Q^{n+1})$,
-//! $\rho = [m]^G(\bar Q)/V$, $u$ from $\partial_u L(u, \rho) = [\Pi]^G(\bar Q)$, $v = [u]^P(\bar Q)$,
-//! $A = \nabla[u]^P(\bar Q)$ and the force $F_\beta = m_\beta \nabla[\partial_\rho L / V]^P(\bar Q_\beta)$:
+//! $\rho = \[m\]^G(\bar Q)/V$, $u$ from $\partial_u L(u, \rho) = \[\Pi\]^G(\bar Q)$, $v = \[u\]^P(\bar Q)$,
+//! $A = \nabla\[u\]^P(\bar Q)$ and the force $F_\beta = m_\beta \nabla\[\partial_\rho L / V\]^P(\bar Q_\beta)$:
 //! $$G(x) = \Big(\phi^{-1}(Q^n, v),\; (P^n + \tau F C_0)\,M^{-1}\Big),\qquad M = \tau(A C_0 - \Phi_0),$$
 //! where $\phi^{-1}(Q^n, v)$ solves $\phi(Q^n, Q^{n+1}) = v$ ([`DiscretePhi::position`]). For
 //! θ = 0 and $F = 0$ this is the Euler-A map of `left.rs`, for θ = 1 the Euler-B map of
@@ -11,11 +11,11 @@
 //! $J' = (\Phi_1 - A C_1)^{-1}(A C_0 - \Phi_0) J$ from the last map.
 //!
 //! The derivative (Newton) at fixed $C, \Phi$: with $\delta\bar Q = C_1 \delta Q^{n+1}$,
-//! $\delta\rho = [m\,\nabla\psi\cdot\delta\bar Q]^G / V$,
-//! $\delta b = [\delta\Pi]^G + [\Pi\,\nabla\psi\cdot\delta\bar Q]^G$,
+//! $\delta\rho = \[m\,\nabla\psi\cdot\delta\bar Q\]^G / V$,
+//! $\delta b = \[\delta\Pi\]^G + \[\Pi\,\nabla\psi\cdot\delta\bar Q\]^G$,
 //! $\delta u = (\partial^2_{uu}L)^{-1}(\delta b - \partial^2_{u\rho}L\,\delta\rho)$,
-//! $\delta v = [\delta u]^P + A\,\delta\bar Q$, $\delta A = \nabla[\delta u]^P + \nabla\nabla[u]^P\delta\bar Q$,
-//! $\delta F = m(\nabla[\delta s]^P + \nabla\nabla[s]^P \delta\bar Q)$ with $s = \partial_\rho L / V$:
+//! $\delta v = \[\delta u\]^P + A\,\delta\bar Q$, $\delta A = \nabla\[\delta u\]^P + \nabla\nabla\[u\]^P\delta\bar Q$,
+//! $\delta F = m(\nabla\[\delta s\]^P + \nabla\nabla\[s\]^P \delta\bar Q)$ with $s = \partial_\rho L / V$:
 //! $$\delta G = \Big(\Phi_1^{-1}\delta v,\; \tau(\delta F C_0 - G_\Pi\,\delta A\, C_0) M^{-1}\Big).$$
 
 use super::check_finite;
@@ -151,14 +151,14 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> GenericSt
         guess[n..].copy_from_slice(self.p0);
     }
 
-    /// $\rho = [m]^G / V$ at the located $\bar Q$.
+    /// $\rho = \[m\]^G / V$ at the located $\bar Q$.
     fn spread_density(&mut self) {
         let vol = self.dist.grid().cell_volume();
         self.dist.spread_scalar(self.m, &mut self.buf.rho);
         self.buf.rho.iter_mut().for_each(|r| *r /= vol);
     }
 
-    /// The force $F_\beta = m_\beta\nabla[s]^P(\bar Q_\beta)$, $s = \partial_\rho L/V$, into `buf.f`.
+    /// The force $F_\beta = m_\beta\nabla\[s\]^P(\bar Q_\beta)$, $s = \partial_\rho L/V$, into `buf.f`.
     fn force(&mut self) {
         let buf = &mut *self.buf;
         if self.m.is_empty() {

@@ -92,7 +92,7 @@ impl<const D: usize> FluidLagrangian<D> for ShallowWater<D> {
         if rho.len() != self.grid.nodes() {
             return Err(LagrangianError::NoMass { node: 0 });
         }
-        if let Some(node) = rho.iter().position(|&r| !(r > 0.0)) {
+        if let Some(node) = rho.iter().position(|&r| r.is_nan() || r <= 0.0) {
             return Err(LagrangianError::NoMass { node });
         }
         let vol = self.grid.cell_volume();

@@ -1,8 +1,8 @@
 //! EPDiff-H¹ with potential energy (the two-component Camassa–Holm system on the grid):
-//! $$L(u, \rho) = \tfrac12 u\cdot H u - \tfrac g2 V \sum_k \rho_k (S\rho)_k,\qquad \rho = [m]^G/V,$$
+//! $$L(u, \rho) = \tfrac12 u\cdot H u - \tfrac g2 V \sum_k \rho_k (S\rho)_k,\qquad \rho = \[m\]^G/V,$$
 //! with $H = M + \alpha^2 K$ of [`super::h1_lagrangian`] and $S = (I - \ell^2\Delta_h)^{-1}$
-//! ([`vpm::linalg::smoothing`]). The momentum is the H¹ one, $u = H^{-1}[P]^G$, and the
-//! force $F_\beta = -g\,m_\beta \nabla[S\rho]^P(Q_\beta)$. Linear waves on a uniform density
+//! ([`vpm::linalg::smoothing`]). The momentum is the H¹ one, $u = H^{-1}\[P\]^G$, and the
+//! force $F_\beta = -g\,m_\beta \nabla\[S\rho\]^P(Q_\beta)$. Linear waves on a uniform density
 //! $\rho_0$: $\omega^2 = g\rho_0^2 k^2 / ((1 + \ell^2k^2)(1 + \alpha^2k^2))$. With $g = 0$ the
 //! Lagrangian does not use the density and the integrator runs exactly today's EPDiff.
 
