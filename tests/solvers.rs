@@ -100,3 +100,25 @@ fn newton_stops_at_the_measured_round_off_floor_and_not_above() {
     let err = solve(&mut problem(&[1.0], 0.0), &params, &mut ws).unwrap_err();
     assert!(matches!(err, SolveError::Diverged { .. } | SolveError::NotConverged { .. }), "{err}");
 }
+
+#[test]
+fn fixed_point_stops_at_the_measured_round_off_floor_and_not_above() {
+    // The same noisy map for plain fixed point: it stalls at the noise and, measuring the
+    // floor as Newton does, succeeds there with its true residual (before, it returned
+    // NotConverged, and a long run at the default tolerance stopped).
+    let mut ws = SolverWorkspace::default();
+    ws.x = vec![0.0; 4];
+    let params = SolverParams { kind: SolverKind::FixedPoint, tol: 1e-14, ..Default::default() };
+    let info = solve(&mut problem(&[0.2, 0.4, -0.3, 0.1], 1e-10), &params, &mut ws).unwrap();
+    assert!(info.residual > 1e-14 && info.residual < 1e-8, "residual {:e}", info.residual);
+    // The accepted output is the map at the accepted iterate (the problem's cache matches).
+    let root = [1.0 / 0.8, 1.0 / 0.6, 1.0 / 1.3, 1.0 / 0.9];
+    for (g, r) in ws.gx.iter().zip(root) {
+        assert!((g - r).abs() < 1e-8, "{g} vs {r}");
+    }
+    // A slow contraction far from its floor still fails when it runs out of iterations.
+    ws.x = vec![0.0; 1];
+    let slow = SolverParams { kind: SolverKind::FixedPoint, tol: 1e-14, max_iter: 20, ..Default::default() };
+    let err = solve(&mut problem(&[0.99], 0.0), &slow, &mut ws).unwrap_err();
+    assert!(matches!(err, SolveError::NotConverged { .. }), "{err}");
+}

@@ -3,7 +3,9 @@
 //! Stops when the weighted residual $r_k = \lVert G(x_k) - x_k \rVert_w$ is at most the
 //! tolerance, or (plain Picard) when the contraction bound on the error of the returned
 //! $G(x_k)$, $\theta_k/(1-\theta_k)\, r_k$ with the observed rate $\theta_k = r_k/r_{k-1}$, is
-//! at most a tenth of it.
+//! at most a tenth of it. Plain Picard that stalls, or runs out of iterations, at the measured
+//! round-off floor of the map (see [`super::at_round_off_floor`]) succeeds there, as Newton
+//! does: a long run at a tolerance the arithmetic cannot always resolve finishes.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -76,6 +78,10 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         let threshold = if for_auto { params.stall_factor * prev } else { prev };
         stalled = if r >= threshold { stalled + 1 } else { 0 };
         if stalled >= params.stall_window {
+            if !for_auto && floor_reached(problem, ws, r).map_err(|error| map_error(error, &info))? {
+                info.map_evals += 2;
+                return Ok(info);
+            }
             let e = if r > first {
                 SolveError::Diverged { solver, iterations: it + 1, residual: r }
             } else {
@@ -92,7 +98,28 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
             chained = false;
         }
     }
+    if !for_auto && depth == 0 && info.iterations > 0 {
+        // The last map is in `ws.gx` at the iterate before the swap: undo it and test.
+        std::mem::swap(&mut ws.x, &mut ws.gx);
+        let r = info.residual;
+        if floor_reached(problem, ws, r).map_err(|error| map_error(error, &info))? {
+            info.map_evals += 2;
+            return Ok(info);
+        }
+    }
     Err((SolveError::NotConverged { solver, iterations: info.iterations, residual: info.residual }, info))
+}
+
+/// The round-off floor test at `ws.x` (with `ws.gx` = its map) for plain Picard.
+fn floor_reached<P: FixedPointProblem>(problem: &mut P, ws: &mut SolverWorkspace, r: f64) -> Result<bool, super::MapError> {
+    let SolverWorkspace { x, gx, floor: (w, trial, gtrial), .. } = ws;
+    w.clear();
+    w.extend_from_slice(problem.weights());
+    super::at_round_off_floor(problem, x, gx, w, r, trial, gtrial)
+}
+
+fn map_error(error: super::MapError, info: &SolveInfo) -> (SolveError, SolveInfo) {
+    (SolveError::Map { solver: SolverKind::FixedPoint, iterations: info.iterations, error }, *info)
 }
 
 /// Plain Picard stops early on the a-posteriori bound of a contraction: with the observed

@@ -15,7 +15,8 @@
 //! $8\varepsilon \max_i w_i |x_i|$ always ([`effective_tol`]), and, when Newton's line search
 //! finds no descent, the floor *measured* as the change of $G$ under a relative perturbation
 //! of $x$ by $4\varepsilon$ (cancellation in the grid momentum, e.g. a peakon–antipeakon pair
-//! with $|P| \sim 10^{12}$, puts it far above $\varepsilon$). A solve stopped there succeeds
+//! with $|P| \sim 10^{12}$, puts it far above $\varepsilon$); plain fixed point measures the same
+//! floor when it stalls or runs out of iterations. A solve stopped there succeeds
 //! with its true residual in [`SolveInfo::residual`]; anything above it is an error.
 
 mod fixed_point;
@@ -270,6 +271,29 @@ pub fn effective_tol(tol: f64, weights: &[f64], x: &[f64]) -> f64 {
     tol.max(8.0 * f64::EPSILON * m)
 }
 
+/// Whether the residual `r` of the iterate `x` (with `gx = G(x)`) is at the round-off floor
+/// of the map: the change of $G$ under a relative perturbation of `x` by $4\varepsilon$ is pure
+/// rounding noise (plus an $O(\varepsilon)$ derivative term), and `r` within 16 times it cannot
+/// be reduced by any solver. Costs two maps; the problem's cache is left at `x` (its output
+/// `gx` recomputed bit for bit).
+pub(crate) fn at_round_off_floor<P: FixedPointProblem>(
+    problem: &mut P,
+    x: &[f64],
+    gx: &mut [f64],
+    weights: &[f64],
+    r: f64,
+    trial: &mut Vec<f64>,
+    gtrial: &mut Vec<f64>,
+) -> Result<bool, MapError> {
+    trial.clear();
+    trial.extend(x.iter().map(|v| v * (1.0 + 4.0 * f64::EPSILON)));
+    gtrial.resize(x.len(), 0.0);
+    problem.map(trial, gtrial, false)?;
+    let noise = residual(weights, gx, gtrial);
+    problem.map(x, gx, false)?;
+    Ok(r <= 16.0 * noise.max(f64::EPSILON))
+}
+
 /// Buffers of every solver, reused across steps.
 #[derive(Debug, Default)]
 pub struct SolverWorkspace {
@@ -279,6 +303,8 @@ pub struct SolverWorkspace {
     pub gx: Vec<f64>,
     /// The initial guess (for `auto`, which restarts Newton from it).
     guess: Vec<f64>,
+    /// Scratch of the round-off floor measurement.
+    floor: (Vec<f64>, Vec<f64>, Vec<f64>),
     anderson: AndersonWorkspace,
     newton: NewtonWorkspace,
 }

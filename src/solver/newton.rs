@@ -109,18 +109,20 @@ pub(super) fn newton<P: FixedPointProblem>(
         }
         if !accepted {
             // No descent: either the iterate is at the round-off floor of the map, or Newton
-            // has failed. Measure the floor: the change of G under a relative perturbation
-            // of x by a few ulps is pure rounding noise (plus an O(ε) derivative term).
-            for (t, x) in nw.trial.iter_mut().zip(&ws.x) {
-                *t = x * (1.0 + 4.0 * f64::EPSILON);
-            }
+            // has failed.
             let map_err = |error| SolveError::Map { solver, iterations: info.iterations, error };
-            problem.map(&nw.trial, &mut nw.gtrial, false).map_err(map_err)?;
-            let noise = residual(weights, &ws.gx, &nw.gtrial);
-            // Restore the problem's cache at the accepted iterate.
-            problem.map(&ws.x, &mut nw.gtrial, false).map_err(map_err)?;
+            let floor = super::at_round_off_floor(
+                problem,
+                &ws.x,
+                &mut ws.gx,
+                weights,
+                r,
+                &mut nw.trial,
+                &mut nw.gtrial,
+            )
+            .map_err(map_err)?;
             info.map_evals += 2;
-            if r <= 16.0 * noise.max(f64::EPSILON) {
+            if floor {
                 info.residual = r;
                 return Ok(());
             }

@@ -108,8 +108,9 @@ fn epdiff_potential_orders() {
 fn energy_bounded_and_mass_exact_over_ten_thousand_steps() {
     let grid = Grid::new([8, 8], [1.0, 1.0]).unwrap();
     let mut s = wavy(&grid, 1);
-    // `auto`: plain fixed point has no measured round-off floor yet (it may stall just above
-    // tol on a long run); Newton, which `auto` falls back to, stops at the measured floor.
+    // `auto`: with one particle per cell the grid mass of some node falls as particles move
+    // (t ≈ 89), u = [P]^G/[m]^G grows sensitive and plain fixed point contracts too slowly
+    // (≈ 150 iterations a stage); Newton, which `auto` switches to, does not mind.
     let solver = SolverParams { kind: SolverKind::Auto, tol: 1e-12, ..Default::default() };
     let mut it = integ(ShallowWater::new(&grid, 1.0, 0.1).unwrap(), &grid, "stormer-verlet", solver);
     let e0 = it.energy(&s).unwrap();
