@@ -111,7 +111,11 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
 }
 
 /// The round-off floor test at `ws.x` (with `ws.gx` = its map) for plain Picard.
-fn floor_reached<P: FixedPointProblem>(problem: &mut P, ws: &mut SolverWorkspace, r: f64) -> Result<bool, super::MapError> {
+fn floor_reached<P: FixedPointProblem>(
+    problem: &mut P,
+    ws: &mut SolverWorkspace,
+    r: f64,
+) -> Result<bool, super::MapError> {
     let SolverWorkspace { x, gx, floor: (w, trial, gtrial), .. } = ws;
     w.clear();
     w.extend_from_slice(problem.weights());
