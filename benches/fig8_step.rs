@@ -64,7 +64,8 @@ fn measure(active_only: bool, hat: Hat, predictor: Predictor, steps: usize) {
     let lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
     let dist = BSplineDistribution::<2, BSpline3>::new(grid);
     let params = SolverParams { predictor, ..SolverParams::default() };
-    let mut integ = Integrator::new(lag, dist, Scheme::symplectic_euler_a(), params);
+    let mut integ =
+        Integrator::new(lag, dist, Scheme::symplectic_euler_a(), params).expect("valid integrator");
     for _ in 0..5 {
         integ.step(&mut state, 1e-3).unwrap();
     }

@@ -51,7 +51,8 @@ pub fn run_all(steps: usize) -> Vec<Row> {
             let dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
             let params = SolverParams { kind: solver, tol: 1e-13, ..Default::default() };
             let mut integ =
-                Integrator::new(L2Metric::new(&grid), dist, Scheme::by_name(name).unwrap(), params);
+                Integrator::new(L2Metric::new(&grid), dist, Scheme::by_name(name).unwrap(), params)
+                    .expect("valid integrator");
             // A smooth shear on a 32×32 particle lattice.
             let (mut q, mut p) = (Vec::new(), Vec::new());
             for i in 0..32 {

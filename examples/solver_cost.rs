@@ -37,7 +37,8 @@ fn main() {
                     dist,
                     Scheme::by_name(scheme).unwrap(),
                     SolverParams::with_kind(kind),
-                );
+                )
+                .expect("valid integrator");
                 let mut s = ParticleState::<2>::new(q.clone(), p.clone());
                 let steps = 10;
                 let (mut it, mut g, mut jv) = (0, 0, 0);

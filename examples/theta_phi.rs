@@ -55,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let lag = CirculantLagrangian::new(grid.clone(), terms)?;
     let dist = BSplineDistribution::<1, BSpline3>::new(grid);
     let solver = SolverParams { kind: SolverKind::Newton, tol: 1e-13, ..Default::default() };
-    let mut integ = Integrator::new(lag, dist, scheme(0.3), solver);
+    let mut integ = Integrator::new(lag, dist, scheme(0.3), solver).expect("valid integrator");
     let mut state = ParticleState::<1>::new(vec![0.3, 0.5], vec![0.2, 0.1]).with_deformation();
     let (pj0, e0) = (state.p_dot_j().unwrap(), integ.energy(&state)?);
     for _ in 0..500 {

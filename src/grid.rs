@@ -16,6 +16,7 @@ pub struct Grid<const D: usize> {
 
 /// Why a grid could not be built.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum GridError {
     /// An axis has zero nodes.
     NoCells { axis: usize },

@@ -48,6 +48,29 @@ impl std::error::Error for StepError {
     }
 }
 
+/// Why an integrator could not be built.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum IntegratorError {
+    /// The Lagrangian and the distribution live on different grids.
+    GridMismatch,
+    /// The solver parameters are invalid (the message names the field).
+    InvalidSolver { reason: String },
+}
+
+impl fmt::Display for IntegratorError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            IntegratorError::GridMismatch => {
+                write!(f, "the Lagrangian and the distribution use different grids")
+            }
+            IntegratorError::InvalidSolver { reason } => write!(f, "{reason}"),
+        }
+    }
+}
+
+impl std::error::Error for IntegratorError {}
+
 /// A successful step.
 pub type StepInfo = SolveInfo;
 
@@ -95,19 +118,26 @@ pub struct Integrator<const D: usize, L, X> {
     generic: GenericBuffers<D>,
     rho: Vec<f64>,
     records: Option<Vec<StageRecord<D>>>,
+    /// The full-length Π of the last split stage, when recording.
+    last_pi: Vec<f64>,
     force_generic: bool,
 }
 
 impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D, L, X> {
-    /// An integrator. Panics if the Lagrangian and distribution use different grids or the
+    /// An integrator; fails if the Lagrangian and distribution use different grids or the
     /// solver parameters are invalid.
-    pub fn new(lagrangian: L, distribution: X, scheme: Scheme, solver: SolverParams) -> Self {
-        assert_eq!(lagrangian.grid(), distribution.grid(), "Lagrangian and distribution grids differ");
-        if let Err(e) = solver.validate() {
-            panic!("{e}");
+    pub fn new(
+        lagrangian: L,
+        distribution: X,
+        scheme: Scheme,
+        solver: SolverParams,
+    ) -> Result<Self, IntegratorError> {
+        if lagrangian.grid() != distribution.grid() {
+            return Err(IntegratorError::GridMismatch);
         }
+        solver.validate().map_err(|reason| IntegratorError::InvalidSolver { reason })?;
         let nodes = lagrangian.grid().nodes();
-        Self {
+        Ok(Self {
             lagrangian,
             distribution,
             scheme,
@@ -125,8 +155,9 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             generic: GenericBuffers::new(nodes),
             rho: Vec::new(),
             records: None,
+            last_pi: Vec::new(),
             force_generic: false,
-        }
+        })
     }
 
     /// The scheme.
@@ -142,13 +173,12 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
     pub fn solver(&self) -> &SolverParams {
         &self.solver
     }
-    /// Replace the solver parameters. Panics if invalid.
-    pub fn set_solver(&mut self, solver: SolverParams) {
-        if let Err(e) = solver.validate() {
-            panic!("{e}");
-        }
+    /// Replace the solver parameters; invalid ones are refused and the old ones kept.
+    pub fn set_solver(&mut self, solver: SolverParams) -> Result<(), IntegratorError> {
+        solver.validate().map_err(|reason| IntegratorError::InvalidSolver { reason })?;
         self.solver = solver;
         self.history.clear();
+        Ok(())
     }
 
     /// What the predictor ([`SolverParams::predictor`]) remembers of the last steps. A
@@ -238,6 +268,8 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             let (pi, u) = match sample {
                 _ if generic => (self.ws.gx[n..].to_vec(), self.generic.u.clone()),
                 ConstraintSample::Left => (self.p_next.clone(), self.buf.u.clone()),
+                // `last_pi` holds the midpoint's Π when its tracers were split off.
+                _ if self.last_pi.len() == n => (std::mem::take(&mut self.last_pi), self.buf.u.clone()),
                 ConstraintSample::Right => (p.clone(), self.buf.u.clone()),
                 _ => (self.ws.gx[n..].to_vec(), self.buf.u.clone()),
             };
@@ -329,6 +361,62 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
                 st.prepare(&mut ws.x);
                 let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
                 st.finish(&ws.gx, qn, pn, j.as_deref_mut());
+                info
+            }
+            // Right and Midpoint: the same split; tracers then solve their own position update.
+            ConstraintSample::Right | ConstraintSample::Midpoint if self.tracers.select(p) => {
+                let midpoint = matches!(sample, ConstraintSample::Midpoint);
+                let tr = &mut self.tracers;
+                tr.compact(q, p, j.as_deref());
+                let na = tr.q.len();
+                ws.x.resize(if midpoint { 2 * na } else { na }, 0.0);
+                let tracked = j.is_some();
+                let TracerSplit { active, q: qa, p: pa, q_next: qa_next, p_next: pa_next, j: ja, .. } =
+                    &mut *tr;
+                let ja = tracked.then_some(ja.as_mut_slice());
+                let info = if midpoint {
+                    let mut st = MidpointStage { lag, dist, q0: qa, p0: pa, tau, buf };
+                    st.prepare(&mut ws.x);
+                    let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
+                        .map_err(|e| original_indices(active, e))?;
+                    st.finish(&ws.gx, qa_next, pa_next, ja).map_err(map_err)?;
+                    info
+                } else {
+                    let mut st = RightStage { lag, dist, q0: qa, p0: pa, tau, buf };
+                    st.prepare(&mut ws.x);
+                    let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
+                        .map_err(|e| original_indices(active, e))?;
+                    st.finish(&ws.gx, qa_next, pa_next, ja).map_err(map_err)?;
+                    info
+                };
+                if self.records.is_some() {
+                    self.last_pi.clear();
+                    self.last_pi.resize(n, 0.0);
+                    let pi_a = if midpoint { &ws.gx[na..] } else { &pa[..] };
+                    for (i, &beta) in active.iter().enumerate() {
+                        self.last_pi[beta * D..beta * D + D].copy_from_slice(&pi_a[i * D..i * D + D]);
+                    }
+                }
+                tr.expand(qn, pn, j.as_deref_mut());
+                let theta = if midpoint { 0.5 } else { 1.0 };
+                let h = dist.grid().min_spacing();
+                tr.advect_implicit(
+                    dist,
+                    &buf.u,
+                    tau,
+                    theta,
+                    (params.tol, params.max_iter, h),
+                    q,
+                    p,
+                    qn,
+                    pn,
+                    j.as_deref_mut(),
+                )
+                .map_err(|(iterations, residual)| SolveError::NotConverged {
+                    solver: kind,
+                    iterations,
+                    residual,
+                })?;
                 info
             }
             ConstraintSample::Right => {

@@ -30,7 +30,7 @@
 //! let lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
 //! let dist = BSplineDistribution::<1, BSpline3>::new(grid);
 //! let mut integ = Integrator::new(lag, dist, Scheme::by_name("stormer-verlet").unwrap(),
-//!                                 SolverParams::default());
+//!                                 SolverParams::default()).unwrap();
 //! let mut state = ParticleState::<1>::new(vec![0.3, 0.5], vec![0.2, 0.1]).with_deformation();
 //! let pj0 = state.p_dot_j().unwrap();
 //! for _ in 0..10 { integ.step(&mut state, 1e-2).unwrap(); }
@@ -62,7 +62,7 @@ pub use action::{check_discrete_action, ActionCheck};
 pub use basis::{BSpline, BSpline1, BSpline2, BSpline3, BSpline4, Basis1d, BasisKind};
 pub use distribution::{BSplineDistribution, VpmDistribution};
 pub use grid::{Grid, GridError, GridField};
-pub use integrator::{Integrator, StageRecord, StepError, StepInfo};
+pub use integrator::{Integrator, IntegratorError, StageRecord, StepError, StepInfo};
 pub use lagrangian::{FluidLagrangian, GridLagrangian, LagrangianError, QuadraticLagrangian};
 pub use phi::{DiscretePhi, ThetaPhi};
 pub use predictor::{GuessHistory, Predictor};

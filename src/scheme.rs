@@ -96,6 +96,7 @@ pub struct Scheme {
 
 /// Why a scheme could not be built.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum SchemeError {
     /// No scheme of that name.
     Unknown { name: String },

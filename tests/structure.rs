@@ -274,13 +274,15 @@ fn a_user_phi_map_is_symplectic() {
         BSplineDistribution::<1, BSpline3>::new(grid1.clone()),
         scheme.clone(),
         tight(SolverKind::Newton),
-    );
+    )
+    .expect("valid integrator");
     let mut i2 = Integrator::new(
         h1(&grid2, 0.15),
         BSplineDistribution::<2, BSpline3>::new(grid2.clone()),
         scheme,
         tight(SolverKind::Newton),
-    );
+    )
+    .expect("valid integrator");
     let d1 = vpm::symplectic::symplecticity_defect(&mut i1, &s1, 0.05, 1e-6).unwrap();
     let d2 = vpm::symplectic::symplecticity_defect(&mut i2, &s2, 0.05, 1e-6).unwrap();
     println!("sampled(0.3) ‖MᵀΩM − Ω‖: 1D {d1:.2e}, 2D {d2:.2e}");

@@ -1,14 +1,15 @@
 //! Zero-momentum particles are passive tracers: the integrator solves for the active particles
-//! only (Euler-A stages) and moves the tracers with the converged velocity. These tests check
-//! that this shortcut changes nothing but round-off.
+//! only (every built-in stage) and moves the tracers with the converged velocity. These tests
+//! check that the active trajectory is bit for bit the one without tracers (so results do not
+//! depend on which outputs ask for tracers), and that the tracers move as in a joint solve.
 mod common;
 
 use common::*;
 use vpm::prelude::*;
 
-/// A random 2D state whose odd particles carry zero momentum, with J tracked.
-fn mixed_state(grid: &Grid<2>) -> ParticleState<2> {
-    let mut s = random_state(grid, 300, 0.05, 11);
+/// A random 2D state of `n` particles whose odd particles carry zero momentum, with J tracked.
+fn mixed_state(grid: &Grid<2>, n: usize) -> ParticleState<2> {
+    let mut s = random_state(grid, n, 0.05 * 300.0 / n as f64, 11);
     for (beta, pb) in s.p.chunks_exact_mut(2).enumerate() {
         if beta % 2 == 1 {
             pb.fill(0.0);
@@ -30,25 +31,37 @@ fn active_part(s: &ParticleState<2>) -> ParticleState<2> {
 #[test]
 fn tracers_do_not_change_the_active_trajectory() {
     let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
-    for scheme in ["symplectic-euler-a", "stormer-verlet", "composition-4"] {
-        let mut mixed = mixed_state(&grid);
-        let mut alone = active_part(&mixed);
-        let mut im = integrator::<2, BSpline3>(&grid, 0.2, scheme, tight(SolverKind::FixedPoint));
-        let mut ia = integrator::<2, BSpline3>(&grid, 0.2, scheme, tight(SolverKind::FixedPoint));
-        for _ in 0..20 {
-            im.step(&mut mixed, 0.01).unwrap();
-            ia.step(&mut alone, 0.01).unwrap();
-        }
-        let back = active_part(&mixed);
-        let dq = max_abs_diff(&back.q, &alone.q);
-        let dp = max_abs_diff(&back.p, &alone.p) / max_abs_diff(&alone.p, &vec![0.0; alone.p.len()]);
-        let dj = max_abs_diff(back.j.as_ref().unwrap(), alone.j.as_ref().unwrap());
-        assert!(dq < 1e-13 && dp < 1e-12 && dj < 1e-12, "{scheme}: dq {dq:e} dp {dp:e} dj {dj:e}");
-        // Tracers keep exactly zero momentum.
-        for (beta, pb) in mixed.p.chunks_exact(2).enumerate() {
-            if beta % 2 == 1 {
-                assert!(pb.iter().all(|&x| x == 0.0), "{scheme}: tracer {beta} gained momentum {pb:?}");
+    for scheme in SCHEMES {
+        for kind in [SolverKind::FixedPoint, SolverKind::Newton] {
+            // 5000 particles: more than one scatter chunk with the tracers (2500 without), so a
+            // joint solve would sum the active particles in another order.
+            let mut mixed = mixed_state(&grid, 5000);
+            let mut alone = active_part(&mixed);
+            // The joint solve of every particle (the generic stage has no tracer split).
+            let mut joint = mixed.clone();
+            let mut im = integrator::<2, BSpline3>(&grid, 0.2, scheme, tight(kind));
+            let mut ia = integrator::<2, BSpline3>(&grid, 0.2, scheme, tight(kind));
+            let mut ij = integrator::<2, BSpline3>(&grid, 0.2, scheme, tight(kind));
+            ij.set_force_generic(true);
+            for _ in 0..10 {
+                im.step(&mut mixed, 0.01).unwrap();
+                ia.step(&mut alone, 0.01).unwrap();
+                ij.step(&mut joint, 0.01).unwrap();
             }
+            let back = active_part(&mixed);
+            assert_eq!(back.q, alone.q, "{scheme} {kind:?}: tracers changed the active positions");
+            assert_eq!(back.p, alone.p, "{scheme} {kind:?}: tracers changed the active momenta");
+            assert_eq!(back.j, alone.j, "{scheme} {kind:?}: tracers changed the active J");
+            // Tracers keep exactly zero momentum and move as in the joint solve.
+            for (beta, pb) in mixed.p.chunks_exact(2).enumerate() {
+                if beta % 2 == 1 {
+                    assert!(pb.iter().all(|&x| x == 0.0), "{scheme}: tracer {beta} gained momentum {pb:?}");
+                }
+            }
+            let dq = max_abs_diff(&mixed.q, &joint.q);
+            let dj = max_abs_diff(mixed.j.as_ref().unwrap(), joint.j.as_ref().unwrap());
+            println!("{scheme:20} {kind:?}: tracers vs joint solve |Δq| {dq:.1e}, |ΔJ| {dj:.1e}");
+            assert!(dq < 1e-13 && dj < 1e-12, "{scheme} {kind:?}: dq {dq:e} dj {dj:e}");
         }
     }
 }
@@ -59,7 +72,7 @@ fn tracers_move_with_the_converged_velocity() {
     // independent interpolation of the velocity built from the active particles' new momenta.
     let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
     let dt = 0.02;
-    let before = mixed_state(&grid);
+    let before = mixed_state(&grid, 300);
     let mut after = before.clone();
     let mut integ =
         integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", tight(SolverKind::FixedPoint));

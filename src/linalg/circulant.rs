@@ -31,6 +31,7 @@ pub struct SeparableTerm<const D: usize> {
 
 /// Why a circulant operator cannot be built or inverted.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum CirculantError {
     /// The symbol vanishes or is negative at a Fourier mode: the operator is not SPD.
     NotPositiveDefinite { mode: Vec<usize>, symbol: f64 },

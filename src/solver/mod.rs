@@ -163,6 +163,7 @@ impl SolveInfo {
 
 /// Why a fixed-point map could not be evaluated.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum MapError {
     /// The local matrix $(I \pm \tau A_\beta)$ of particle `particle` is singular.
     SingularLocal { particle: usize },
@@ -192,6 +193,7 @@ impl From<LagrangianError> for MapError {
 
 /// Why a nonlinear solve failed.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum SolveError {
     /// `max_iter` iterations without reaching `tol`.
     NotConverged { solver: SolverKind, iterations: usize, residual: f64 },

@@ -7,8 +7,13 @@
 //! stage therefore solves for the *active* particles only and afterwards moves the tracers by
 //! the same explicit formulas with the converged velocity,
 //! $Q'_\beta = Q_\beta + \tau [u]^P_\beta(Q)$, $J'_\beta = (I + \tau A_\beta) J_\beta$.
-//! The result equals the full solve up to the summation order of the spread; the cost of the
-//! implicit iterations scales with the active particles (the Fig 8 top hat: 1/8 of them).
+//! The `Right` and `Midpoint` stages solve for the active particles the same way and then
+//! move each tracer by its own small fixed point at the converged $u$ (which tracers do not
+//! change): $Q'_\beta = Q_\beta + \tau [u]^P(\bar Q_\beta)$ with $\bar Q = (1-\theta)Q + \theta Q'$
+//! ($\theta = 1$, ½), $J' = (I - \theta\tau A)^{-1}(I + (1-\theta)\tau A) J$ at $\bar Q$.
+//! The active particles' trajectory is therefore bit for bit the same whatever tracers are
+//! added (their chunking and summation order depend on the active set alone), and the cost
+//! of the implicit iterations scales with the active particles (the Fig 8 top hat: 1/8).
 
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
@@ -32,6 +37,9 @@ pub(crate) struct TracerSplit<const D: usize> {
     tq: Vec<f64>,
     tv: Vec<f64>,
     ta: Vec<f64>,
+    /// Tracer end positions and sample points of the implicit updates.
+    tx: Vec<f64>,
+    tbar: Vec<f64>,
 }
 
 impl<const D: usize> TracerSplit<D> {
@@ -122,6 +130,120 @@ impl<const D: usize> TracerSplit<D> {
             }
             p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
         }
+    }
+}
+
+impl<const D: usize> TracerSplit<D> {
+    /// Move the tracers through the implicit position update of a `Right` (θ = 1) or
+    /// `Midpoint` (θ = ½) stage at the converged grid velocity `u`: per tracer, the fixed
+    /// point $x \leftarrow Q + \tau [u]^P((1-\theta)Q + \theta x)$ to the weighted tolerance
+    /// `tol` (weight one over the smallest spacing `h`), then $J$. Returns the sweeps used.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advect_implicit<X: VpmDistribution<D>>(
+        &mut self,
+        dist: &mut X,
+        u: &GridField<D>,
+        tau: f64,
+        theta: f64,
+        (tol, max_iter, h): (f64, usize, f64),
+        q: &[f64],
+        p: &[f64],
+        q_next: &mut [f64],
+        p_next: &mut [f64],
+        j: Option<&mut [f64]>,
+    ) -> Result<usize, (usize, f64)> {
+        let m = self.passive.len();
+        self.tq.clear();
+        for &beta in &self.passive {
+            self.tq.extend_from_slice(&q[beta * D..beta * D + D]);
+        }
+        self.tv.resize(m * D, 0.0);
+        let mut x = std::mem::take(&mut self.tx);
+        let mut qbar = std::mem::take(&mut self.tbar);
+        x.clear();
+        x.extend_from_slice(&self.tq);
+        qbar.resize(m * D, 0.0);
+        let result = self.implicit_sweeps(
+            dist,
+            u,
+            tau,
+            theta,
+            (tol, max_iter, h),
+            &mut x,
+            &mut qbar,
+            p,
+            q_next,
+            p_next,
+            j,
+        );
+        self.tx = x;
+        self.tbar = qbar;
+        result
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn implicit_sweeps<X: VpmDistribution<D>>(
+        &mut self,
+        dist: &mut X,
+        u: &GridField<D>,
+        tau: f64,
+        theta: f64,
+        (tol, max_iter, h): (f64, usize, f64),
+        x: &mut [f64],
+        qbar: &mut [f64],
+        p: &[f64],
+        q_next: &mut [f64],
+        p_next: &mut [f64],
+        j: Option<&mut [f64]>,
+    ) -> Result<usize, (usize, f64)> {
+        let dd = D * D;
+        let mut sweeps = 0;
+        let mut r = f64::INFINITY;
+        while sweeps < max_iter {
+            for ((b, q0), x1) in qbar.iter_mut().zip(&self.tq).zip(x.iter()) {
+                *b = if theta == 1.0 { *x1 } else { (1.0 - theta) * q0 + theta * x1 };
+            }
+            dist.interpolate(u, qbar, &mut self.tv, None);
+            sweeps += 1;
+            r = 0.0f64;
+            let mut scale = 0.0f64;
+            for ((xi, q0), v) in x.iter_mut().zip(&self.tq).zip(&self.tv) {
+                let g = q0 + tau * v;
+                r = r.max((g - *xi).abs() / h);
+                scale = scale.max(g.abs() / h);
+                *xi = g;
+            }
+            if !r.is_finite() {
+                return Err((sweeps, r));
+            }
+            if r <= tol.max(8.0 * f64::EPSILON * scale) {
+                break;
+            }
+        }
+        if r > tol.max(8.0 * f64::EPSILON * x.iter().fold(0.0f64, |a, v| a.max(v.abs())) / h) {
+            return Err((sweeps, r));
+        }
+        if let Some(j) = j {
+            // A at the converged sample point.
+            for ((b, q0), x1) in qbar.iter_mut().zip(&self.tq).zip(x.iter()) {
+                *b = if theta == 1.0 { *x1 } else { (1.0 - theta) * q0 + theta * x1 };
+            }
+            self.ta.resize(self.passive.len() * dd, 0.0);
+            dist.interpolate(u, qbar, &mut self.tv, Some(&mut self.ta));
+            for (i, &beta) in self.passive.iter().enumerate() {
+                let a = mat::<D>(&self.ta[i * dd..]);
+                let left = crate::linalg::small::inverse(&(Mat::<D>::identity() - a * (theta * tau)))
+                    .ok_or((sweeps, f64::INFINITY))?;
+                let step = left * (Mat::<D>::identity() + a * ((1.0 - theta) * tau));
+                let jm = step * mat::<D>(&j[beta * dd..]);
+                store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
+            }
+        }
+        for (i, &beta) in self.passive.iter().enumerate() {
+            q_next[beta * D..beta * D + D].copy_from_slice(&x[i * D..i * D + D]);
+            p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
+        }
+        Ok(sweeps)
     }
 }
 

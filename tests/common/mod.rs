@@ -83,6 +83,7 @@ pub fn integrator<const D: usize, K: Basis1d>(
         Scheme::by_name(scheme).unwrap(),
         solver,
     )
+    .expect("valid integrator")
 }
 
 /// Tight solver parameters for structure tests.

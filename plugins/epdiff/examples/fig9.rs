@@ -16,7 +16,8 @@ fn rows(state: &ParticleState<2>, scene: &FilamentScene) -> Vec<(f64, usize, f64
         BSplineDistribution::<2, BSpline3>::new(grid.clone()),
         scene.scheme.clone(),
         scene.solver.clone(),
-    );
+    )
+    .expect("valid integrator");
     let (_, u) = integ.grid_fields(state).unwrap();
     let n = scene.cells;
     let speed: Vec<f64> = (0..n * n).map(|k| u.at(k).iter().map(|x| x * x).sum::<f64>().sqrt()).collect();

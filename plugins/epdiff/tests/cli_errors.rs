@@ -244,3 +244,113 @@ fn solver_failure_flushes_and_checkpoints() {
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
     assert_eq!(run["status"], "failed");
 }
+
+/// Both `run` and `check` refuse `sets` with exit 2 and every needle in the message.
+fn bad_run_and_check(tmp: &Tmp, scene: &str, sets: &[&str], needles: &[&str]) {
+    bad(tmp, scene, sets, needles);
+    let sp = tmp.write("check.toml", scene);
+    let mut args = vec!["check", sp.to_str().unwrap()];
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    let o = vpm(&args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "check {sets:?}: expected exit 2; stderr: {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    for n in needles {
+        assert!(err.contains(n), "check {sets:?}: message lacks {n:?}: {err}");
+    }
+}
+
+/// Sizes the README allows but the machine cannot hold (they used to panic with a capacity
+/// overflow, allocate gigabytes, or pass `check` and fail late): refused up front, by `check`
+/// too, with the key named.
+#[test]
+fn sizes_bounded_by_the_machine() {
+    let t = Tmp::new("sizes");
+    let lp = |n: &str| format!("output.loops=[{{center = [0.5, 0.5], radius = 0.25, points = {n}}}]");
+    bad_run_and_check(
+        &t,
+        SCENE_2D,
+        &[&lp("1000000000")],
+        &["output.loops[0].points = 1000000000", "at most"],
+    );
+    bad_run_and_check(&t, SCENE_2D, &[&lp("9223372036854775807")], &["output.loops[0].points", "at most"]);
+    bad_run_and_check(&t, SCENE_1D, &["output.peakons_max=1000000000"], &["output.peakons_max", "at most"]);
+    let times: Vec<String> = (0..8000).map(|i| format!("{}", i as f64 * 1e-4)).collect();
+    let pt = format!("output.plot_times=[{}]", times.join(","));
+    bad_run_and_check(&t, SCENE_1D, &[&pt], &["output.plot_times has 8000 times", "at most"]);
+    bad_run_and_check(&t, SCENE_2D, &["particles.per_axis=[40000, 20000]"], &["particles.per_axis", "GB"]);
+    // The default lattice (2 per cell per axis) of a large grid.
+    let no_per_axis = SCENE_2D.replace("per_axis = [32, 32]\n", "");
+    bad_run_and_check(&t, &no_per_axis, &["domain.cells=[20000, 20000]"], &["domain.cells", "default", "GB"]);
+}
+
+/// Damaged or hostile files: an NPY header claiming 4 GB in a tiny file, a FIFO as the
+/// scene, a 13 000-deep `--set` key.
+#[test]
+fn hostile_files_and_keys() {
+    let t = Tmp::new("hostile");
+    write_npy(&t.path("huge.npy"), "<f8", &[268_435_456, 2], &[]);
+    write_npy_f64(&t.path("p.npy"), &[3, 2], &[0.1; 6]);
+    bad(
+        &t,
+        &file_scene("huge.npy", "p.npy"),
+        &[],
+        &["initial.q_file", "header claims shape", "holds 0 bytes"],
+    );
+    let fifo = t.path("fifo.toml");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status().map(|s| s.success()).unwrap_or(false);
+    if made {
+        let o = vpm(&["check", fifo.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "FIFO scene: {}", stderr(&o));
+        assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
+    }
+    let deep = format!("{}=1", vec!["a"; 13_000].join("."));
+    bad(&t, SCENE_1D, &[&deep], &["--set", "dotted parts"]);
+}
+
+/// `vpm plot` on a run folder whose snapshot has the wrong size says which file, and does
+/// not panic (it used to index out of bounds).
+#[test]
+fn plot_refuses_a_damaged_snapshot() {
+    let t = Tmp::new("plotdamage");
+    let sp = t.write("scene.toml", SCENE_2D);
+    let out = t.path("run");
+    let o = vpm(&[
+        "run",
+        sp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        "output.plots=[\"speed\"]",
+    ]);
+    ok(&o);
+    let snap = std::fs::read_dir(out.join("snapshots"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("u_")))
+        .expect("a u snapshot");
+    write_npy_f64(&snap, &[3], &[0.0; 3]);
+    let o = vpm(&["plot", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "expected exit 2: {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    assert!(err.contains("holds 3 values"), "{err}");
+}
+
+/// A scene with no momentum anywhere is refused by `check` as by `run` (it used to pass
+/// `check` and fail `run`).
+#[test]
+fn zero_momentum_everywhere_fails_check_too() {
+    let t = Tmp::new("zeromom");
+    let zero = "initial.momentum=[{profile = \"constant\", amplitude = [0.0]}]";
+    bad_run_and_check(
+        &t,
+        SCENE_1D,
+        &[zero, "output.fields=[\"u\"]"],
+        &["zero momentum", "nothing would move"],
+    );
+}

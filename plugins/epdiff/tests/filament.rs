@@ -67,7 +67,8 @@ fn discrete_euler_poincare_residual_shrinks_at_second_order() {
         BSplineDistribution::<2, BSpline3>::new(grid.clone()),
         Scheme::by_name("stormer-verlet").unwrap(),
         SolverParams { tol: 1e-15, max_iter: 200, ..SolverParams::with_kind(SolverKind::Newton) },
-    );
+    )
+    .expect("valid integrator");
     let cov = coadjoint_covector(&mut integ, &s0).unwrap();
     let scale = cov.max_abs();
     assert!(scale > 0.0);

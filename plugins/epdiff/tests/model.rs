@@ -54,13 +54,15 @@ fn sparse_path_drives_the_integrator_like_the_fft_path() {
         BSplineDistribution::<2, BSpline3>::new(grid.clone()),
         scheme.clone(),
         SolverParams::default(),
-    );
+    )
+    .expect("valid integrator");
     let mut b = Integrator::new(
         SparseH1::new(&grid, 0.2).unwrap(),
         BSplineDistribution::<2, BSpline3>::new(grid.clone()),
         scheme,
         SolverParams::default(),
-    );
+    )
+    .expect("valid integrator");
     let (mut sa, mut sb) = (s0.clone(), s0);
     for _ in 0..20 {
         a.step(&mut sa, 5e-3).unwrap();

@@ -165,7 +165,8 @@ fn run<L: FluidLagrangian<2>>(make: impl Fn(&Grid<2>) -> L, n: usize, o: &Option
         BSplineDistribution::<2, BSpline3>::new(grid.clone()),
         Scheme::by_name(&o.scheme).unwrap(),
         SolverParams { kind: SolverKind::Auto, tol: 1e-12, max_iter: 200, ..Default::default() },
-    );
+    )
+    .expect("valid integrator");
     let c0 = circulation(&state, &lp, &dx0);
     let mut max_rel = 0.0f64;
     for _ in 0..steps {

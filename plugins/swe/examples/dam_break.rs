@@ -100,7 +100,8 @@ fn run(cells: usize, ell: f64, dt_factor: f64, scheme: &str) -> Run {
         BSplineDistribution::<1, BSpline3>::new(grid.clone()),
         Scheme::by_name(scheme).unwrap(),
         SolverParams { kind: SolverKind::Auto, tol: 1e-12, max_iter: 200, ..Default::default() },
-    );
+    )
+    .expect("valid integrator");
     for _ in 0..steps {
         integ.step(&mut state, dt).unwrap_or_else(|e| panic!("{cells} cells, ℓ = {ell}: {e}"));
     }

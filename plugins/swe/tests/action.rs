@@ -42,7 +42,8 @@ fn check_all<const D: usize, L: FluidLagrangian<D>>(
             BSplineDistribution::<D, BSpline3>::new(grid.clone()),
             Scheme::by_name(scheme).unwrap(),
             solver(),
-        );
+        )
+        .expect("valid integrator");
         let c = check_discrete_action(&mut integ, &state, dt, 3)
             .unwrap_or_else(|e| panic!("{label} {scheme}: {e}"));
         println!(
@@ -131,7 +132,8 @@ fn action_check_catches_a_wrong_density_derivative() {
             BSplineDistribution::<1, BSpline3>::new(g1.clone()),
             Scheme::by_name(scheme).unwrap(),
             solver(),
-        );
+        )
+        .expect("valid integrator");
         let c = check_discrete_action(&mut integ, &state, 5e-3, 3).unwrap();
         println!("wrong ∂L/∂ρ {scheme:20} positions {:.1e}", c.positions);
         assert!(c.positions > 1e-3, "{scheme}: the wrong force went unnoticed: {c:?}");

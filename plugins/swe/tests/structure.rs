@@ -26,6 +26,7 @@ fn integ<const D: usize, L: FluidLagrangian<D>>(
     solver: SolverParams,
 ) -> Integrator<D, L, BSplineDistribution<D, BSpline3>> {
     Integrator::new(lag, BSplineDistribution::new(grid.clone()), Scheme::by_name(scheme).unwrap(), solver)
+        .expect("valid integrator")
 }
 
 /// Depth 1 + 0.2 sin, velocity 0.1 cos (a smooth, moving flow).

@@ -28,6 +28,7 @@ fn integrator<const D: usize, L: FluidLagrangian<D>>(
         Scheme::by_name(scheme).unwrap(),
         solver(kind),
     )
+    .expect("valid integrator")
 }
 
 // ---------------------------------------------------------------------------------------

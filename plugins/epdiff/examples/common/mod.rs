@@ -31,7 +31,7 @@ pub fn integrator<const D: usize>(
     let grid = Grid::new(cells, length).expect("grid");
     let lag = h1_lagrangian(&grid, alpha).expect("H1 model");
     let dist = BSplineDistribution::<D, BSpline3>::new(grid);
-    Integrator::new(lag, dist, Scheme::by_name(scheme).expect("scheme"), solver)
+    Integrator::new(lag, dist, Scheme::by_name(scheme).expect("scheme"), solver).expect("valid integrator")
 }
 
 /// Solver parameters of a kind (defaults otherwise: tol 1e-12, 100 iterations).
@@ -82,7 +82,7 @@ impl fmt::Display for Outcome {
 pub fn step_residual(e: &StepError) -> f64 {
     match &e.source {
         SolveError::NotConverged { residual, .. } | SolveError::Diverged { residual, .. } => *residual,
-        SolveError::Map { .. } => f64::NAN,
+        _ => f64::NAN,
     }
 }
 

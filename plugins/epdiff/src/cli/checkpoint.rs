@@ -98,6 +98,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
     if (body.len() - 8) % 8 != 0 {
         return Err("truncated".into());
     }
+    let total_words = words.len();
     let mut it = words.into_iter();
     let mut next = || it.next().ok_or_else(|| "truncated".to_string());
     let scene_hash = next()?;
@@ -108,6 +109,11 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
     let has_j = next()? != 0;
     if !(1..=3).contains(&dim) || n > 1 << 40 {
         return Err("corrupt header".into());
+    }
+    // The particle arrays must fit in the file before anything is allocated for them.
+    let per_particle = 1 + 2 * dim + if has_j { dim * dim } else { 0 };
+    if n.checked_mul(per_particle).map_or(true, |w| w > total_words.saturating_sub(6)) {
+        return Err(format!("corrupt header: {n} particles do not fit in a file of {} bytes", bytes.len()));
     }
     let mut idx = Vec::with_capacity(n);
     for _ in 0..n {
@@ -223,6 +229,36 @@ pub fn load_newest(dir: &Path) -> CliResult<Checkpoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A checkpoint whose particle count claims more than the file holds (with a valid
+    /// checksum) is refused before anything is allocated (it used to abort the process).
+    #[test]
+    fn particle_count_is_checked_against_the_file_length() {
+        let c = Checkpoint {
+            scene_hash: 1,
+            dim: 2,
+            step: 1,
+            t: 0.1,
+            idx: vec![0, 1],
+            q: vec![0.0; 4],
+            p: vec![0.0; 4],
+            j: None,
+            logs: vec![0],
+            wall_s: 0.0,
+            guess: GuessHistory::default(),
+        };
+        let mut buf = Vec::new();
+        encode(&c, &mut buf);
+        assert!(decode(&buf).is_ok());
+        // Word 5 after the magic is the particle count: claim 2^36 and re-sign the body.
+        let at = 8 + 4 * 8;
+        buf[at..at + 8].copy_from_slice(&(1u64 << 36).to_le_bytes());
+        let body = buf.len() - 8;
+        let sum = fnv1a(&buf[..body]);
+        buf[body..].copy_from_slice(&sum.to_le_bytes());
+        let err = decode(&buf).unwrap_err();
+        assert!(err.contains("do not fit"), "{err}");
+    }
 
     #[test]
     fn roundtrip_bits() {

@@ -86,6 +86,11 @@ fn h1_lagrangian<const D: usize>(grid: &Grid<D>, alpha: f64) -> CliResult<Circul
         .map_err(|e| CliError::input(format!("model.alpha = {alpha}: cannot build the H1 operator: {e}")))
 }
 
+/// The error of a scene in which no particle carries momentum (and no output asks for any).
+pub fn nothing_moves() -> CliError {
+    CliError::input("every particle has zero momentum: nothing would move (check initial.momentum / p_file)")
+}
+
 /// (all particles, integrated particles) of a scene, as `vpm check` reports them.
 pub fn particle_counts<const D: usize>(res: &Resolved) -> CliResult<(usize, usize)> {
     let grid = make_grid::<D>(res)?;
@@ -515,9 +520,7 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
     let mut loops = diag::build_loops(res, &all)?;
     let idx = integrated_set(res, &all, &loops);
     if idx.is_empty() {
-        return Err(CliError::input(
-            "every particle has zero momentum: nothing would move (check initial.momentum / p_file)",
-        ));
+        return Err(nothing_moves());
     }
     diag::localize(&mut loops, &idx);
     let mut q = Vec::with_capacity(idx.len() * D);
@@ -538,7 +541,8 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> 
     let pj_sample: Vec<usize> = (0..ns).map(|k| carriers[k * carriers.len() / ns.max(1)]).collect();
 
     let nodes = grid.nodes();
-    let mut integ = Integrator::new(lag, BSplineDistribution::<D, K>::new(grid), scheme, params);
+    let mut integ = Integrator::new(lag, BSplineDistribution::<D, K>::new(grid), scheme, params)
+        .map_err(|e| CliError::input(e.to_string()))?;
     let dir = opts.out.clone();
     let hash = scene_hash(res);
 

@@ -196,6 +196,9 @@ fn check(path: &Path, set: &[String]) -> CliResult<()> {
         1 => driver::particle_counts::<1>(&res)?,
         _ => driver::particle_counts::<2>(&res)?,
     };
+    if active == 0 {
+        return Err(driver::nothing_moves());
+    }
     let nodes: usize = res.scene.domain.cells.iter().map(|&c| c as usize).product();
     let j = res.needs_j();
     let per_particle = 8.0 * (12 * d + if j { 3 * d * d } else { 0 } + 4 * d * d) as f64;

@@ -51,6 +51,7 @@ pub struct Array {
 
 /// Read any float64 NPY file (C or Fortran order; returned in C order).
 pub fn read_f64(path: &Path, what: &str) -> CliResult<Array> {
+    super::output::regular_file(path, what)?;
     let bytes = std::fs::read(path)
         .map_err(|e| CliError::input(format!("{what} {}: cannot read: {e}", path.display())))?;
     let npy = npyz::NpyFile::new(&bytes[..])
@@ -62,6 +63,17 @@ pub fn read_f64(path: &Path, what: &str) -> CliResult<Array> {
             "{what} {}: dtype is {}; expected float64 ('<f8')",
             path.display(),
             dtype.descr()
+        )));
+    }
+    // The header's shape must match the bytes that follow it, before anything is allocated.
+    let claimed = npy.shape().iter().try_fold(8u64, |acc, &s| acc.checked_mul(s));
+    let payload = (bytes.len() as u64).saturating_sub(data_offset(&bytes));
+    if claimed.map_or(true, |c| c > payload) {
+        return Err(CliError::input(format!(
+            "{what} {}: header claims shape {:?} ({} bytes of data) but the file holds {payload} bytes after its header",
+            path.display(),
+            npy.shape(),
+            claimed.map_or("more than 2^64".to_string(), |c| c.to_string())
         )));
     }
     let shape: Vec<usize> = npy.shape().iter().map(|&s| s as usize).collect();
@@ -82,6 +94,18 @@ pub fn read_f64(path: &Path, what: &str) -> CliResult<Array> {
         raw
     };
     Ok(Array { shape, data })
+}
+
+/// Where the data of an NPY file starts: magic (6) + version (2) + header length (2 bytes in
+/// version 1, 4 in versions 2 and 3) + header.
+fn data_offset(bytes: &[u8]) -> u64 {
+    match bytes.get(6) {
+        Some(1) if bytes.len() >= 10 => 10 + u16::from_le_bytes([bytes[8], bytes[9]]) as u64,
+        Some(_) if bytes.len() >= 12 => {
+            12 + u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as u64
+        }
+        _ => bytes.len() as u64,
+    }
 }
 
 /// Read a particle array: float64, shape (n_p, d) (or (n_p,) when d = 1), all finite.

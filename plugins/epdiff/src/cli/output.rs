@@ -38,6 +38,18 @@ pub fn atomic_write_with(path: &Path, bytes: &[u8], durable: bool) -> std::io::R
 }
 
 /// Run-time write error (exit status 3), naming the file.
+/// Refuse anything but a regular file (a FIFO or device would block or never end).
+pub fn regular_file(path: &Path, what: &str) -> CliResult<()> {
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => Err(CliError::input(format!(
+            "{what} {}: not a regular file (a folder, FIFO or device); expected a file",
+            path.display()
+        ))),
+        // Missing files are reported by the read that follows, with its own message.
+        _ => Ok(()),
+    }
+}
+
 pub fn write_err(path: &Path, e: std::io::Error) -> CliError {
     CliError::run(format!("cannot write {}: {e}", path.display()))
 }

@@ -187,9 +187,19 @@ pub fn render(dir: &Path) -> CliResult<Vec<PathBuf>> {
     Ok(written)
 }
 
-fn snapshot(dir: &Path, prefix: &str, step: u64) -> CliResult<npy::Array> {
+/// A snapshot of the run folder; with `len`, it must hold that many values (a damaged or
+/// foreign file is an error naming it, never an out-of-bounds read).
+fn snapshot(dir: &Path, prefix: &str, step: u64, len: Option<usize>) -> CliResult<npy::Array> {
     let p = dir.join("snapshots").join(format!("{prefix}_{}.npy", step_tag(step)));
-    npy::read_f64(&p, "snapshot")
+    let a = npy::read_f64(&p, "snapshot")?;
+    if let Some(len) = len.filter(|&l| l != a.data.len()) {
+        return Err(CliError::input(format!(
+            "snapshot {}: holds {} values; the scene's grid needs {len}",
+            p.display(),
+            a.data.len()
+        )));
+    }
+    Ok(a)
 }
 
 fn plot_u(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
@@ -197,7 +207,7 @@ fn plot_u(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
     let h = res.scene.domain.length[0] / n as f64;
     let mut series = Vec::new();
     for s in res.plot_steps(false) {
-        let u = snapshot(dir, "u", s)?;
+        let u = snapshot(dir, "u", s, Some(n))?;
         let xs: Vec<f64> = (0..=n).map(|k| k as f64 * h).collect();
         let mut ys = u.data.clone();
         ys.push(u.data[0]);
@@ -218,7 +228,7 @@ fn plot_speed(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
     let steps = res.plot_steps(false);
     let mut maps = Vec::new();
     for &s in &steps {
-        let u = snapshot(dir, "u", s)?;
+        let u = snapshot(dir, "u", s, Some(2 * n0 * n1))?;
         let speed: Vec<f64> = u.data.chunks_exact(2).map(|v| v[0].hypot(v[1])).collect();
         maps.push((s, speed));
     }
@@ -327,7 +337,7 @@ fn plot_loop(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
     let steps = loop_steps(res);
     let mut shapes = Vec::new();
     for &s in &steps {
-        shapes.push((s, snapshot(dir, "loop0_q", s)?.data));
+        shapes.push((s, snapshot(dir, "loop0_q", s, None)?.data));
     }
     let cols = (shapes.len() as f64).sqrt().ceil().max(1.0) as usize;
     let rows = shapes.len().div_ceil(cols).max(1);
@@ -366,7 +376,7 @@ fn plot_line_elements(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> 
     };
     let mut data = Vec::new();
     for &s in &picks {
-        data.push((s, snapshot(dir, "loop0_q", s)?.data, snapshot(dir, "loop0_dx", s)?.data));
+        data.push((s, snapshot(dir, "loop0_q", s, None)?.data, snapshot(dir, "loop0_dx", s, None)?.data));
     }
     let size = (480 * data.len().max(1) as u32, 500);
     render_png(path, size, |tmp| {

@@ -302,6 +302,7 @@ fn quarter() -> f64 {
 
 /// Read a scene file into a TOML table (empty and binary files rejected).
 pub fn read_table(path: &Path) -> CliResult<toml::Table> {
+    super::output::regular_file(path, "scene file")?;
     let bytes = std::fs::read(path)
         .map_err(|e| CliError::input(format!("scene file {}: cannot read: {e}", path.display())))?;
     if bytes.contains(&0) {
@@ -332,6 +333,50 @@ pub fn read_table(path: &Path) -> CliResult<toml::Table> {
     Ok(table)
 }
 
+/// The deepest dotted key a scene has (e.g. `output.loops.center` is 3); deeper `--set` keys
+/// are refused before anything is built from them.
+const MAX_KEY_DEPTH: usize = 8;
+
+/// Most points of a circulation loop, peaks per `peakons.csv` row, and plot times: each
+/// far above any useful value and small enough that the buffers they size stay small.
+const MAX_LOOP_POINTS: i64 = 1_000_000;
+const MAX_PEAKONS: i64 = 10_000;
+const MAX_PLOT_TIMES: usize = 64;
+
+/// Estimated bytes a run needs per particle and per grid node (state, stencils, solver and
+/// output buffers: ≈ 460 bytes per particle measured on the Fig 8 scene; grid fields, padded
+/// scatter chunks and FFT scratch per node), used to refuse runs that cannot fit.
+const BYTES_PER_PARTICLE: f64 = 600.0;
+const BYTES_PER_NODE: f64 = 800.0;
+
+/// Physical memory of this machine (from /proc/meminfo), or 16 GiB when unknown.
+fn physical_memory() -> f64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("MemTotal:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map_or(16.0 * (1u64 << 30) as f64, |kb| kb * 1024.0)
+}
+
+/// Refuse a run whose estimated memory exceeds 80 % of the machine's.
+fn check_memory(particles: f64, nodes: f64, what: &str) -> CliResult<()> {
+    let need = particles * BYTES_PER_PARTICLE + nodes * BYTES_PER_NODE;
+    let have = physical_memory();
+    if need > 0.8 * have {
+        return Err(CliError::input(format!(
+            "{what}: {particles:.3e} particles on {nodes:.3e} grid nodes need an estimated {:.1} GB; \
+             this machine has {:.1} GB",
+            need / 1e9,
+            have / 1e9
+        )));
+    }
+    Ok(())
+}
+
 /// Apply one `--set key.path=value` override (TOML value syntax; a bare word is a string).
 pub fn apply_override(table: &mut toml::Table, spec: &str) -> CliResult<()> {
     let (key, raw) = spec.split_once('=').ok_or_else(|| {
@@ -349,6 +394,12 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> CliResult<()> {
         Err(_) => toml::Value::String(raw.to_string()),
     };
     let parts: Vec<&str> = key.split('.').collect();
+    if parts.len() > MAX_KEY_DEPTH {
+        return Err(CliError::input(format!(
+            "--set: key has {} dotted parts; scene keys have at most {MAX_KEY_DEPTH}",
+            parts.len()
+        )));
+    }
     let mut cur = table;
     for (i, part) in parts[..parts.len() - 1].iter().enumerate() {
         let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
@@ -596,6 +647,17 @@ impl Scene {
                 )));
             }
         }
+        {
+            let nodes: f64 = self.domain.cells.iter().map(|&n| n as f64).product();
+            let (particles, what) = match &pa.per_axis {
+                Some(per) => (per.iter().map(|&n| n as f64).product(), "particles.per_axis"),
+                // The default lattice: 2 per cell per axis.
+                None => {
+                    (nodes * 2f64.powi(dim as i32), "domain.cells (default particles.per_axis = 2 per cell)")
+                }
+            };
+            check_memory(particles, nodes, what)?;
+        }
         if !(pa.offset.is_finite() && (0.0..1.0).contains(&pa.offset)) {
             return Err(CliError::input(format!("particles.offset = {}: must be in [0, 1)", pa.offset)));
         }
@@ -734,6 +796,18 @@ impl Scene {
             return Err(CliError::input(format!("output.pj_sample = {}: must be 0 or more", o.pj_sample)));
         }
         positive_int("output.peakons_max", o.peakons_max)?;
+        if o.peakons_max > MAX_PEAKONS {
+            return Err(CliError::input(format!(
+                "output.peakons_max = {}: at most {MAX_PEAKONS}",
+                o.peakons_max
+            )));
+        }
+        if o.plot_times.len() > MAX_PLOT_TIMES {
+            return Err(CliError::input(format!(
+                "output.plot_times has {} times: at most {MAX_PLOT_TIMES}",
+                o.plot_times.len()
+            )));
+        }
         for &t in &o.plot_times {
             if !(t.is_finite() && t >= 0.0) {
                 return Err(CliError::input(format!("output.plot_times contains {t}: times must be >= 0")));
@@ -754,6 +828,9 @@ impl Scene {
             positive(&format!("{k}.radius"), l.radius)?;
             if l.points < 3 {
                 return Err(CliError::input(format!("{k}.points = {}: need at least 3", l.points)));
+            }
+            if l.points > MAX_LOOP_POINTS {
+                return Err(CliError::input(format!("{k}.points = {}: at most {MAX_LOOP_POINTS}", l.points)));
             }
         }
         let has = |list: &[String], n: &str| list.iter().any(|x| x == n);

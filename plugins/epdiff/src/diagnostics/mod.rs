@@ -15,6 +15,7 @@ pub use coadjoint::coadjoint_covector;
 
 /// Why a diagnostic could not be computed.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum DiagnosticsError {
     /// The state does not track the deformation gradient $J$.
     NoDeformation,

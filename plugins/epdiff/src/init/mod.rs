@@ -25,6 +25,7 @@ pub use rng::SplitMix64;
 
 /// Why an initial condition could not be built.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum InitError {
     /// Zero particles per cell.
     NoParticles,

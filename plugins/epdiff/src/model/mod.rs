@@ -21,6 +21,7 @@ pub use sparse::SparseH1;
 
 /// Why the H¹ Lagrangian could not be built.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum ModelError {
     /// $\alpha$ must be a positive finite number.
     BadAlpha { alpha: f64 },

@@ -20,6 +20,7 @@ pub use tracking::{find_peaks, find_peaks_into, Peak, PeakTrack, Refine};
 
 /// Why a peakon measurement failed.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum PeakonError {
     /// Fewer samples than a fit needs.
     TooFewSamples { needed: usize, got: usize },

@@ -105,7 +105,8 @@ pub fn filament_2d(scene: &FilamentScene) -> Result<(FilamentReport, ParticleSta
     let kelvin = MaterialLoop::new(&state, nearest_particles(&state, &pts, grid.length()))?;
     let lag = h1_lagrangian(&grid, scene.alpha)?;
     let dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
-    let mut integ = Integrator::new(lag, dist, scene.scheme.clone(), scene.solver.clone());
+    let mut integ = Integrator::new(lag, dist, scene.scheme.clone(), scene.solver.clone())
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
 
     let pj0 = diagnostics::p_dot_j(&state)?;
     let pj_scale = pj0.iter().fold(0.0f64, |m, x| m.max(x.abs()));

@@ -57,7 +57,8 @@ where
         .map_err(|reason| RunError::BadParameter { reason })?;
     let lag = h1_lagrangian(&grid, cfg.alpha)?;
     let dist = BSplineDistribution::<1, BSpline3>::new(grid);
-    let mut integ = Integrator::new(lag, dist, cfg.scheme.clone(), cfg.solver.clone());
+    let mut integ = Integrator::new(lag, dist, cfg.scheme.clone(), cfg.solver.clone())
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
     let steps = (cfg.t_end / cfg.dt).round() as u64;
     let every = ((cfg.sample_dt / cfg.dt).round() as u64).max(1);
     let energy0 = integ.energy(state).map_err(crate::diagnostics::DiagnosticsError::from)?;

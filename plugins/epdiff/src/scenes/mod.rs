@@ -22,6 +22,7 @@ pub use peakon_cases::{
 
 /// Why a reference run failed.
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum RunError {
     /// The Lagrangian could not be built.
     Model(ModelError),
