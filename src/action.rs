@@ -10,7 +10,7 @@
 //! pseudo-random direction. Each is reported relative to the sum of the magnitudes of the
 //! derivatives of the action's three terms ($\tau L$, $\tau\Pi\cdot\phi$, $\tau\Pi\cdot\[u\]^P$),
 //! so 0 means stationary and 1 means one term is left unbalanced. Along a correct trajectory
-//! solved to tolerance 1e-12 the values are ≈ 1e-9 or smaller; a wrong derivative of the
+//! solved to tolerance 1e-12–1e-14 the values are ≈ 1e-8 or smaller; a wrong derivative of the
 //! Lagrangian (e.g. of $\partial L/\partial\rho$, which drives the force) shows as O(1e-2…1).
 //!
 //! The check uses only [`FluidLagrangian::value`], the distribution's

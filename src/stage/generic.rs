@@ -19,7 +19,6 @@
 //! $$\delta G = \Big(\Phi_1^{-1}\delta v,\; \tau(\delta F C_0 - G_\Pi\,\delta A\, C_0) M^{-1}\Big).$$
 
 use super::check_finite;
-use super::right::position_weight;
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::lagrangian::FluidLagrangian;
@@ -141,12 +140,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> GenericSt
         let nodes = self.dist.grid().nodes();
         let density = self.density();
         self.buf.resize(n / D, nodes, density);
-        let wq = position_weight(self.dist.grid());
-        let scale = self.p0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let wp = if scale > 0.0 { 1.0 / scale } else { 1.0 };
-        self.buf.weights.clear();
-        self.buf.weights.resize(n, wq);
-        self.buf.weights.resize(2 * n, wp);
+        super::position_momentum_weights(&mut self.buf.weights, self.dist.grid(), self.p0);
         guess[..n].copy_from_slice(self.q0);
         guess[n..].copy_from_slice(self.p0);
     }
@@ -189,16 +183,17 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> GenericSt
         let buf = &mut *self.buf;
         let (gq, gp) = gx.split_at(n);
         if let Some(j) = j {
-            // Invert first so a singular matrix leaves J untouched.
-            let mut factors = Vec::with_capacity(n / D);
+            // All factors first (into the M⁻¹ slots, no longer needed), so that a singular
+            // matrix leaves J untouched.
             for beta in 0..n / D {
                 let a = mat::<D>(&buf.a[beta * dd..]);
                 let (c0, c1) = (mat::<D>(&buf.c0[beta * dd..]), mat::<D>(&buf.c1[beta * dd..]));
                 let (d0, d1) = (mat::<D>(&buf.d0[beta * dd..]), mat::<D>(&buf.d1[beta * dd..]));
                 let left = inverse(&(d1 - a * c1)).ok_or(MapError::SingularLocal { particle: beta })?;
-                factors.push(left * (a * c0 - d0));
+                store_mat(&(left * (a * c0 - d0)), &mut buf.minv[beta * dd..beta * dd + dd]);
             }
-            super::left_multiply_j::<D>(j, |beta| factors[beta]);
+            let factors = &buf.minv;
+            super::left_multiply_j::<D>(j, |beta| mat::<D>(&factors[beta * dd..]));
         }
         q.copy_from_slice(gq);
         for (beta, pb) in p.chunks_exact_mut(D).enumerate() {

@@ -34,10 +34,8 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> LeftStage
     pub fn prepare(&mut self, guess: &mut [f64]) {
         self.dist.locate(self.q0);
         self.buf.resize(self.p0.len() / D);
-        let scale = self.p0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let w = if scale > 0.0 { 1.0 / scale } else { 1.0 };
         self.buf.weights.clear();
-        self.buf.weights.resize(self.p0.len(), w);
+        self.buf.weights.resize(self.p0.len(), super::momentum_weight(self.p0));
         guess.copy_from_slice(self.p0);
     }
 

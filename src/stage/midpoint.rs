@@ -5,7 +5,6 @@
 //! $u = u(\bar Q, \bar P)$; then $Q' = 2\bar Q - Q$, $P' = P(I + \tfrac12\tau A)^{-1}(I - \tfrac12\tau A)$.
 //! The derivative needs the second derivatives of the basis (the change of $A$ with $\bar Q$).
 
-use super::right::position_weight;
 use super::{check_finite, StageBuffers};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::FluidLagrangian;
@@ -27,12 +26,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MidpointS
     pub fn prepare(&mut self, guess: &mut [f64]) {
         let n = self.q0.len();
         self.buf.resize(n / D);
-        let wq = position_weight(self.dist.grid());
-        let scale = self.p0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let wp = if scale > 0.0 { 1.0 / scale } else { 1.0 };
-        self.buf.weights.clear();
-        self.buf.weights.resize(n, wq);
-        self.buf.weights.resize(2 * n, wp);
+        super::position_momentum_weights(&mut self.buf.weights, self.dist.grid(), self.p0);
         guess[..n].copy_from_slice(self.q0);
         guess[n..].copy_from_slice(self.p0);
     }

@@ -103,6 +103,28 @@ impl<const D: usize> StageBuffers<D> {
     }
 }
 
+/// Residual weight of momenta: one over the largest $|P|$ (1 when every $P$ is zero).
+pub(crate) fn momentum_weight(p0: &[f64]) -> f64 {
+    let scale = p0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if scale > 0.0 {
+        1.0 / scale
+    } else {
+        1.0
+    }
+}
+
+/// Residual weights of a stage whose unknowns are positions then momenta (`p0.len()` each).
+pub(crate) fn position_momentum_weights<const D: usize>(
+    weights: &mut Vec<f64>,
+    grid: &crate::grid::Grid<D>,
+    p0: &[f64],
+) {
+    let n = p0.len();
+    weights.clear();
+    weights.resize(n, right::position_weight(grid));
+    weights.resize(2 * n, momentum_weight(p0));
+}
+
 /// Check a vector for NaN or Inf.
 pub(crate) fn check_finite(x: &[f64]) -> Result<(), MapError> {
     if x.iter().all(|v| v.is_finite()) {
