@@ -178,3 +178,19 @@ fn epdiff_limits_are_bitwise_epdiff() {
         }
     }
 }
+
+/// Shallow water needs mass at every node (u = [P]^G/[m]^G): a dry node is a typed error
+/// that names it, and the state is left as it was.
+#[test]
+fn a_node_without_mass_is_a_typed_error() {
+    let grid = Grid::new([16], [1.0]).unwrap();
+    // Water on 0.25 < x < 0.75 only: the nodes far from it carry no mass.
+    let s0 = lattice_state(&grid, 2, |x| if x[0] > 0.25 && x[0] < 0.75 { 1.0 } else { 0.0 }, |_, _| [0.0])
+        .unwrap();
+    let mut it = integ(ShallowWater::new(&grid, 1.0, 0.0).unwrap(), &grid, "symplectic-euler-a", tight());
+    let mut s = s0.clone();
+    let err = it.step(&mut s, 0.01).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("grid node 0 carries no mass"), "{msg}");
+    assert_eq!(s, s0, "the failed step changed the state");
+}
