@@ -13,6 +13,12 @@
 //! solved to tolerance 1e-12–1e-14 the values are ≈ 1e-8 or smaller; a wrong derivative of the
 //! Lagrangian (e.g. of $\partial L/\partial\rho$, which drives the force) shows as O(1e-2…1).
 //!
+//! Check a moving state: each derivative is resolved only where its terms change by more
+//! than the round-off of the action's total. A fluid at rest under a potential energy has
+//! kinetic terms that vanish against the potential's round-off (shallow water at rest, 16²:
+//! velocities ≈ 1.7e-4 although the trajectory is right); with a velocity of 0.1 the same
+//! scene gives ≤ 5e-8.
+//!
 //! The check uses only [`FluidLagrangian::value`], the distribution's
 //! [`VpmDistribution::gather`] and [`VpmDistribution::spread_scalar`], and the φ maps'
 //! [`crate::DiscretePhi::sample`] and [`crate::DiscretePhi::velocity`], so it is independent of the

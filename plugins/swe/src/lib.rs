@@ -13,6 +13,22 @@
 //! - [`model`]: the Lagrangian [`ShallowWater`];
 //! - [`init`]: particle lattices with masses from a depth profile;
 //! - [`exact`]: Stoker's wet-bed dam break and the linear dispersion relation.
+//!
+//! ```
+//! use vpm::prelude::*;
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let grid = Grid::new([16, 16], [1.0, 1.0])?;
+//! let lag = swe::ShallowWater::new(&grid, 1.0, 0.0)?; // g = 1, no smoothing (ℓ = 0)
+//! let depth = |x: [f64; 2]| 1.0 + 0.1 * (-((x[0] - 0.5).powi(2) + (x[1] - 0.5).powi(2)) / 0.01).exp();
+//! let flow = |x: [f64; 2], m: f64| [m * 0.1 * (6.283 * x[1]).sin(), m * 0.05]; // P = m·velocity
+//! let mut state = swe::init::lattice_state(&grid, 2, depth, flow)?; // m = ρ(Q)·volume
+//! let dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
+//! let mut integ = Integrator::new(lag, dist, Scheme::stormer_verlet(), SolverParams::default())?;
+//! assert!(vpm::check_discrete_action(&mut integ, &state, 1e-3, 3)?.passes(1e-7)); // first test of a model
+//! integ.step(&mut state, 1e-3)?;
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod exact;
 pub mod init;
