@@ -397,7 +397,8 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
                         self.last_pi[beta * D..beta * D + D].copy_from_slice(&pi_a[i * D..i * D + D]);
                     }
                 }
-                tr.expand(qn, pn, j.as_deref_mut());
+                // The tracers first: their update may fail, and must then leave the state
+                // (J included) untouched; writing the solved active particles cannot fail.
                 let theta = if midpoint { 0.5 } else { 1.0 };
                 let h = dist.grid().min_spacing();
                 tr.advect_implicit(
@@ -417,6 +418,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
                     iterations,
                     residual,
                 })?;
+                tr.expand(qn, pn, j.as_deref_mut());
                 info
             }
             ConstraintSample::Right => {

@@ -230,12 +230,15 @@ impl<const D: usize> TracerSplit<D> {
             }
             self.ta.resize(self.passive.len() * dd, 0.0);
             dist.interpolate(u, qbar, &mut self.tv, Some(&mut self.ta));
-            for (i, &beta) in self.passive.iter().enumerate() {
-                let a = mat::<D>(&self.ta[i * dd..]);
+            // Every factor first (over A in `ta`), so that a singular one leaves J untouched.
+            for ta in self.ta.chunks_exact_mut(dd) {
+                let a = mat::<D>(ta);
                 let left = crate::linalg::small::inverse(&(Mat::<D>::identity() - a * (theta * tau)))
                     .ok_or((sweeps, f64::INFINITY))?;
-                let step = left * (Mat::<D>::identity() + a * ((1.0 - theta) * tau));
-                let jm = step * mat::<D>(&j[beta * dd..]);
+                store_mat(&(left * (Mat::<D>::identity() + a * ((1.0 - theta) * tau))), ta);
+            }
+            for (i, &beta) in self.passive.iter().enumerate() {
+                let jm = mat::<D>(&self.ta[i * dd..]) * mat::<D>(&j[beta * dd..]);
                 store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
             }
         }
