@@ -7,17 +7,22 @@
 //! [`check_discrete_action`] integrates a few steps while recording $(Q_i, \Pi_i, u_i)$, then
 //! measures by central finite differences the directional derivatives of $A_d$ with respect
 //! to every interior node $Q_i$, every multiplier $\Pi_i$ and every grid velocity $u_i$ in a
-//! pseudo-random direction. Each is reported relative to the sum of the magnitudes of the
+//! pseudo-random direction (positions moved by 1e-5…1e-3 h, velocities by 1e-3…1 |u|,
+//! Richardson-extrapolated; the smallest over the step sizes is kept, since a genuine defect
+//! does not depend on the step and truncation and round-off do). Each is reported relative to the sum of the magnitudes of the
 //! derivatives of the action's three terms ($\tau L$, $\tau\Pi\cdot\phi$, $\tau\Pi\cdot\[u\]^P$),
 //! so 0 means stationary and 1 means one term is left unbalanced. Along a correct trajectory
 //! solved to tolerance 1e-12–1e-14 the values are ≈ 1e-8 or smaller; a wrong derivative of the
 //! Lagrangian (e.g. of $\partial L/\partial\rho$, which drives the force) shows as O(1e-2…1).
 //!
-//! Check a moving state: each derivative is resolved only where its terms change by more
-//! than the round-off of the action's total. A fluid at rest under a potential energy has
-//! kinetic terms that vanish against the potential's round-off (shallow water at rest, 16²:
-//! velocities ≈ 1.7e-4 although the trajectory is right); with a velocity of 0.1 the same
-//! scene gives ≤ 5e-8.
+//! Each derivative is resolved only where its terms change by more than the round-off of the
+//! action's total, and only as well as the stages were solved. A fluid at rest under a
+//! potential energy has kinetic terms close to the potential's round-off: the larger steps
+//! cover it (shallow water at rest, 16², 3 steps: velocities 1.7e-4 with the smallest step
+//! alone, 6.5e-8 with the four). At 32² the same check gives 2.4e-7, limited by the solve:
+//! a stage that starts from $P = 0$ weighs its momentum residual absolutely ($w = 1$), so a
+//! $\Pi \approx 2\cdot10^{-7}$ is solved to ≈ 1e-5 relative. Check a moving state (velocity
+//! 0.1 there: ≤ 4e-8).
 //!
 //! The check uses only [`FluidLagrangian::value`], the distribution's
 //! [`VpmDistribution::gather`] and [`VpmDistribution::spread_scalar`], and the φ maps'
@@ -156,24 +161,25 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Evaluator
     /// Relative directional derivative of the action: `eval(s)` gives the action's terms
     /// with the variable moved by `s` times the direction. Central differences term by term
     /// (terms that do not move cancel exactly instead of rounding the others away), with one
-    /// Richardson step when `richardson` (for a direction whose size must be large to keep
-    /// the differences above round-off).
-    fn relative(mut eval: impl FnMut(f64) -> Vec<f64>, richardson: bool) -> f64 {
+    /// Richardson step when `richardson`. Measured at each step size of `sizes` (multiples of
+    /// the direction) and the smallest kept: truncation grows and round-off shrinks with the
+    /// step, while a genuine defect of stationarity is the same at every step.
+    fn relative(mut eval: impl FnMut(f64) -> Vec<f64>, richardson: bool, sizes: &[f64]) -> f64 {
         let central = |plus: Vec<f64>, minus: Vec<f64>, s: f64| -> Vec<f64> {
             plus.iter().zip(&minus).map(|(a, b)| (a - b) / (2.0 * s)).collect()
         };
-        let mut d = central(eval(1.0), eval(-1.0), 1.0);
-        if richardson {
-            let half = central(eval(0.5), eval(-0.5), 0.5);
-            d = d.iter().zip(&half).map(|(a, b)| (4.0 * b - a) / 3.0).collect();
+        let mut best = f64::INFINITY;
+        for &k in sizes {
+            let mut d = central(eval(k), eval(-k), k);
+            if richardson {
+                let half = central(eval(0.5 * k), eval(-0.5 * k), 0.5 * k);
+                d = d.iter().zip(&half).map(|(a, b)| (4.0 * b - a) / 3.0).collect();
+            }
+            let total: f64 = d.iter().sum();
+            let scale: f64 = d.iter().map(|x| x.abs()).sum();
+            best = best.min(if scale == 0.0 { 0.0 } else { total.abs() / scale });
         }
-        let total: f64 = d.iter().sum();
-        let scale: f64 = d.iter().map(|x| x.abs()).sum();
-        if scale == 0.0 {
-            0.0
-        } else {
-            total.abs() / scale
-        }
+        best
     }
 
     fn check(&mut self, records: &[StageRecord<D>]) -> ActionCheck {
@@ -192,7 +198,8 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Evaluator
                     t.extend(self.terms(b, &Vars { q0: &q, ..Self::vars(b) }));
                     t
                 },
-                false,
+                true,
+                &[1.0, 10.0, 100.0],
             );
             out.positions = out.positions.max(r);
         }
@@ -207,10 +214,12 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Evaluator
                     self.terms(rec, &Vars { pi: &p, ..Self::vars(rec) }).to_vec()
                 },
                 false,
+                &[1.0],
             );
             out.multipliers = out.multipliers.max(r);
-            // L(u) may carry a large u-independent part (a potential energy): a direction of
-            // 1e-3 |u| keeps its differences above round-off, Richardson keeps the error O(ε⁴).
+            // L(u) may carry a large u-independent part (a potential energy): directions of
+            // 1e-3 … 1 |u| keep the differences above its round-off (exact for L quadratic in
+            // u), Richardson keeps the truncation O(δ⁴) otherwise.
             let uscale = rec.u.max_abs();
             let du = direction(
                 rec.u.as_slice().len(),
@@ -223,6 +232,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Evaluator
                     self.terms(rec, &Vars { u: &u, ..Self::vars(rec) }).to_vec()
                 },
                 true,
+                &[1.0, 10.0, 100.0, 1000.0],
             );
             out.velocities = out.velocities.max(r);
         }
