@@ -39,6 +39,8 @@ pub enum CirculantError {
     StencilTooWide { axis: usize, radius: usize, cells: usize },
     /// The operator has no terms.
     Empty,
+    /// A parameter of an operator built from stencils is out of range.
+    BadParameter { name: &'static str, value: f64 },
 }
 
 impl fmt::Display for CirculantError {
@@ -51,6 +53,9 @@ impl fmt::Display for CirculantError {
                 write!(f, "stencil of radius {radius} is too wide for axis {axis} with {cells} cells")
             }
             CirculantError::Empty => write!(f, "operator has no terms"),
+            CirculantError::BadParameter { name, value } => {
+                write!(f, "{name} = {value}: must be a finite number >= 0")
+            }
         }
     }
 }

@@ -23,7 +23,7 @@ impl<const D: usize> Smoothing<D> {
     /// The smoothing of length `ell` (finite, ≥ 0).
     pub fn new(grid: &Grid<D>, ell: f64) -> Result<Self, CirculantError> {
         if !(ell.is_finite() && ell >= 0.0) {
-            return Err(CirculantError::NotPositiveDefinite { mode: vec![0; D], symbol: ell });
+            return Err(CirculantError::BadParameter { name: "smoothing length", value: ell });
         }
         if ell == 0.0 {
             return Ok(Self { ell, op: None });
@@ -104,8 +104,11 @@ pub struct SmoothedPotential<const D: usize> {
 }
 
 impl<const D: usize> SmoothedPotential<D> {
-    /// Gravity `g` (finite) and smoothing length `ell` (finite, ≥ 0) on `grid`.
+    /// Gravity `g` and smoothing length `ell` (both finite, ≥ 0) on `grid`.
     pub fn new(grid: &Grid<D>, g: f64, ell: f64) -> Result<Self, CirculantError> {
+        if !(g.is_finite() && g >= 0.0) {
+            return Err(CirculantError::BadParameter { name: "gravity", value: g });
+        }
         Ok(Self { g, vol: grid.cell_volume(), smoothing: std::sync::Mutex::new(Smoothing::new(grid, ell)?) })
     }
 

@@ -4,16 +4,21 @@
 mod cli_support;
 use cli_support::*;
 
-/// Run `vpm run` on `scene` with `sets`; expect exit 2 and every needle in the message.
-fn bad(tmp: &Tmp, scene: &str, sets: &[&str], needles: &[&str]) {
+/// `vpm run SCENE --out OUT --quiet --set S...` for the scene text `scene` in `tmp`.
+fn run_with(tmp: &Tmp, scene: &str, out: &str, sets: &[&str]) -> std::process::Output {
     let sp = tmp.write("scene.toml", scene);
-    let out = tmp.path("out");
+    let out = tmp.path(out);
     let mut args = vec!["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
     for s in sets {
         args.push("--set");
         args.push(s);
     }
-    let o = vpm(&args);
+    vpm(&args)
+}
+
+/// Run `vpm run` on `scene` with `sets`; expect exit 2 and every needle in the message.
+fn bad(tmp: &Tmp, scene: &str, sets: &[&str], needles: &[&str]) {
+    let o = run_with(tmp, scene, "out", sets);
     let err = stderr(&o);
     assert_eq!(
         o.status.code(),
@@ -220,19 +225,8 @@ fn bad_set_syntax_and_usage() {
 #[test]
 fn solver_failure_flushes_and_checkpoints() {
     let t = Tmp::new("fail");
-    let sp = t.write("scene.toml", SCENE_1D);
     let out = t.path("out");
-    let o = vpm(&[
-        "run",
-        sp.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--set",
-        "solver.max_iter=1",
-        "--set",
-        "solver.tol=1e-15",
-    ]);
+    let o = run_with(&t, SCENE_1D, "out", &["solver.max_iter=1", "solver.tol=1e-15"]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let err = stderr(&o);
     assert!(err.contains("solver failure") && err.contains("step 0"), "{err}");
@@ -316,18 +310,8 @@ fn hostile_files_and_keys() {
 #[test]
 fn plot_refuses_a_damaged_snapshot() {
     let t = Tmp::new("plotdamage");
-    let sp = t.write("scene.toml", SCENE_2D);
     let out = t.path("run");
-    let o = vpm(&[
-        "run",
-        sp.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--set",
-        "output.plots=[\"speed\"]",
-    ]);
-    ok(&o);
+    ok(&run_with(&t, SCENE_2D, "run", &["output.plots=[\"speed\"]"]));
     let snap = std::fs::read_dir(out.join("snapshots"))
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))

@@ -6,6 +6,7 @@ mod diag;
 mod driver;
 mod error;
 mod init;
+mod limits;
 mod npy;
 mod output;
 mod plot;

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::error::{suggestion, CliError, CliResult};
+use super::limits::{check_memory, MAX_KEY_DEPTH, MAX_LOOP_POINTS, MAX_PEAKONS, MAX_PLOT_TIMES};
 
 pub const MODELS: [&str; 1] = ["epdiff-h1"];
 pub const BASES: [&str; 4] = ["bspline1", "bspline2", "bspline3", "bspline4"];
@@ -331,50 +332,6 @@ pub fn read_table(path: &Path) -> CliResult<toml::Table> {
         )));
     }
     Ok(table)
-}
-
-/// The deepest dotted key a scene has (e.g. `output.loops.center` is 3); deeper `--set` keys
-/// are refused before anything is built from them.
-const MAX_KEY_DEPTH: usize = 8;
-
-/// Most points of a circulation loop, peaks per `peakons.csv` row, and plot times: each
-/// far above any useful value and small enough that the buffers they size stay small.
-const MAX_LOOP_POINTS: i64 = 1_000_000;
-const MAX_PEAKONS: i64 = 10_000;
-const MAX_PLOT_TIMES: usize = 64;
-
-/// Estimated bytes a run needs per particle and per grid node (state, stencils, solver and
-/// output buffers: ≈ 460 bytes per particle measured on the Fig 8 scene; grid fields, padded
-/// scatter chunks and FFT scratch per node), used to refuse runs that cannot fit.
-const BYTES_PER_PARTICLE: f64 = 600.0;
-const BYTES_PER_NODE: f64 = 800.0;
-
-/// Physical memory of this machine (from /proc/meminfo), or 16 GiB when unknown.
-fn physical_memory() -> f64 {
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("MemTotal:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<f64>().ok())
-        })
-        .map_or(16.0 * (1u64 << 30) as f64, |kb| kb * 1024.0)
-}
-
-/// Refuse a run whose estimated memory exceeds 80 % of the machine's.
-fn check_memory(particles: f64, nodes: f64, what: &str) -> CliResult<()> {
-    let need = particles * BYTES_PER_PARTICLE + nodes * BYTES_PER_NODE;
-    let have = physical_memory();
-    if need > 0.8 * have {
-        return Err(CliError::input(format!(
-            "{what}: {particles:.3e} particles on {nodes:.3e} grid nodes need an estimated {:.1} GB; \
-             this machine has {:.1} GB",
-            need / 1e9,
-            have / 1e9
-        )));
-    }
-    Ok(())
 }
 
 /// Apply one `--set key.path=value` override (TOML value syntax; a bare word is a string).

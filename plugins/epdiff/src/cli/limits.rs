@@ -1,0 +1,48 @@
+//! Bounds on scene values that size buffers, and the memory estimate that refuses a run the
+//! machine cannot hold, shared by `run` and `check` (both resolve scenes through them).
+
+use super::error::{CliError, CliResult};
+
+/// The deepest dotted key a scene has (e.g. `output.loops.center` is 3); deeper `--set` keys
+/// are refused before anything is built from them.
+pub const MAX_KEY_DEPTH: usize = 8;
+
+/// Most points of a circulation loop, peaks per `peakons.csv` row, and plot times: each
+/// far above any useful value and small enough that the buffers they size stay small.
+pub const MAX_LOOP_POINTS: i64 = 1_000_000;
+pub const MAX_PEAKONS: i64 = 10_000;
+pub const MAX_PLOT_TIMES: usize = 64;
+
+/// Estimated bytes a run needs per particle and per grid node (state, stencils, solver and
+/// output buffers: ≈ 460 bytes per particle measured on the Fig 8 scene; grid fields, padded
+/// scatter chunks and FFT scratch per node), used to refuse runs that cannot fit.
+const BYTES_PER_PARTICLE: f64 = 600.0;
+const BYTES_PER_NODE: f64 = 800.0;
+
+/// Physical memory of this machine (from /proc/meminfo), or 16 GiB when unknown.
+fn physical_memory() -> f64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("MemTotal:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map_or(16.0 * (1u64 << 30) as f64, |kb| kb * 1024.0)
+}
+
+/// Refuse a run whose estimated memory exceeds 80 % of the machine's.
+pub fn check_memory(particles: f64, nodes: f64, what: &str) -> CliResult<()> {
+    let need = particles * BYTES_PER_PARTICLE + nodes * BYTES_PER_NODE;
+    let have = physical_memory();
+    if need > 0.8 * have {
+        return Err(CliError::input(format!(
+            "{what}: {particles:.3e} particles on {nodes:.3e} grid nodes need an estimated {:.1} GB; \
+             this machine has {:.1} GB",
+            need / 1e9,
+            have / 1e9
+        )));
+    }
+    Ok(())
+}
