@@ -447,11 +447,21 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         &mut self,
         state: &ParticleState<D>,
     ) -> Result<(&GridField<D>, &GridField<D>), LagrangianError> {
+        let (b, u, _) = self.grid_state(state)?;
+        Ok((b, u))
+    }
+
+    /// $b$, $u$ and the grid density $\rho$ of a state (into internal buffers; $\rho$ is
+    /// empty when the Lagrangian does not use it or the state has no masses).
+    pub fn grid_state(
+        &mut self,
+        state: &ParticleState<D>,
+    ) -> Result<(&GridField<D>, &GridField<D>, &[f64]), LagrangianError> {
         self.distribution.locate(&state.q);
         self.locate_density(state);
         self.distribution.spread(&state.p, &mut self.b);
         self.lagrangian.velocity(&self.b, &self.rho, &mut self.u)?;
-        Ok((&self.b, &self.u))
+        Ok((&self.b, &self.u, &self.rho))
     }
 
     /// The grid density $\rho = \[m\]^G/V$ of a state (empty when the Lagrangian does not use

@@ -224,3 +224,55 @@ impl<const D: usize, T: GridLagrangian<D>> FluidLagrangian<D> for T {
         GridLagrangian::energy(self, b, u)
     }
 }
+
+/// A Lagrangian chosen at run time (the `vpm` program's models): every call is forwarded,
+/// so the integrator takes the same paths (fast stages without density) as for the boxed
+/// type itself.
+impl<const D: usize> FluidLagrangian<D> for Box<dyn FluidLagrangian<D>> {
+    fn grid(&self) -> &Grid<D> {
+        (**self).grid()
+    }
+    fn uses_density(&self) -> bool {
+        (**self).uses_density()
+    }
+    fn value(&self, u: &GridField<D>, rho: &[f64]) -> f64 {
+        (**self).value(u, rho)
+    }
+    fn momentum(&self, u: &GridField<D>, rho: &[f64], b: &mut GridField<D>) {
+        (**self).momentum(u, rho, b)
+    }
+    fn velocity(
+        &mut self,
+        b: &GridField<D>,
+        rho: &[f64],
+        u: &mut GridField<D>,
+    ) -> Result<(), LagrangianError> {
+        (**self).velocity(b, rho, u)
+    }
+    fn velocity_derivative(
+        &mut self,
+        u: &GridField<D>,
+        rho: &[f64],
+        db: &GridField<D>,
+        drho: &[f64],
+        du: &mut GridField<D>,
+    ) -> Result<(), LagrangianError> {
+        (**self).velocity_derivative(u, rho, db, drho, du)
+    }
+    fn density_derivative(&self, u: &GridField<D>, rho: &[f64], out: &mut [f64]) {
+        (**self).density_derivative(u, rho, out)
+    }
+    fn density_derivative_derivative(
+        &self,
+        u: &GridField<D>,
+        rho: &[f64],
+        du: &GridField<D>,
+        drho: &[f64],
+        out: &mut [f64],
+    ) {
+        (**self).density_derivative_derivative(u, rho, du, drho, out)
+    }
+    fn energy(&self, b: &GridField<D>, u: &GridField<D>, rho: &[f64]) -> f64 {
+        (**self).energy(b, u, rho)
+    }
+}

@@ -18,7 +18,9 @@
 //!   and compositions — symplectic Euler A/B, Störmer–Verlet, implicit midpoint, triple jump;
 //! - [`solver`]: fixed point (Anderson), Newton–Krylov and `auto` for the implicit stages,
 //!   started from guesses the [`predictor`] extrapolates from earlier steps;
-//! - [`Integrator`]: the loop that steps a [`ParticleState`].
+//! - [`Integrator`]: the loop that steps a [`ParticleState`];
+//! - [`init`]: particle lattices and momenta from profiles, point particles;
+//! - [`diagnostics`]: energy, momenta, $P\cdot J$, Kelvin circulation around material loops.
 //!
 //! ```
 //! use vpm::prelude::*;
@@ -44,8 +46,10 @@
 
 pub mod action;
 pub mod basis;
+pub mod diagnostics;
 pub mod distribution;
 pub mod grid;
+pub mod init;
 pub mod integrator;
 pub mod lagrangian;
 pub mod linalg;

@@ -230,7 +230,7 @@ fn color(i: usize) -> RGBColor {
     C[i % C.len()]
 }
 
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../../driver/assets/DejaVuSans.ttf");
 
 fn plot(rows: &[Row], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
     for style in [FontStyle::Normal, FontStyle::Bold] {

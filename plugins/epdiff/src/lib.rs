@@ -13,10 +13,14 @@
 //! - [`peakons`]: 1D peak tracking, line fits, phase shifts, exact periodic peakon
 //!   references and an N-peakon ODE integrator.
 
-pub mod diagnostics;
-pub mod init;
 pub mod model;
 pub mod peakons;
+pub mod program;
 pub mod scenes;
+
+/// Energy, momenta, P·J, circulation (moved to the framework; kept here for existing paths).
+pub use vpm::diagnostics;
+/// Particle lattices and momenta (moved to the framework; kept here for existing paths).
+pub use vpm::init;
 
 pub use model::{h1_lagrangian, H1Potential, ModelError, SparseH1};

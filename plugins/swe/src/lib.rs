@@ -33,5 +33,6 @@
 pub mod exact;
 pub mod init;
 pub mod model;
+pub mod program;
 
 pub use model::{ShallowWater, SweError};

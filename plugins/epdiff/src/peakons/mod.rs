@@ -10,12 +10,16 @@
 
 pub mod exact;
 mod fit;
+pub mod results;
 mod tracking;
 
 use std::fmt;
 
 pub use exact::{periodic_peakon_speed, two_peakon_phase_shifts, NPeakon};
 pub use fit::{fit_line, phase_shift, LineFit, PhaseShift};
+pub use results::{
+    fast_phase_shift, first_peakon_speed, tallest_peak_track, track_line, unwrap_positions, ShiftOrigin,
+};
 pub use tracking::{find_peaks, find_peaks_into, Peak, PeakTrack, Refine};
 
 /// Why a peakon measurement failed.

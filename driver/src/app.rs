@@ -1,0 +1,186 @@
+//! The `vpm` command line: `run`, `check`, `list`, `resume`, `plot`, `sweep`, and a demo
+//! when called without arguments.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Parser, Subcommand};
+
+use crate::error::{CliError, CliResult};
+use crate::model::Models;
+use crate::run::{self as driver, RunOpts};
+use crate::scene::{self, Resolved};
+use crate::{plot, sweep};
+
+/// The demo scene, built into the binary (also in `scenes/demo.toml`).
+const DEMO: &str = include_str!("../../scenes/demo.toml");
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "vpm",
+    version,
+    about = "Variational particle-mesh integrators (Cotter & Holm): EPDiff, shallow water and other particle-mesh Lagrangians",
+    long_about = "Variational particle-mesh integrators (Cotter & Holm): EPDiff, shallow water and other particle-mesh Lagrangians.\n\
+                  Without a command, runs the demo scene into runs/demo."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scene.
+    Run {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output folder (default: output.dir, else runs/<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene key: --set domain.cells=[256] (TOML value syntax; repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// No progress bar and no summary.
+        #[arg(long, short)]
+        quiet: bool,
+        /// Print one line per output step.
+        #[arg(long, short)]
+        verbose: bool,
+    },
+    /// Validate a scene and print it resolved, with a cost estimate.
+    Check {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// List models (with their keys), schemes, solvers, bases, profiles, fields, diagnostics and plots.
+    List,
+    /// Continue a run from its newest checkpoint to the scene's end.
+    Resume {
+        dir: PathBuf,
+        #[arg(long, short)]
+        quiet: bool,
+        #[arg(long, short)]
+        verbose: bool,
+    },
+    /// Render the plots of a finished run.
+    Plot { dir: PathBuf },
+    /// Run the scene's [sweep]: one run per value of the swept keys, a table of the result,
+    /// its error and the fitted order, and a log-log plot.
+    Sweep {
+        scene: PathBuf,
+        /// Output folder (default: runs/<scene name>-sweep).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+/// Entry point of a program with `models` registered; returns the exit status.
+pub fn main(models: Models) -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    match dispatch(cli, models) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.code
+        }
+    }
+}
+
+fn command_line() -> Vec<String> {
+    std::env::args().collect()
+}
+
+fn stem(scene: &Path) -> String {
+    scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into())
+}
+
+fn default_out(res: &Resolved, scene: &Path) -> PathBuf {
+    match &res.scene.output.dir {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from("runs").join(stem(scene)),
+    }
+}
+
+fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
+    match cli.command {
+        None => demo(models),
+        Some(Command::Run { scene, out, set, quiet, verbose }) => {
+            let res = scene::load(&scene, &set, models)?;
+            let out = out.unwrap_or_else(|| default_out(&res, &scene));
+            run_resolved(&res, out, quiet, verbose, false, models)
+        }
+        Some(Command::Check { scene, set }) => crate::list::check(&scene, &set, models),
+        Some(Command::List) => {
+            crate::list::list(models);
+            Ok(())
+        }
+        Some(Command::Resume { dir, quiet, verbose }) => {
+            let sp = dir.join("scene.toml");
+            if !sp.exists() {
+                return Err(CliError::input(format!(
+                    "{}: not a vpm run folder (no scene.toml)",
+                    dir.display()
+                )));
+            }
+            let res = scene::load(&sp, &[], models)?;
+            run_resolved(&res, dir, quiet, verbose, true, models)
+        }
+        Some(Command::Plot { dir }) => {
+            for p in plot::render(&dir, models)? {
+                println!("{}", p.display());
+            }
+            Ok(())
+        }
+        Some(Command::Sweep { scene, out, set }) => {
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-sweep", stem(&scene))));
+            sweep::run(&scene, &set, &out, models)
+        }
+    }
+}
+
+/// Run (or resume) a resolved scene into `out`, then render its plots.
+pub fn run_resolved(
+    res: &Resolved,
+    out: PathBuf,
+    quiet: bool,
+    verbose: bool,
+    resume: bool,
+    models: Models,
+) -> CliResult<()> {
+    let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line: command_line() };
+    let s = driver::run(res, &opts)?;
+    if !res.plots.is_empty() {
+        plot::render(&out, models)?;
+    }
+    if !quiet {
+        println!(
+            "{} steps in {:.2} s ({:.1} steps/s), {} of {} particles integrated; results in {}",
+            s.steps_done,
+            s.wall_s,
+            if s.wall_s > 0.0 { s.steps_done as f64 / s.wall_s } else { 0.0 },
+            s.particles_integrated,
+            s.particles_total,
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+fn demo(models: Models) -> CliResult<()> {
+    let table: toml::Table = DEMO.parse().map_err(|e| CliError::input(format!("demo scene: {e}")))?;
+    let sc = scene::from_table(table, "demo scene")?;
+    let res = sc.resolve(Path::new("."), models)?;
+    let out = PathBuf::from("runs").join("demo");
+    println!("vpm: running the demo scene (scenes/demo.toml) — see `vpm --help` for the commands");
+    run_resolved(&res, out.clone(), false, false, false, models)?;
+    println!("plots: {}", out.join("plots").display());
+    Ok(())
+}

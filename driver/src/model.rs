@@ -1,0 +1,289 @@
+//! The model interface: what a plugin implements to run under the `vpm` program.
+//!
+//! The driver owns everything generic — the scene file and `--set`, the particles and their
+//! initial momenta and masses, the time loop, outputs, checkpoints and resume, progress,
+//! `run.json`, sweeps and plots. A model owns its `[model]` section and its physics:
+//!
+//! - [`Model`] (one static value per model, registered in the program's model list) names
+//!   the model, documents its keys for `vpm list`, and validates a scene's `[model]` table
+//!   into a [`Configured`] model (typed keys, defaults, nearest-key suggestions: use
+//!   [`section`]);
+//! - [`Configured`] builds the grid Lagrangian $L(u, \rho)$ for the scene's grid
+//!   ([`vpm::FluidLagrangian`], boxed), says whether particles need masses, and may
+//!   contribute extra diagnostics (a CSV log per diagnostic, [`RunLog`]) and named scalar
+//!   results of a finished run for `vpm sweep` ([`Configured::result`]).
+//!
+//! A new model is a plugin crate implementing these two traits (see
+//! `plugins/swe/src/program.rs`, about 100 lines) plus one line in the program's model list
+//! (`cli/src/main.rs`).
+
+use std::fmt;
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+use vpm::{FluidLagrangian, Grid, GridField, ParticleState};
+
+use crate::error::{CliError, CliResult};
+use crate::scene::Resolved;
+
+/// A grid Lagrangian chosen at run time (the driver's time loop is generic over it).
+pub type DynLagrangian<const D: usize> = Box<dyn FluidLagrangian<D>>;
+
+/// One documented key of a model's `[model]` section (for `vpm list`).
+#[derive(Clone, Copy, Debug)]
+pub struct KeyDoc {
+    /// Key name inside `[model]`.
+    pub key: &'static str,
+    /// Its TOML type and constraint, e.g. `"float > 0"`.
+    pub kind: &'static str,
+    /// Default (`"required"` when it has none).
+    pub default: &'static str,
+    /// What it means.
+    pub doc: &'static str,
+}
+
+/// The `smoothing` key of a model with the smoothed potential of an advected density
+/// ([`vpm::linalg::smoothing`]).
+pub const SMOOTHING_KEY: KeyDoc = KeyDoc {
+    key: "smoothing",
+    kind: "float >= 0",
+    default: "0.0",
+    doc: "smoothing length l of S = (I - l^2 Laplacian)^-1",
+};
+
+/// A named output a model contributes (a diagnostic or a sweep result), with its meaning.
+#[derive(Clone, Copy, Debug)]
+pub struct NameDoc {
+    pub name: &'static str,
+    pub doc: &'static str,
+}
+
+/// A model of the `vpm` program (a static value in a plugin).
+pub trait Model: Sync + fmt::Debug {
+    /// `model.name` in scenes, e.g. `"shallow-water"`.
+    fn name(&self) -> &'static str;
+    /// One line for `vpm list`.
+    fn about(&self) -> &'static str;
+    /// The keys of `[model]` besides `name`.
+    fn keys(&self) -> &'static [KeyDoc];
+    /// Validate the `[model]` table (`name` removed) and fill its defaults. Errors name the
+    /// key as `model.<key>`; [`section`] does the deserialization with suggestions.
+    fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>>;
+    /// Extra diagnostics this model offers for `output.diagnostics` (each writes a log).
+    fn diagnostics(&self) -> &'static [NameDoc] {
+        &[]
+    }
+    /// Named scalar results of a finished run (for `[sweep] result`).
+    fn results(&self) -> &'static [NameDoc] {
+        &[]
+    }
+}
+
+/// A model with its keys resolved: what a run is built from.
+pub trait Configured: Send + Sync + fmt::Debug {
+    /// The resolved `[model]` keys (defaults filled; without `name`), as written to the run's
+    /// `scene.toml`.
+    fn table(&self) -> toml::Table;
+    /// Whether particles carry masses (an advected density); a scene without masses is then
+    /// an error.
+    fn needs_mass(&self) -> bool {
+        false
+    }
+    /// The momentum of a 1D point particle given by its height `c` (`[[initial.peakons]]`
+    /// `height = c`), or `None` when the model has no such notion.
+    fn height_momentum(&self, _height: f64) -> Option<f64> {
+        None
+    }
+    /// The Lagrangian on a 1D grid.
+    fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>>;
+    /// The Lagrangian on a 2D grid.
+    fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>>;
+    /// Check that a diagnostic of [`Model::diagnostics`] fits the scene (e.g. its dimension).
+    fn check_diagnostic(&self, _name: &str, _dim: usize) -> CliResult<()> {
+        Ok(())
+    }
+    /// The log of diagnostic `name` for a 1D run.
+    fn log_1d(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
+        Err(CliError::input(format!("output.diagnostics = {name:?}: not available in 1D for this model")))
+    }
+    /// The log of diagnostic `name` for a 2D run.
+    fn log_2d(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<2>>> {
+        Err(CliError::input(format!("output.diagnostics = {name:?}: not available in 2D for this model")))
+    }
+    /// An exact or reference solution of 1D snapshot field `field` (`"u"`, `"rho"`) at time
+    /// `t` on the points `x`, drawn dashed over the run's plot (e.g. Stoker's dam break);
+    /// `None` when the model has none for this scene.
+    fn reference_1d(&self, _field: &str, _res: &Resolved, _t: f64, _x: &[f64]) -> Option<Vec<f64>> {
+        None
+    }
+    /// Compute result `name` (one of [`Model::results`]) from the finished run in `dir`.
+    fn result(&self, name: &str, _dir: &Path, _res: &Resolved) -> CliResult<f64> {
+        Err(CliError::input(format!("result {name:?}: not offered by this model")))
+    }
+}
+
+/// What a diagnostic sees at an output step.
+pub struct View<'a, const D: usize> {
+    pub state: &'a ParticleState<D>,
+    pub grid: &'a Grid<D>,
+    /// Grid momentum $b$.
+    pub b: &'a GridField<D>,
+    /// Grid velocity $u$.
+    pub u: &'a GridField<D>,
+    /// Grid density $\rho$ (empty without masses).
+    pub rho: &'a [f64],
+}
+
+/// A model diagnostic written as one CSV log (`step,t,` then its own columns).
+pub trait RunLog<const D: usize>: Send {
+    /// File name in the run folder, e.g. `"peakons.csv"`.
+    fn file_name(&self) -> &'static str;
+    /// Its own header columns (after `step,t`), comma-separated.
+    fn header(&self) -> String;
+    /// Append its own columns (after `step,t`, each preceded by a comma) to `row`.
+    fn row(&mut self, view: &View<D>, row: &mut String) -> CliResult<()>;
+}
+
+/// Dispatch of a [`Configured`] model's per-dimension methods to the dimension `D` of a
+/// generic driver function (implemented for `D = 1, 2`).
+pub trait ForDim<const D: usize> {
+    /// [`Configured::lagrangian_1d`] / [`Configured::lagrangian_2d`].
+    fn lagrangian(model: &dyn Configured, grid: &Grid<D>) -> CliResult<DynLagrangian<D>>;
+    /// [`Configured::log_1d`] / [`Configured::log_2d`].
+    fn log(model: &dyn Configured, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>>;
+}
+
+/// The dimensions the driver runs.
+pub struct Dims;
+
+impl ForDim<1> for Dims {
+    fn lagrangian(model: &dyn Configured, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
+        model.lagrangian_1d(grid)
+    }
+    fn log(model: &dyn Configured, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
+        model.log_1d(name, res)
+    }
+}
+
+impl ForDim<2> for Dims {
+    fn lagrangian(model: &dyn Configured, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
+        model.lagrangian_2d(grid)
+    }
+    fn log(model: &dyn Configured, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<2>>> {
+        model.log_2d(name, res)
+    }
+}
+
+/// The registered models of a program.
+#[derive(Clone, Copy)]
+pub struct Models(pub &'static [&'static dyn Model]);
+
+impl Models {
+    /// The model called `name`.
+    pub fn get(&self, name: &str) -> CliResult<&'static dyn Model> {
+        self.0.iter().copied().find(|m| m.name() == name).ok_or_else(|| {
+            CliError::input(format!(
+                "model.name = {name:?}: unknown model{}; allowed: {}",
+                crate::error::suggestion(name, self.names()),
+                self.names().collect::<Vec<_>>().join(", ")
+            ))
+        })
+    }
+    /// Every model's name.
+    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.0.iter().map(|m| m.name())
+    }
+}
+
+impl fmt::Debug for Models {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(self.names()).finish()
+    }
+}
+
+/// Deserialize a model's `[model]` table into its typed keys (`#[serde(deny_unknown_fields)]`
+/// gives the nearest-key suggestion); errors name the key as `model.<key>`.
+pub fn section<T: DeserializeOwned>(table: &toml::Table) -> CliResult<T> {
+    crate::scene::deserialize_at(toml::Value::Table(table.clone()), "model")
+}
+
+/// Serialize typed keys back into a table (for [`Configured::table`]).
+pub fn to_table<T: serde::Serialize>(keys: &T) -> toml::Table {
+    toml::Table::try_from(keys).expect("model keys serialize to a table")
+}
+
+/// `key = v` must be a positive finite number.
+pub fn positive(key: &str, v: f64) -> CliResult<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(CliError::input(format!("{key} = {v}: must be a positive finite number")))
+    }
+}
+
+/// `key = v` must be finite and ≥ 0.
+pub fn non_negative(key: &str, v: f64) -> CliResult<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(CliError::input(format!("{key} = {v}: must be a finite number >= 0")))
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    //! A stand-in EPDiff-H¹ model for the driver's own tests.
+    use super::*;
+    use serde::{Deserialize, Serialize};
+
+    #[derive(Debug, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Keys {
+        #[serde(default = "one")]
+        alpha: f64,
+    }
+    fn one() -> f64 {
+        1.0
+    }
+
+    #[derive(Debug)]
+    struct H1;
+    impl Model for H1 {
+        fn name(&self) -> &'static str {
+            "epdiff-h1"
+        }
+        fn about(&self) -> &'static str {
+            "test stand-in"
+        }
+        fn keys(&self) -> &'static [KeyDoc] {
+            &[]
+        }
+        fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>> {
+            let k: Keys = section(table)?;
+            positive("model.alpha", k.alpha)?;
+            Ok(Box::new(k))
+        }
+    }
+    fn h1<const D: usize>(grid: &Grid<D>, alpha: f64) -> CliResult<DynLagrangian<D>> {
+        let mut terms = vpm::linalg::fe::mass(grid, 1.0);
+        terms.extend(vpm::linalg::fe::stiffness(grid, alpha * alpha));
+        let lag =
+            vpm::CirculantLagrangian::new(grid.clone(), terms).map_err(|e| CliError::input(e.to_string()))?;
+        Ok(Box::new(lag))
+    }
+    impl Configured for Keys {
+        fn table(&self) -> toml::Table {
+            to_table(self)
+        }
+        fn height_momentum(&self, height: f64) -> Option<f64> {
+            Some(2.0 * self.alpha * height)
+        }
+        fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
+            h1(grid, self.alpha)
+        }
+        fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
+            h1(grid, self.alpha)
+        }
+    }
+    pub(crate) const MODELS: Models = Models(&[&H1]);
+}

@@ -1,0 +1,173 @@
+//! NPY files: a strict reader for particle inputs (float64, shape (n_p, d), finite) and a
+//! writer that produces the bytes for an atomic write.
+
+use std::path::Path;
+
+use super::error::{CliError, CliResult};
+
+/// Bytes of an NPY v1.0 file holding `data` (C order) with `shape`, dtype `descr`.
+fn npy_bytes(descr: &str, shape: &[usize], payload: &[u8]) -> Vec<u8> {
+    let shape_txt = match shape.len() {
+        1 => format!("({},)", shape[0]),
+        _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
+    };
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_txt}, }}");
+    // magic (6) + version (2) + header length (2) + header, padded to 64 with a newline.
+    let total = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - total % 64) % 64));
+    header.push('\n');
+    let mut out = Vec::with_capacity(10 + header.len() + payload.len());
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// NPY bytes of a float64 array.
+pub fn f64_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
+    debug_assert_eq!(shape.iter().product::<usize>(), data.len());
+    let mut payload = Vec::with_capacity(8 * data.len());
+    for x in data {
+        payload.extend_from_slice(&x.to_le_bytes());
+    }
+    npy_bytes("<f8", shape, &payload)
+}
+
+/// NPY bytes of an int64 array.
+pub fn i64_bytes(shape: &[usize], data: &[i64]) -> Vec<u8> {
+    let mut payload = Vec::with_capacity(8 * data.len());
+    for x in data {
+        payload.extend_from_slice(&x.to_le_bytes());
+    }
+    npy_bytes("<i8", shape, &payload)
+}
+
+/// A float64 array read from disk: shape and C-order data.
+pub struct Array {
+    pub shape: Vec<usize>,
+    pub data: Vec<f64>,
+}
+
+/// Read any float64 NPY file (C or Fortran order; returned in C order).
+pub fn read_f64(path: &Path, what: &str) -> CliResult<Array> {
+    super::output::regular_file(path, what)?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| CliError::input(format!("{what} {}: cannot read: {e}", path.display())))?;
+    let npy = npyz::NpyFile::new(&bytes[..])
+        .map_err(|e| CliError::input(format!("{what} {}: not a valid NPY file: {e}", path.display())))?;
+    let dtype = npy.dtype();
+    let ok = matches!(&dtype, npyz::DType::Plain(ts) if ts.to_string() == "<f8" || (ts.to_string() == "=f8" && cfg!(target_endian = "little")));
+    if !ok {
+        return Err(CliError::input(format!(
+            "{what} {}: dtype is {}; expected float64 ('<f8')",
+            path.display(),
+            dtype.descr()
+        )));
+    }
+    // The header's shape must match the bytes that follow it, before anything is allocated.
+    let claimed = npy.shape().iter().try_fold(8u64, |acc, &s| acc.checked_mul(s));
+    let payload = (bytes.len() as u64).saturating_sub(data_offset(&bytes));
+    if claimed.map_or(true, |c| c > payload) {
+        return Err(CliError::input(format!(
+            "{what} {}: header claims shape {:?} ({} bytes of data) but the file holds {payload} bytes after its header",
+            path.display(),
+            npy.shape(),
+            claimed.map_or("more than 2^64".to_string(), |c| c.to_string())
+        )));
+    }
+    let shape: Vec<usize> = npy.shape().iter().map(|&s| s as usize).collect();
+    let fortran = npy.order() == npyz::Order::Fortran;
+    let raw: Vec<f64> = npy
+        .into_vec::<f64>()
+        .map_err(|e| CliError::input(format!("{what} {}: cannot read data: {e}", path.display())))?;
+    let data = if fortran && shape.len() == 2 {
+        let (r, c) = (shape[0], shape[1]);
+        let mut out = vec![0.0; raw.len()];
+        for i in 0..r {
+            for j in 0..c {
+                out[i * c + j] = raw[j * r + i];
+            }
+        }
+        out
+    } else {
+        raw
+    };
+    Ok(Array { shape, data })
+}
+
+/// Where the data of an NPY file starts: magic (6) + version (2) + header length (2 bytes in
+/// version 1, 4 in versions 2 and 3) + header.
+fn data_offset(bytes: &[u8]) -> u64 {
+    match bytes.get(6) {
+        Some(1) if bytes.len() >= 10 => 10 + u16::from_le_bytes([bytes[8], bytes[9]]) as u64,
+        Some(_) if bytes.len() >= 12 => {
+            12 + u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as u64
+        }
+        _ => bytes.len() as u64,
+    }
+}
+
+/// Read a particle array: float64, shape (n_p, d) (or (n_p,) when d = 1), all finite.
+pub fn read_particles(path: &Path, key: &str, dim: usize) -> CliResult<Vec<f64>> {
+    let what = format!("{key} =");
+    let a = read_f64(path, &what)?;
+    let ok_shape = (a.shape.len() == 2 && a.shape[1] == dim) || (dim == 1 && a.shape.len() == 1);
+    if !ok_shape {
+        return Err(CliError::input(format!(
+            "{key} = {}: shape {:?}; expected (n_p, {dim}) for a {dim}D domain",
+            path.display(),
+            a.shape
+        )));
+    }
+    if let Some(i) = a.data.iter().position(|x| !x.is_finite()) {
+        return Err(CliError::input(format!(
+            "{key} = {}: entry {} (particle {}) is {}; every entry must be finite",
+            path.display(),
+            i,
+            i / dim,
+            a.data[i]
+        )));
+    }
+    Ok(a.data)
+}
+
+/// Read particle masses: float64, shape (n_p,), every entry finite and >= 0.
+pub fn read_masses(path: &Path, key: &str) -> CliResult<Vec<f64>> {
+    let a = read_f64(path, &format!("{key} ="))?;
+    if a.shape.len() != 1 {
+        return Err(CliError::input(format!(
+            "{key} = {}: shape {:?}; expected (n_p,), one mass per particle",
+            path.display(),
+            a.shape
+        )));
+    }
+    if let Some(i) = a.data.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+        return Err(CliError::input(format!(
+            "{key} = {}: the mass of particle {i} is {}; every mass must be finite and >= 0",
+            path.display(),
+            a.data[i]
+        )));
+    }
+    Ok(a.data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roundtrip() {
+        let dir = std::env::temp_dir().join(format!("vpm-npy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("a.npy");
+        let data = [1.0, -2.5, f64::MIN_POSITIVE, 1e300, 0.1, 7.0];
+        std::fs::write(&f, f64_bytes(&[3, 2], &data)).unwrap();
+        let a = read_f64(&f, "x").unwrap();
+        assert_eq!(a.shape, vec![3, 2]);
+        assert_eq!(a.data, data);
+        assert!(read_particles(&f, "initial.q_file", 1).is_err());
+        assert_eq!(read_particles(&f, "initial.q_file", 2).unwrap(), data);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

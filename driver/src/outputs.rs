@@ -1,0 +1,353 @@
+//! Everything a run writes at its output cadence: the diagnostics log (energy, momentum,
+//! mass, P·J drift, circulation), `pj.csv`, the model's own logs, snapshots of the fields,
+//! loop snapshots, VTK, the `final/` files and checkpoints.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use vpm::diagnostics::{self, DiagnosticsError};
+use vpm::prelude::*;
+use vpm::{FluidLagrangian, GuessHistory, SolveInfo};
+
+use crate::checkpoint::{self, Checkpoint};
+use crate::diag::Loop;
+use crate::error::{CliError, CliResult};
+use crate::model::{RunLog, View};
+use crate::npy;
+use crate::output::{self, step_tag, write_file, CsvLog};
+use crate::scene::Resolved;
+use crate::vtk;
+
+/// A model diagnostic with its open log.
+pub struct ModelLog<const D: usize> {
+    pub log: CsvLog,
+    pub diag: Box<dyn RunLog<D>>,
+}
+
+/// Everything written at output cadence.
+pub struct Outputs<const D: usize> {
+    pub dir: PathBuf,
+    pub grid: Grid<D>,
+    pub diag: CsvLog,
+    pub pj: Option<CsvLog>,
+    pub model_logs: Vec<ModelLog<D>>,
+    /// `energy.csv`, a row every step (with the `energy` plot, which would alias at the
+    /// output cadence).
+    pub energy: Option<CsvLog>,
+    pub loops: Vec<Loop<D>>,
+    /// Input indices of the integrated particles.
+    pub idx: Vec<usize>,
+    pub all_integrated: bool,
+    pub p0: Vec<f64>,
+    pub pj_sample: Vec<usize>,
+    pub b: GridField<D>,
+    pub u: GridField<D>,
+    pub rho: Vec<f64>,
+    pub u_out: Vec<f64>,
+    pub loop_q: Vec<f64>,
+    pub loop_dx: Vec<f64>,
+    pub ckpt_buf: Vec<u8>,
+    pub vtk_steps: Vec<(u64, f64)>,
+}
+
+/// A diagnostic that cannot fail on a well-formed run (J is tracked whenever it is needed).
+fn diag_err(e: DiagnosticsError) -> CliError {
+    CliError::run(format!("diagnostics: {e}"))
+}
+
+/// Append `x` exactly (shortest round-trip form), in exponent notation when tiny or huge.
+pub fn num(s: &mut String, x: f64) {
+    let a = x.abs();
+    if a == 0.0 || (1e-4..1e15).contains(&a) {
+        let _ = write!(s, "{x}");
+    } else {
+        let _ = write!(s, "{x:e}");
+    }
+}
+
+/// The header of `diagnostics.csv`.
+pub fn diag_header(res: &Resolved, d: usize, nloops: usize) -> String {
+    let mut h = String::from("step,t,energy");
+    for a in 0..d {
+        let _ = write!(h, ",momentum_{a}");
+    }
+    if res.masses {
+        h.push_str(",mass");
+    }
+    h.push_str(",iterations,residual");
+    if res.diag.pj {
+        h.push_str(",pj_drift");
+    }
+    if res.diag.circulation {
+        for k in 0..nloops {
+            if k == 0 {
+                h.push_str(",circulation");
+            } else {
+                let _ = write!(h, ",circulation_{k}");
+            }
+        }
+    }
+    h
+}
+
+impl<const D: usize> Outputs<D> {
+    /// Grid fields of `state` into `self.b`, `self.u`, `self.rho`; returns the energy.
+    pub fn fields<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+        &mut self,
+        integ: &mut Integrator<D, L, X>,
+        state: &ParticleState<D>,
+    ) -> CliResult<f64> {
+        let (b, u, rho) = integ
+            .grid_state(state)
+            .map_err(|e| CliError::run(format!("step {}: inverse Legendre map failed: {e}", state.step)))?;
+        self.b.as_mut_slice().copy_from_slice(b.as_slice());
+        self.u.as_mut_slice().copy_from_slice(u.as_slice());
+        self.rho.clear();
+        self.rho.extend_from_slice(rho);
+        Ok(integ.lagrangian.energy(&self.b, &self.u, &self.rho))
+    }
+
+    /// One row of every log at `state`.
+    pub fn row<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+        &mut self,
+        res: &Resolved,
+        integ: &mut Integrator<D, L, X>,
+        state: &ParticleState<D>,
+        info: &SolveInfo,
+    ) -> CliResult<()> {
+        let energy = self.fields(integ, state)?;
+        let r = self.diag.row();
+        let _ = write!(r, "{},", state.step);
+        num(r, state.t);
+        r.push(',');
+        num(r, energy);
+        for x in state.total_momentum() {
+            r.push(',');
+            num(r, x);
+        }
+        if res.masses {
+            r.push(',');
+            num(r, state.total_mass());
+        }
+        let _ = write!(r, ",{},", info.iterations);
+        num(r, info.residual);
+        if res.diag.pj {
+            r.push(',');
+            num(r, diagnostics::p_dot_j_drift(state, &self.p0).map_err(diag_err)?);
+        }
+        if res.diag.circulation {
+            for lp in &self.loops {
+                r.push(',');
+                num(r, lp.path.circulation(state).map_err(diag_err)?);
+            }
+        }
+        self.diag.commit()?;
+        if let Some(log) = &mut self.pj {
+            let r = log.row();
+            let _ = write!(r, "{},", state.step);
+            num(r, state.t);
+            for &b in &self.pj_sample {
+                for x in diagnostics::p_dot_j_of(state, b).map_err(diag_err)? {
+                    r.push(',');
+                    num(r, x);
+                }
+            }
+            log.commit()?;
+        }
+        let view = View { state, grid: &self.grid, b: &self.b, u: &self.u, rho: &self.rho };
+        for ml in &mut self.model_logs {
+            let r = ml.log.row();
+            let _ = write!(r, "{},", state.step);
+            num(r, state.t);
+            ml.diag.row(&view, r)?;
+            ml.log.commit()?;
+        }
+        Ok(())
+    }
+
+    /// A row of `energy.csv` (the grid fields are computed when `fields_current` is false).
+    pub fn energy_row<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+        &mut self,
+        integ: &mut Integrator<D, L, X>,
+        state: &ParticleState<D>,
+    ) -> CliResult<()> {
+        if self.energy.is_none() {
+            return Ok(());
+        }
+        let e = self.fields(integ, state)?;
+        let log = self.energy.as_mut().expect("checked");
+        let r = log.row();
+        let _ = write!(r, "{},", state.step);
+        num(r, state.t);
+        r.push(',');
+        num(r, e);
+        log.commit()
+    }
+
+    /// `u` in (n1[, n2], d) C order, from the component-major field in `self.u`.
+    fn u_array(&mut self) -> Vec<usize> {
+        let cells = self.grid.cells();
+        let nodes = self.u.nodes();
+        self.u_out.resize(nodes * D, 0.0);
+        match D {
+            1 => self.u_out.copy_from_slice(self.u.component(0)),
+            _ => {
+                let (n0, n1) = (cells[0], cells[1]);
+                for i0 in 0..n0 {
+                    for i1 in 0..n1 {
+                        for c in 0..D {
+                            self.u_out[(i0 * n1 + i1) * D + c] = self.u.component(c)[i0 + n0 * i1];
+                        }
+                    }
+                }
+            }
+        }
+        let mut shape = cells.to_vec();
+        shape.push(D);
+        shape
+    }
+
+    /// `ρ` in (n1[, n2]) C order.
+    fn rho_array(&self) -> Vec<f64> {
+        let cells = self.grid.cells();
+        match D {
+            1 => self.rho.clone(),
+            _ => {
+                let (n0, n1) = (cells[0], cells[1]);
+                let mut out = vec![0.0; n0 * n1];
+                for i0 in 0..n0 {
+                    for i1 in 0..n1 {
+                        out[i0 * n1 + i1] = self.rho[i0 + n0 * i1];
+                    }
+                }
+                out
+            }
+        }
+    }
+
+    fn write_particles(
+        &self,
+        dir: &Path,
+        tag: &str,
+        state: &ParticleState<D>,
+        which: [bool; 4],
+    ) -> CliResult<()> {
+        let [q, p, j, m] = which;
+        let n = state.len();
+        if q {
+            write_file(&dir.join(format!("q{tag}.npy")), &npy::f64_bytes(&[n, D], &state.q))?;
+        }
+        if p {
+            write_file(&dir.join(format!("p{tag}.npy")), &npy::f64_bytes(&[n, D], &state.p))?;
+        }
+        if let (true, Some(jj)) = (j, &state.j) {
+            write_file(&dir.join(format!("j{tag}.npy")), &npy::f64_bytes(&[n, D, D], jj))?;
+        }
+        if let (true, Some(mm)) = (m, &state.m) {
+            write_file(&dir.join(format!("m{tag}.npy")), &npy::f64_bytes(&[n], mm))?;
+        }
+        Ok(())
+    }
+
+    /// Snapshot files of `output.fields` (the grid fields must be current).
+    pub fn snapshot(&mut self, res: &Resolved, state: &ParticleState<D>) -> CliResult<()> {
+        let dir = self.dir.join("snapshots");
+        let tag = format!("_{}", step_tag(state.step));
+        let f = res.fields;
+        self.write_particles(&dir, &tag, state, [f.q, f.p, f.j, false])?;
+        if f.u {
+            self.write_u(&dir.join(format!("u{tag}.npy")))?;
+        }
+        if f.rho {
+            self.write_rho(&dir.join(format!("rho{tag}.npy")))?;
+        }
+        Ok(())
+    }
+
+    pub fn write_u(&mut self, path: &Path) -> CliResult<()> {
+        let shape = self.u_array();
+        write_file(path, &npy::f64_bytes(&shape, &self.u_out))
+    }
+
+    pub fn write_rho(&self, path: &Path) -> CliResult<()> {
+        write_file(path, &npy::f64_bytes(&self.grid.cells(), &self.rho_array()))
+    }
+
+    pub fn loop_snapshot(&mut self, state: &ParticleState<D>) -> CliResult<()> {
+        let dir = self.dir.join("snapshots");
+        for (k, lp) in self.loops.iter().enumerate() {
+            self.loop_q.clear();
+            for &b in &lp.path.indices {
+                self.loop_q.extend_from_slice(&state.q[b * D..b * D + D]);
+            }
+            self.loop_dx.clear();
+            self.loop_dx.extend(lp.path.line_elements(state).map_err(diag_err)?.iter().flatten());
+            let m = lp.path.len();
+            let tag = step_tag(state.step);
+            write_file(&dir.join(format!("loop{k}_q_{tag}.npy")), &npy::f64_bytes(&[m, D], &self.loop_q))?;
+            write_file(&dir.join(format!("loop{k}_dx_{tag}.npy")), &npy::f64_bytes(&[m, D], &self.loop_dx))?;
+        }
+        Ok(())
+    }
+
+    pub fn vtk(&mut self, state: &ParticleState<D>) -> CliResult<()> {
+        let dir = self.dir.join("vtk");
+        std::fs::create_dir_all(&dir).map_err(|e| output::write_err(&dir, e))?;
+        let tag = step_tag(state.step);
+        let grid_name = format!("u_{tag}.vti");
+        let part_name = format!("particles_{tag}.vtp");
+        let h: Vec<f64> = (0..D).map(|a| self.grid.spacing()[a]).collect();
+        let cells = self.grid.cells().to_vec();
+        write_file(&dir.join(&grid_name), &vtk::image_data::<D>(&cells, &h, &self.u))?;
+        write_file(
+            &dir.join(&part_name),
+            &vtk::poly_data::<D>(&state.q, &state.p, state.j.as_deref(), &self.idx),
+        )?;
+        self.vtk_steps.retain(|&(s, _)| s < state.step);
+        self.vtk_steps.push((state.step, state.t));
+        write_file(&dir.join("run.pvd"), vtk::collection(&self.vtk_steps).as_bytes())
+    }
+
+    /// `final/`: every particle array, `index.npy` when only some were integrated, and the
+    /// grid fields (which must be current).
+    pub fn final_files(&mut self, res: &Resolved, state: &ParticleState<D>) -> CliResult<()> {
+        let dir = self.dir.join("final");
+        self.write_particles(&dir, "", state, [true; 4])?;
+        if !self.all_integrated {
+            let idx: Vec<i64> = self.idx.iter().map(|&i| i as i64).collect();
+            write_file(&dir.join("index.npy"), &npy::i64_bytes(&[idx.len()], &idx))?;
+        }
+        self.write_u(&dir.join("u.npy"))?;
+        if res.masses {
+            self.write_rho(&dir.join("rho.npy"))?;
+        }
+        Ok(())
+    }
+
+    pub fn checkpoint(
+        &mut self,
+        state: &ParticleState<D>,
+        guess: &GuessHistory,
+        hash: u64,
+        wall_s: f64,
+    ) -> CliResult<()> {
+        self.diag.sync();
+        let mut logs = vec![self.diag.len(), self.pj.as_ref().map_or(0, |l| l.len())];
+        logs.extend(self.model_logs.iter().map(|l| l.log.len()));
+        logs.push(self.energy.as_ref().map_or(0, |l| l.len()));
+        let c = Checkpoint {
+            scene_hash: hash,
+            dim: D,
+            step: state.step,
+            t: state.t,
+            idx: self.idx.iter().map(|&i| i as u64).collect(),
+            q: state.q.clone(),
+            p: state.p.clone(),
+            j: state.j.clone(),
+            logs,
+            wall_s,
+            guess: guess.clone(),
+        };
+        checkpoint::save(&self.dir, &c, &mut self.ckpt_buf)
+    }
+}

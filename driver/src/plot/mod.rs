@@ -1,0 +1,302 @@
+//! Plots of a run folder, for papers: every figure is written as an anti-aliased PNG and an
+//! SVG beside it (plotters; bundled DejaVu Sans font), atomically (temporary file, rename).
+//!
+//! - `u`, `rho`: u(x), ρ(x) at the plot times (Figs 4, 6);
+//! - `speed`, `density`: |u| and ρ maps with a colour bar, at most four a row (Figs 8, 9);
+//! - `pj`, `circulation`: P·J per particle and the Kelvin circulation against t (Figs 10, 13);
+//! - `loop`, `line-elements`: the material loop and its line elements (Figs 11, 12);
+//! - `energy`: the relative energy error, from `energy.csv` (every step) when present,
+//!   else from `diagnostics.csv`;
+//! - the log-log plot of a sweep ([`sweep_plot`]).
+//!
+//! Ticks are nice numbers written as plain decimals, or m×10ⁿ where they must be
+//! ([`ticks`]); label areas are sized from the label text ([`axes`]); spatial panels keep
+//! the domain's aspect ratio. No input makes these panic: a NaN is left out of a line (or
+//! shown grey on a map), an empty table gives an empty plot with default axes.
+
+mod axes;
+mod canvas;
+mod lines;
+mod maps;
+mod series;
+mod shapes;
+mod ticks;
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{CliError, CliResult};
+use crate::model::Models;
+use crate::npy;
+use crate::output::step_tag;
+use crate::scene::{self, Resolved};
+
+use canvas::save;
+use lines::{color, Line, Mark, Panel, Stack};
+use maps::Maps;
+use shapes::{Shape, Shapes};
+use ticks::number;
+
+/// A CSV table: header and rows of numbers (empty or unreadable cells are NaN; rows of the
+/// wrong length are skipped).
+pub struct Csv {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Csv {
+    pub fn read(path: &Path) -> CliResult<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
+        Ok(Self::parse(&text))
+    }
+    fn parse(text: &str) -> Self {
+        let mut lines = text.lines();
+        let header: Vec<String> =
+            lines.next().unwrap_or("").split(',').map(|h| h.trim().to_string()).collect();
+        let rows = lines
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| l.split(',').map(|c| c.trim().parse::<f64>().unwrap_or(f64::NAN)).collect::<Vec<_>>())
+            .filter(|r| r.len() == header.len())
+            .collect();
+        Self { header, rows }
+    }
+    pub fn col(&self, name: &str) -> Option<Vec<f64>> {
+        let k = self.header.iter().position(|h| h == name)?;
+        Some(self.rows.iter().map(|r| r[k]).collect())
+    }
+}
+
+/// Render every plot the run's scene asks for into `DIR/plots/`; returns the files (each
+/// PNG, then its SVG).
+pub fn render(dir: &Path, models: Models) -> CliResult<Vec<PathBuf>> {
+    let scene_path = dir.join("scene.toml");
+    if !scene_path.exists() {
+        return Err(CliError::input(format!("{}: not a vpm run folder (no scene.toml)", dir.display())));
+    }
+    let res = scene::load(&scene_path, &[], models)?;
+    let plots_dir = dir.join("plots");
+    std::fs::create_dir_all(&plots_dir)
+        .map_err(|e| CliError::input(format!("cannot create {}: {e}", plots_dir.display())))?;
+    let mut written = Vec::new();
+    for name in &res.plots {
+        let path = plots_dir.join(format!("{name}.png"));
+        match name.as_str() {
+            "u" => series::profiles(dir, &res, &path, ("u", "velocity u(x)", "u"))?,
+            "rho" => series::profiles(dir, &res, &path, ("rho", "density ρ(x)", "ρ"))?,
+            "speed" => plot_maps(dir, &res, &path, ("u", "speed |u|", "|u| (speed)"))?,
+            "density" => plot_maps(dir, &res, &path, ("rho", "density ρ", "ρ (density)"))?,
+            "pj" => series::pj(dir, &path)?,
+            "circulation" => series::circulation(dir, &path)?,
+            "loop" => plot_loop(dir, &res, &path)?,
+            "line-elements" => plot_line_elements(dir, &res, &path)?,
+            "energy" => series::energy(dir, &path)?,
+            other => return Err(CliError::input(format!("unknown plot {other:?}"))),
+        }
+        written.push(path.clone());
+        written.push(path.with_extension("svg"));
+    }
+    Ok(written)
+}
+
+/// A snapshot of the run folder; with `len`, it must hold that many values (a damaged or
+/// foreign file is an error naming it, never an out-of-bounds read).
+fn snapshot(dir: &Path, prefix: &str, step: u64, len: Option<usize>) -> CliResult<npy::Array> {
+    let p = dir.join("snapshots").join(format!("{prefix}_{}.npy", step_tag(step)));
+    let a = npy::read_f64(&p, "snapshot")?;
+    if let Some(len) = len.filter(|&l| l != a.data.len()) {
+        return Err(CliError::input(format!(
+            "snapshot {}: holds {} values; the scene's grid needs {len}",
+            p.display(),
+            a.data.len()
+        )));
+    }
+    Ok(a)
+}
+
+fn time_caption(res: &Resolved, step: u64) -> String {
+    format!("t = {}", number(step as f64 * res.scene.time.dt, 4))
+}
+
+/// 2D maps at the plot times: |u| of the `u` snapshots, or the scalar `rho` snapshots, on one
+/// colour scale (from 0 for |u|).
+fn plot_maps(
+    dir: &Path,
+    res: &Resolved,
+    path: &Path,
+    (prefix, title, what): (&str, &str, &str),
+) -> CliResult<()> {
+    let d = &res.scene.domain;
+    if d.cells.len() < 2 || d.length.len() < 2 {
+        return Err(CliError::input(format!("plot {title:?} needs a 2D domain")));
+    }
+    let (n0, n1) = (d.cells[0] as usize, d.cells[1] as usize);
+    let vector = prefix == "u";
+    let mut panels = Vec::new();
+    for s in res.plot_steps(false) {
+        let a = snapshot(dir, prefix, s, Some(if vector { 2 } else { 1 } * n0 * n1))?;
+        let v: Vec<f64> =
+            if vector { a.data.chunks_exact(2).map(|v| v[0].hypot(v[1])).collect() } else { a.data };
+        panels.push((time_caption(res, s), v));
+    }
+    let maps = Maps {
+        title: title.to_string(),
+        what: what.to_string(),
+        panels,
+        n: (n0, n1),
+        l: (d.length[0], d.length[1]),
+        from_zero: vector,
+    };
+    save(path, &maps)?;
+    Ok(())
+}
+
+fn pairs(v: &[f64]) -> Vec<(f64, f64)> {
+    v.chunks_exact(2).map(|c| (c[0], c[1])).collect()
+}
+
+/// The material loop at the loop plot times, on one equal-scale range.
+fn plot_loop(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
+    let mut panels = Vec::new();
+    for s in res.plot_steps(true) {
+        let q = snapshot(dir, "loop0_q", s, None)?.data;
+        panels.push(Shape { caption: time_caption(res, s), closed: vec![pairs(&q)], ..Shape::default() });
+    }
+    let fig = Shapes { title: "material loop".into(), panels, shared: true, side: 200.0 };
+    save(path, &fig)?;
+    Ok(())
+}
+
+/// The loop's line elements J·Δx⁰ (alternating colours) at the first and last loop times.
+fn plot_line_elements(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
+    let steps = res.plot_steps(true);
+    let picks: Vec<u64> = match (steps.first(), steps.last()) {
+        (Some(&a), Some(&b)) if a != b => vec![a, b],
+        (Some(&a), _) => vec![a],
+        _ => Vec::new(),
+    };
+    let mut panels = Vec::new();
+    for s in picks {
+        let q = pairs(&snapshot(dir, "loop0_q", s, None)?.data);
+        let dx = pairs(&snapshot(dir, "loop0_dx", s, None)?.data);
+        let segments = q
+            .iter()
+            .zip(&dx)
+            .enumerate()
+            .map(|(i, (p, d))| {
+                ((p.0 - 0.5 * d.0, p.1 - 0.5 * d.1), (p.0 + 0.5 * d.0, p.1 + 0.5 * d.1), i % 2)
+            })
+            .collect();
+        panels.push(Shape { caption: time_caption(res, s), segments, dots: q, ..Shape::default() });
+    }
+    let fig = Shapes { title: "line elements J·Δx⁰".into(), panels, shared: false, side: 300.0 };
+    save(path, &fig)?;
+    Ok(())
+}
+
+/// The log-log plot of a sweep: `ys` against `xs` as points, with the fitted line
+/// `log y = slope log x + intercept` labelled by its slope. Returns the files written
+/// (`sweep.png`, `sweep.svg`).
+pub fn sweep_plot(
+    dir: &Path,
+    xlabel: &str,
+    ylabel: &str,
+    xs: &[f64],
+    ys: &[f64],
+    fit: Option<(f64, f64)>,
+) -> CliResult<Vec<PathBuf>> {
+    let mut lines = vec![Line::new("runs", xs.to_vec(), ys.to_vec(), color(0)).mark(Mark::Dots)];
+    let pos = ticks::extent(xs.iter().copied().filter(|x| *x > 0.0));
+    if let (Some((slope, icpt)), Some((x0, x1))) = (fit, pos) {
+        let fx: Vec<f64> = (0..=32).map(|k| x0 * (x1 / x0).powf(k as f64 / 32.0)).collect();
+        let fy = fx.iter().map(|&x| (icpt + slope * x.ln()).exp()).collect();
+        lines.push(Line::new(format!("fit: slope {}", number(slope, 3)), fx, fy, color(1)));
+    }
+    let mut panel = Panel::new(format!("{ylabel} against {xlabel}"), xlabel, ylabel, lines);
+    panel.log = (true, true);
+    panel.x_tight = false;
+    save(&dir.join("sweep.png"), &Stack { panels: vec![panel], width: 560, panel_h: 440 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fresh folder under the system temporary folder.
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("vpm-plot-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn assert_written(files: &[PathBuf]) {
+        for f in files {
+            let b = std::fs::read(f).unwrap();
+            match f.extension().and_then(|e| e.to_str()) {
+                Some("png") => assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}", f.display()),
+                _ => assert!(b.starts_with(b"<svg") && b.ends_with(b"</svg>\n"), "{}", f.display()),
+            }
+        }
+    }
+
+    #[test]
+    fn bad_data_gives_valid_plots() {
+        let d = tmp("bad");
+        let nan = f64::NAN;
+        let panels = vec![
+            Panel::new("empty", "t", "y", vec![]),
+            Panel::new("NaN", "t", "y", vec![Line::new("a", vec![nan, 1.0], vec![nan, nan], color(0))]),
+            Panel::new(
+                "one point and infinities",
+                "t",
+                "y",
+                vec![
+                    Line::new("a", vec![1.0], vec![2.0], color(0)),
+                    Line::new("b", vec![f64::INFINITY, 0.0], vec![1.0, f64::NEG_INFINITY], color(1)),
+                ],
+            ),
+        ];
+        assert_written(&save(&d.join("lines.png"), &Stack { panels, width: 400, panel_h: 200 }).unwrap());
+        assert_written(&sweep_plot(&d, "x", "y", &[-1.0, 0.0], &[nan, 2.0], Some((nan, nan))).unwrap());
+        let maps = Maps {
+            title: "maps".into(),
+            what: "|u|".into(),
+            panels: vec![("a".into(), vec![nan; 4]), ("b".into(), vec![0.0; 3])],
+            n: (2, 2),
+            l: (1.0, 0.0),
+            from_zero: true,
+        };
+        assert_written(&save(&d.join("maps.png"), &maps).unwrap());
+        let none = Maps { panels: vec![], ..maps };
+        assert_written(&save(&d.join("none.png"), &none).unwrap());
+        let shapes = Shapes {
+            title: "shapes".into(),
+            panels: vec![Shape::default(), Shape { dots: vec![(0.5, nan), (1.0, 1.0)], ..Shape::default() }],
+            shared: false,
+            side: 100.0,
+        };
+        assert_written(&save(&d.join("shapes.png"), &shapes).unwrap());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn many_series_keep_the_legend_inside_the_figure() {
+        let d = tmp("legend");
+        let lines = (0..40)
+            .map(|k| Line::new(format!("series {k}"), vec![0.0, 1.0], vec![0.0, k as f64], color(k)))
+            .collect();
+        let fig = Stack { panels: vec![Panel::new("many", "x", "y", lines)], width: 500, panel_h: 300 };
+        assert_written(&save(&d.join("many.png"), &fig).unwrap());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn csv_skips_ragged_rows_and_reads_bad_cells_as_nan() {
+        let t = Csv::parse("step,t,energy\n0,0,1.5\n1,0.1\n2,0.2,x\n\n");
+        assert_eq!(t.col("t").unwrap(), [0.0, 0.2]);
+        assert!(t.col("energy").unwrap()[1].is_nan());
+        assert!(t.col("nope").is_none());
+        let e = Csv::parse("");
+        assert_eq!(e.rows.len(), 0);
+    }
+}

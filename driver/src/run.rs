@@ -1,0 +1,461 @@
+//! The run driver: one generic [`run_typed`] over dimension × basis × the model's
+//! Lagrangian, owning the loop, the outputs at their cadence ([`crate::outputs`]),
+//! checkpoints and resume, the progress bar and `run.json` ([`crate::progress`]).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::{Instant, SystemTime};
+
+use vpm::prelude::*;
+use vpm::{BSpline1, BSpline2, BSpline3, BSpline4, FluidLagrangian, SolveInfo, SolverKind};
+
+use crate::checkpoint::{self, Checkpoint};
+use crate::diag::{self, Loop};
+use crate::error::{CliError, CliResult};
+use crate::init;
+use crate::model::{Dims, DynLagrangian, ForDim, RunLog};
+use crate::output::{self, step_tag, write_file, CsvLog};
+use crate::outputs::{diag_header, ModelLog, Outputs};
+use crate::progress::{Progress, RunInfo};
+use crate::scene::Resolved;
+
+/// How a run is started.
+pub struct RunOpts {
+    pub out: PathBuf,
+    pub quiet: bool,
+    pub verbose: bool,
+    pub resume: bool,
+    pub command_line: Vec<String>,
+}
+
+/// What a finished run did.
+pub struct Summary {
+    pub steps_done: u64,
+    pub wall_s: f64,
+    pub particles_total: usize,
+    pub particles_integrated: usize,
+}
+
+/// Run a resolved scene, dispatching on dimension and basis.
+pub fn run(res: &Resolved, opts: &RunOpts) -> CliResult<Summary> {
+    match (res.dim, res.degree) {
+        (1, 1) => run_typed::<1, BSpline1>(res, opts),
+        (1, 2) => run_typed::<1, BSpline2>(res, opts),
+        (1, 3) => run_typed::<1, BSpline3>(res, opts),
+        (1, 4) => run_typed::<1, BSpline4>(res, opts),
+        (2, 1) => run_typed::<2, BSpline1>(res, opts),
+        (2, 2) => run_typed::<2, BSpline2>(res, opts),
+        (2, 3) => run_typed::<2, BSpline3>(res, opts),
+        (2, 4) => run_typed::<2, BSpline4>(res, opts),
+        (d, k) => Err(CliError::input(format!("unsupported dimension {d} / basis degree {k}"))),
+    }
+}
+
+/// Check the grid against the basis support (used by `vpm check` too).
+pub fn check_grid(res: &Resolved) -> CliResult<()> {
+    fn typed<const D: usize, K: Basis1d>(res: &Resolved) -> CliResult<()> {
+        let grid = make_grid::<D>(res)?;
+        BSplineDistribution::<D, K>::check_grid(&grid)
+            .map_err(|e| CliError::input(format!("domain.cells = {:?}: {e}", res.scene.domain.cells)))
+    }
+    match (res.dim, res.degree) {
+        (1, 1) => typed::<1, BSpline1>(res),
+        (1, 2) => typed::<1, BSpline2>(res),
+        (1, 3) => typed::<1, BSpline3>(res),
+        (1, 4) => typed::<1, BSpline4>(res),
+        (2, 1) => typed::<2, BSpline1>(res),
+        (2, 2) => typed::<2, BSpline2>(res),
+        (2, 3) => typed::<2, BSpline3>(res),
+        (2, 4) => typed::<2, BSpline4>(res),
+        _ => Ok(()),
+    }
+}
+
+pub fn make_grid<const D: usize>(res: &Resolved) -> CliResult<Grid<D>> {
+    let sc = &res.scene;
+    let cells: [usize; D] = std::array::from_fn(|a| sc.domain.cells[a] as usize);
+    let length: [f64; D] = std::array::from_fn(|a| sc.domain.length[a]);
+    Grid::new(cells, length).map_err(|e| CliError::input(format!("domain: {e}")))
+}
+
+/// The error of a scene in which no particle carries momentum (and no output asks for any).
+pub fn nothing_moves() -> CliError {
+    CliError::input("every particle has zero momentum: nothing would move (check initial.momentum / p_file)")
+}
+
+/// (all particles, integrated particles) of a scene, as `vpm check` reports them.
+pub fn particle_counts<const D: usize>(res: &Resolved) -> CliResult<(usize, usize)> {
+    let grid = make_grid::<D>(res)?;
+    let all = init::build(res, &grid)?;
+    let loops = diag::build_loops(res, &all)?;
+    Ok((all.len(), integrated_set(res, &all, &loops).len()))
+}
+
+/// Which particles are integrated: those with momentum, loop members, or all when an
+/// output needs every position or particles carry mass. Zero momentum is invariant under
+/// every scheme of a Lagrangian without density and adds nothing to the grid momentum, so
+/// dropping the others is exact.
+pub fn integrated_set<const D: usize>(
+    res: &Resolved,
+    all: &ParticleState<D>,
+    loops: &[Loop<D>],
+) -> Vec<usize> {
+    let n = all.len();
+    if res.needs_all_particles() {
+        return (0..n).collect();
+    }
+    let mut keep: Vec<bool> = (0..n).map(|b| all.p[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
+    for lp in loops {
+        for &b in &lp.input {
+            keep[b] = true;
+        }
+    }
+    (0..n).filter(|&b| keep[b]).collect()
+}
+
+fn solver_params(res: &Resolved) -> CliResult<SolverParams> {
+    let s = &res.scene.solver;
+    let kind = SolverKind::from_name(&s.kind).expect("validated");
+    let params = SolverParams {
+        kind,
+        tol: s.tol,
+        max_iter: s.max_iter as usize,
+        anderson_depth: s.anderson_depth as usize,
+        predictor: Predictor::from_name(&s.predictor).expect("validated"),
+        ..SolverParams::default()
+    };
+    params.validate().map_err(CliError::input)?;
+    Ok(params)
+}
+
+/// Scene hash stored in checkpoints: resuming with a different scene is refused.
+pub fn scene_hash(res: &Resolved) -> u64 {
+    checkpoint::fnv1a(res.scene.to_toml().as_bytes())
+}
+
+/// The integrated particles of a scene, its loops and the P·J sample.
+struct Start<const D: usize> {
+    state: ParticleState<D>,
+    n_all: usize,
+    idx: Vec<usize>,
+    loops: Vec<Loop<D>>,
+    pj_sample: Vec<usize>,
+}
+
+fn start_state<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Start<D>> {
+    let all = init::build(res, grid)?;
+    let n_all = all.len();
+    let mut loops = diag::build_loops(res, &all)?;
+    let idx = integrated_set(res, &all, &loops);
+    if idx.is_empty() {
+        return Err(nothing_moves());
+    }
+    diag::localize(&mut loops, &idx);
+    let pick =
+        |v: &[f64]| -> Vec<f64> { idx.iter().flat_map(|&b| v[b * D..b * D + D].iter().copied()).collect() };
+    let mut state = ParticleState::<D>::new(pick(&all.q), pick(&all.p));
+    if let Some(m) = &all.m {
+        let m: Vec<f64> = idx.iter().map(|&b| m[b]).collect();
+        state = state.with_masses(m).map_err(|e| CliError::input(format!("initial masses: {e}")))?;
+    }
+    if res.needs_j() {
+        state = state.with_deformation();
+    }
+    let carriers: Vec<usize> =
+        (0..idx.len()).filter(|&b| state.p[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
+    let ns = (res.scene.output.pj_sample as usize).min(carriers.len());
+    let pj_sample: Vec<usize> = (0..ns).map(|k| carriers[k * carriers.len() / ns.max(1)]).collect();
+    Ok(Start { state, n_all, idx, loops, pj_sample })
+}
+
+/// The logs of a run: created fresh, or reopened at the checkpoint's lengths.
+struct Logs<const D: usize> {
+    diag: CsvLog,
+    pj: Option<CsvLog>,
+    model: Vec<ModelLog<D>>,
+    energy: Option<CsvLog>,
+}
+
+fn open_logs<const D: usize>(
+    res: &Resolved,
+    dir: &std::path::Path,
+    start: &Start<D>,
+    resumed: Option<&Checkpoint>,
+    model_diags: Vec<Box<dyn RunLog<D>>>,
+) -> CliResult<Logs<D>> {
+    let pj_header = || {
+        let mut h = String::from("step,t");
+        for &b in &start.pj_sample {
+            for c in 0..D {
+                let _ = write!(h, ",pj_{}_{c}", start.idx[b]);
+            }
+        }
+        h
+    };
+    let open = |name: &str, header: &str, slot: usize| -> CliResult<CsvLog> {
+        match resumed {
+            Some(c) => {
+                let len = *c.logs.get(slot).ok_or_else(|| {
+                    CliError::input(format!("{}: the checkpoint has no length for {name}", dir.display()))
+                })?;
+                CsvLog::reopen(dir.join(name), len)
+            }
+            None => CsvLog::create(dir.join(name), header),
+        }
+    };
+    let diag = open("diagnostics.csv", &diag_header(res, D, start.loops.len()), 0)?;
+    let pj = if res.diag.pj { Some(open("pj.csv", &pj_header(), 1)?) } else { None };
+    let mut model = Vec::new();
+    for (k, d) in model_diags.into_iter().enumerate() {
+        let header = format!("step,t,{}", d.header());
+        model.push(ModelLog { log: open(d.file_name(), &header, 2 + k)?, diag: d });
+    }
+    let slot = 2 + model.len();
+    let energy = if res.has_plot("energy") { Some(open("energy.csv", "step,t,energy", slot)?) } else { None };
+    Ok(Logs { diag, pj, model, energy })
+}
+
+/// Load the newest checkpoint of `dir` into `state` after checking it belongs to this scene.
+fn resume_into<const D: usize>(
+    res: &Resolved,
+    dir: &std::path::Path,
+    start: &mut Start<D>,
+) -> CliResult<Checkpoint> {
+    let mut c = checkpoint::load_newest(dir)?;
+    if c.scene_hash != scene_hash(res) {
+        return Err(CliError::input(format!(
+            "{}: the checkpoint was written for a different scene.toml; cannot resume",
+            dir.display()
+        )));
+    }
+    let state = &mut start.state;
+    let ok = c.dim == D
+        && c.idx.len() == start.idx.len()
+        && c.idx.iter().zip(&start.idx).all(|(&a, &b)| a == b as u64)
+        && c.j.is_some() == state.j.is_some();
+    if !ok {
+        return Err(CliError::input(format!(
+            "{}: the checkpoint's particles do not match the scene's initial condition",
+            dir.display()
+        )));
+    }
+    state.q = std::mem::take(&mut c.q);
+    state.p = std::mem::take(&mut c.p);
+    state.j = c.j.take();
+    state.t = c.t;
+    state.step = c.step;
+    output::remove_temporaries(dir);
+    for sub in ["snapshots", "final", "checkpoints", "vtk"] {
+        output::remove_temporaries(&dir.join(sub));
+    }
+    Ok(c)
+}
+
+/// Steps at which the outputs of a run happen besides the regular cadence.
+struct Cadence {
+    u_plot: Vec<u64>,
+    loop_plot: Vec<u64>,
+}
+
+impl Cadence {
+    fn of(res: &Resolved) -> Self {
+        let grid_plots = res.needs_u_plot_snapshots() || res.has_plot("rho") || res.has_plot("density");
+        Self {
+            u_plot: if grid_plots { res.plot_steps(false) } else { Vec::new() },
+            loop_plot: if res.has_plot("loop") || res.has_plot("line-elements") {
+                res.plot_steps(true)
+            } else {
+                Vec::new()
+            },
+        }
+    }
+}
+
+/// Every output due at the state's step (after the step is taken, or at the start).
+fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+    res: &Resolved,
+    cadence: &Cadence,
+    out: &mut Outputs<D>,
+    integ: &mut Integrator<D, L, X>,
+    state: &ParticleState<D>,
+    info: &SolveInfo,
+    (verbose, hash, elapsed): (bool, u64, f64),
+) -> CliResult<()> {
+    let s = state.step;
+    let is_out = s % res.every == 0 || s == res.steps;
+    out.energy_row(integ, state)?;
+    if is_out {
+        out.row(res, integ, state, info)?;
+        out.snapshot(res, state)?;
+        if res.scene.output.vtk {
+            out.vtk(state)?;
+        }
+        if verbose {
+            eprintln!("step {s} t={} iterations={} residual={:.3e}", state.t, info.iterations, info.residual);
+        }
+    }
+    let fields_current = is_out || out.energy.is_some();
+    if cadence.u_plot.binary_search(&s).is_ok() {
+        if !fields_current {
+            out.fields(integ, state)?;
+        }
+        let snap = out.dir.join("snapshots");
+        if res.needs_u_plot_snapshots() {
+            out.write_u(&snap.join(format!("u_{}.npy", step_tag(s))))?;
+        }
+        if res.has_plot("rho") || res.has_plot("density") {
+            out.write_rho(&snap.join(format!("rho_{}.npy", step_tag(s))))?;
+        }
+    }
+    if cadence.loop_plot.binary_search(&s).is_ok() {
+        out.loop_snapshot(state)?;
+    }
+    if s == res.steps {
+        if !fields_current {
+            out.fields(integ, state)?;
+        }
+        out.final_files(res, state)?;
+    }
+    if s % res.checkpoint_every == 0 || s == res.steps {
+        out.checkpoint(state, integ.guess_history(), hash, elapsed)?;
+    }
+    Ok(())
+}
+
+/// The whole run for one dimension and basis.
+pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> CliResult<Summary>
+where
+    Dims: ForDim<D>,
+{
+    let sc = &res.scene;
+    let grid = make_grid::<D>(res)?;
+    check_grid(res)?;
+    let lag: DynLagrangian<D> = <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), &grid)?;
+    let scheme =
+        Scheme::by_name(&sc.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
+    let params = solver_params(res)?;
+    let mut start = start_state::<D>(res, &grid)?;
+    let p0 = start.state.p.clone();
+    let nodes = grid.nodes();
+    let mut integ = Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, params)
+        .map_err(|e| CliError::input(e.to_string()))?;
+    let dir = opts.out.clone();
+    let hash = scene_hash(res);
+
+    let model_diags: Vec<Box<dyn RunLog<D>>> = res
+        .diag
+        .model
+        .iter()
+        .map(|name| <Dims as ForDim<D>>::log(res.model.as_ref(), name, res))
+        .collect::<CliResult<_>>()?;
+    let started = SystemTime::now();
+    let resumed = if opts.resume {
+        Some(resume_into(res, &dir, &mut start)?)
+    } else {
+        let logs: Vec<&str> = model_diags.iter().map(|d| d.file_name()).collect();
+        output::prepare_dir(&dir, true, &logs)?;
+        write_file(&dir.join("scene.toml"), res.scene.to_toml().as_bytes())?;
+        None
+    };
+    let logs = open_logs(res, &dir, &start, resumed.as_ref(), model_diags)?;
+    let wall_before = resumed.as_ref().map_or(0.0, |c| c.wall_s);
+    let info = RunInfo {
+        command_line: opts.command_line.clone(),
+        start: started,
+        resumed_from: resumed.as_ref().map(|c| c.step),
+        particles_total: start.n_all,
+        particles_integrated: start.idx.len(),
+        nodes,
+        steps: res.steps,
+    };
+    info.write(&dir, "running", 0, 0.0, wall_before)?;
+    write_loops(&dir, &start.loops)?;
+
+    let Start { mut state, n_all, idx, loops, pj_sample } = start;
+    let all_integrated = idx.len() == n_all;
+    let mut out = Outputs::<D> {
+        dir: dir.clone(),
+        grid,
+        diag: logs.diag,
+        pj: logs.pj,
+        model_logs: logs.model,
+        energy: logs.energy,
+        loops,
+        idx,
+        all_integrated,
+        p0,
+        pj_sample,
+        b: GridField::zeros(nodes),
+        u: GridField::zeros(nodes),
+        rho: Vec::new(),
+        u_out: Vec::new(),
+        loop_q: Vec::new(),
+        loop_dx: Vec::new(),
+        ckpt_buf: Vec::new(),
+        vtk_steps: Vec::new(),
+    };
+    if sc.output.vtk {
+        // Rebuild the time-series index up to the resume point.
+        let mut s = 0;
+        while s < state.step {
+            out.vtk_steps.push((s, s as f64 * sc.time.dt));
+            s += res.every;
+        }
+    }
+    let cadence = Cadence::of(res);
+    let t0 = Instant::now();
+    let first_step = state.step;
+    match resumed {
+        Some(c) => integ.set_guess_history(c.guess),
+        None => emit(
+            res,
+            &cadence,
+            &mut out,
+            &mut integ,
+            &state,
+            &SolveInfo::default(),
+            (opts.verbose, hash, 0.0),
+        )?,
+    }
+    let mut progress = Progress::new(res.steps, state.step, opts.quiet);
+    while state.step < res.steps {
+        let step_info = match integ.step(&mut state, sc.time.dt) {
+            Ok(i) => i,
+            Err(e) => {
+                progress.finish();
+                let wall = t0.elapsed().as_secs_f64();
+                out.checkpoint(&state, integ.guess_history(), hash, wall_before + wall)?;
+                info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
+                return Err(CliError::run(format!(
+                    "solver failure at {e}; diagnostics are flushed and a checkpoint of step {} is in {}",
+                    state.step,
+                    dir.join("checkpoints").display()
+                )));
+            }
+        };
+        let elapsed = wall_before + t0.elapsed().as_secs_f64();
+        emit(res, &cadence, &mut out, &mut integ, &state, &step_info, (opts.verbose, hash, elapsed))?;
+        progress.update(state.step, state.t, step_info.iterations, false);
+    }
+    progress.update(state.step, state.t, 0, true);
+    progress.finish();
+    let wall = t0.elapsed().as_secs_f64();
+    info.write(&dir, "finished", state.step - first_step, wall, wall_before + wall)?;
+    Ok(Summary {
+        steps_done: state.step - first_step,
+        wall_s: wall,
+        particles_total: n_all,
+        particles_integrated: out.idx.len(),
+    })
+}
+
+fn write_loops<const D: usize>(dir: &std::path::Path, loops: &[Loop<D>]) -> CliResult<()> {
+    if loops.is_empty() {
+        return Ok(());
+    }
+    let lj: Vec<serde_json::Value> = loops
+        .iter()
+        .map(|l| serde_json::json!({ "particles": l.input, "dx0": l.path.dx0.concat() }))
+        .collect();
+    write_file(&dir.join("loops.json"), serde_json::to_string(&lj).expect("json").as_bytes())
+}

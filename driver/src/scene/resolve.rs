@@ -1,0 +1,670 @@
+//! Scene validation and resolution: every value checked with a message naming its key,
+//! defaults filled, relative paths made absolute against the scene file's folder, the model
+//! configured by its plugin.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use super::*;
+use crate::error::{suggestion, CliError, CliResult};
+use crate::limits::{check_memory, MAX_LOOP_POINTS, MAX_PEAKONS, MAX_PLOT_TIMES};
+use crate::model::{positive, Configured, Model, Models};
+
+/// Quantities every part of the program derives from a validated scene.
+#[derive(Clone, Debug)]
+pub struct Resolved {
+    pub scene: Scene,
+    /// The model (its name, diagnostics and results).
+    pub kind: &'static dyn Model,
+    /// The configured model.
+    pub model: Arc<dyn Configured>,
+    pub dim: usize,
+    pub degree: usize,
+    pub steps: u64,
+    pub every: u64,
+    pub checkpoint_every: u64,
+    /// Particles carry masses (the model has an advected density).
+    pub masses: bool,
+    pub fields: Fields,
+    pub diag: Diags,
+    pub plots: Vec<String>,
+    pub plot_times: Vec<f64>,
+    pub loop_plot_times: Vec<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Fields {
+    pub q: bool,
+    pub p: bool,
+    pub u: bool,
+    pub j: bool,
+    pub rho: bool,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Diags {
+    pub pj: bool,
+    pub circulation: bool,
+    /// The model's own diagnostics asked for, in scene order.
+    pub model: Vec<String>,
+}
+
+impl Resolved {
+    /// J is integrated (P·J, circulation, loops or the `j` field asked for).
+    pub fn needs_j(&self) -> bool {
+        self.fields.j || self.diag.pj || self.diag.circulation || self.needs_loops()
+    }
+    /// Circulation loops are built.
+    pub fn needs_loops(&self) -> bool {
+        self.diag.circulation || self.has_plot("loop") || self.has_plot("line-elements")
+    }
+    /// Every particle is advected (positions of zero-momentum particles are an output, or
+    /// masses make every particle part of the dynamics).
+    pub fn needs_all_particles(&self) -> bool {
+        self.masses || self.fields.q || self.fields.j || self.scene.output.tracers
+    }
+    pub fn has_plot(&self, name: &str) -> bool {
+        self.plots.iter().any(|p| p == name)
+    }
+    /// Grid-velocity plot snapshots are written.
+    pub fn needs_u_plot_snapshots(&self) -> bool {
+        self.has_plot("u") || self.has_plot("speed")
+    }
+    /// Step nearest time `t`, clamped to the run.
+    pub fn step_of(&self, t: f64) -> u64 {
+        let s = (t / self.scene.time.dt).round();
+        if s <= 0.0 {
+            0
+        } else {
+            (s as u64).min(self.steps)
+        }
+    }
+    /// Steps at which plot snapshots are written (sorted, deduplicated).
+    pub fn plot_steps(&self, loops: bool) -> Vec<u64> {
+        let times = if loops { &self.loop_plot_times } else { &self.plot_times };
+        let mut s: Vec<u64> = times.iter().map(|&t| self.step_of(t)).collect();
+        s.sort_unstable();
+        s.dedup();
+        s
+    }
+    /// Final time.
+    pub fn t_end(&self) -> f64 {
+        self.steps as f64 * self.scene.time.dt
+    }
+}
+
+fn check_names(key: &str, values: &[String], allowed: &[&str]) -> CliResult<()> {
+    for v in values {
+        check_name(key, v, allowed)?;
+    }
+    Ok(())
+}
+
+fn check_name(key: &str, v: &str, allowed: &[&str]) -> CliResult<()> {
+    if allowed.contains(&v) {
+        return Ok(());
+    }
+    Err(CliError::input(format!(
+        "{key} = {v:?}: unknown name{}; allowed: {}",
+        suggestion(v, allowed.iter().copied()),
+        allowed.join(", ")
+    )))
+}
+
+fn positive_int(key: &str, v: i64) -> CliResult<()> {
+    if v > 0 {
+        Ok(())
+    } else {
+        Err(CliError::input(format!("{key} = {v}: must be a positive integer")))
+    }
+}
+
+fn check_len(key: &str, v: &[f64], dim: usize) -> CliResult<()> {
+    if v.len() != dim {
+        return Err(CliError::input(format!(
+            "{key} has {} entries but the domain is {dim}-dimensional (domain.length has {dim}); give {dim}",
+            v.len()
+        )));
+    }
+    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+        return Err(CliError::input(format!("{key} contains {x}; entries must be finite numbers")));
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Check every value; resolve defaults and relative paths against `base` (the scene
+    /// file's folder); configure the model from `models`.
+    pub fn resolve(mut self, base: &Path, models: Models) -> CliResult<Resolved> {
+        let (kind, model) = configure_model(&mut self.model, models)?;
+        let (dim, degree) = resolve_domain(&self)?;
+        check_particles(&self, dim)?;
+        resolve_initial(&mut self, base, dim, kind.name(), model.as_ref())?;
+        let steps = resolve_steps(&self)?;
+        check_solver(&self)?;
+        let out = resolve_output(&mut self, base, dim, steps, kind, model.as_ref())?;
+        let every = self.output.every as u64;
+        let checkpoint_every = self.output.checkpoint_every.map_or(every, |c| c as u64);
+        let masses = model.needs_mass();
+        Ok(Resolved {
+            scene: self,
+            kind,
+            model,
+            dim,
+            degree,
+            steps,
+            every,
+            checkpoint_every,
+            masses,
+            fields: out.fields,
+            diag: out.diag,
+            plots: out.plots,
+            plot_times: out.plot_times,
+            loop_plot_times: out.loop_plot_times,
+        })
+    }
+
+    /// The scene as TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("scene serializes")
+    }
+}
+
+/// Configure the model named by `model.name` (default [`DEFAULT_MODEL`]) from the rest of
+/// the table, which is replaced by its resolved keys.
+fn configure_model(
+    table: &mut toml::Table,
+    models: Models,
+) -> CliResult<(&'static dyn Model, Arc<dyn Configured>)> {
+    let name = match table.get("name") {
+        None => DEFAULT_MODEL.to_string(),
+        Some(toml::Value::String(s)) => s.clone(),
+        Some(v) => return Err(CliError::input(format!("model.name = {v}: must be a string (a model name)"))),
+    };
+    let model = models.get(&name)?;
+    let mut keys = table.clone();
+    keys.remove("name");
+    let configured: Arc<dyn Configured> = Arc::from(model.configure(&keys)?);
+    let mut resolved = toml::Table::new();
+    resolved.insert("name".into(), toml::Value::String(name));
+    resolved.extend(configured.table());
+    *table = resolved;
+    Ok((model, configured))
+}
+
+/// `(dimension, basis degree)`; the domain and discretization checked.
+fn resolve_domain(sc: &Scene) -> CliResult<(usize, usize)> {
+    let dim = sc.domain.length.len();
+    if dim == 0 || dim > 2 {
+        return Err(CliError::input(format!(
+            "domain.length has {dim} entries; the dimension must be 1 or 2 (one length per axis)"
+        )));
+    }
+    if sc.domain.cells.len() != dim {
+        return Err(CliError::input(format!(
+            "domain.cells has {} entries but domain.length has {dim}: give one cell count per axis",
+            sc.domain.cells.len()
+        )));
+    }
+    for (a, &l) in sc.domain.length.iter().enumerate() {
+        positive(&format!("domain.length[{a}]"), l)?;
+    }
+    for (a, &n) in sc.domain.cells.iter().enumerate() {
+        positive_int(&format!("domain.cells[{a}]"), n)?;
+        if n > 1 << 24 {
+            return Err(CliError::input(format!("domain.cells[{a}] = {n}: at most {}", 1 << 24)));
+        }
+    }
+    check_name("discretization.basis", &sc.discretization.basis, &BASES)?;
+    check_name("discretization.fe", &sc.discretization.fe, &FES)?;
+    let degree = BASES.iter().position(|b| *b == sc.discretization.basis).unwrap() + 1;
+    for (a, &n) in sc.domain.cells.iter().enumerate() {
+        if (n as usize) < degree + 1 {
+            return Err(CliError::input(format!(
+                "domain.cells[{a}] = {n}: too small for basis {} (support width {}); need at least {} cells",
+                sc.discretization.basis,
+                degree + 1,
+                degree + 1
+            )));
+        }
+    }
+
+    Ok((dim, degree))
+}
+
+fn check_particles(sc: &Scene, dim: usize) -> CliResult<()> {
+    let pa = &sc.particles;
+    check_name("particles.layout", &pa.layout, &LAYOUTS)?;
+    if let Some(per) = &pa.per_axis {
+        if per.len() != dim {
+            return Err(CliError::input(format!(
+                "particles.per_axis has {} entries but the domain is {dim}-dimensional",
+                per.len()
+            )));
+        }
+        for (a, &n) in per.iter().enumerate() {
+            positive_int(&format!("particles.per_axis[{a}]"), n)?;
+        }
+        let total: f64 = per.iter().map(|&n| n as f64).product();
+        if total > 1e9 {
+            return Err(CliError::input(format!("particles.per_axis gives {total} particles; at most 1e9")));
+        }
+    }
+    {
+        let nodes: f64 = sc.domain.cells.iter().map(|&n| n as f64).product();
+        let (particles, what) = match &pa.per_axis {
+            Some(per) => (per.iter().map(|&n| n as f64).product(), "particles.per_axis"),
+            // The default lattice: 2 per cell per axis.
+            None => (nodes * 2f64.powi(dim as i32), "domain.cells (default particles.per_axis = 2 per cell)"),
+        };
+        check_memory(particles, nodes, what)?;
+    }
+    if !(pa.offset.is_finite() && (0.0..1.0).contains(&pa.offset)) {
+        return Err(CliError::input(format!("particles.offset = {}: must be in [0, 1)", pa.offset)));
+    }
+    if !(pa.jitter.is_finite() && (0.0..=1.0).contains(&pa.jitter)) {
+        return Err(CliError::input(format!("particles.jitter = {}: must be in [0, 1]", pa.jitter)));
+    }
+
+    Ok(())
+}
+
+fn resolve_steps(sc: &Scene) -> CliResult<u64> {
+    check_scheme(&sc.time.scheme)?;
+    positive("time.dt", sc.time.dt)?;
+    let steps = match (sc.time.steps, sc.time.t_end) {
+        (Some(s), None) => {
+            positive_int("time.steps", s)?;
+            s as u64
+        }
+        (None, Some(t)) => {
+            positive("time.t_end", t)?;
+            let s = (t / sc.time.dt - 1e-9).ceil();
+            if s > 1e12 {
+                return Err(CliError::input(format!("time.t_end / time.dt = {s} steps: too many")));
+            }
+            s.max(1.0) as u64
+        }
+        (Some(_), Some(_)) => {
+            return Err(CliError::input("time.steps and time.t_end are both given: give one of them"))
+        }
+        (None, None) => return Err(CliError::input("missing time.steps (or time.t_end)")),
+    };
+    Ok(steps)
+}
+
+fn check_solver(sc: &Scene) -> CliResult<()> {
+    check_name("solver.kind", &sc.solver.kind, &SOLVERS)?;
+    check_name("solver.predictor", &sc.solver.predictor, &PREDICTORS)?;
+    positive("solver.tol", sc.solver.tol)?;
+    positive_int("solver.max_iter", sc.solver.max_iter)?;
+    if sc.solver.anderson_depth < 0 {
+        return Err(CliError::input(format!(
+            "solver.anderson_depth = {}: must be 0 or more",
+            sc.solver.anderson_depth
+        )));
+    }
+
+    Ok(())
+}
+
+/// Check a scheme name.
+pub fn check_scheme(name: &str) -> CliResult<()> {
+    if vpm::Scheme::by_name(name).is_ok() {
+        return Ok(());
+    }
+    Err(CliError::input(format!(
+        "time.scheme = {name:?}: unknown scheme{}; allowed: {}",
+        suggestion(name, vpm::Scheme::NAMES.iter().copied()),
+        vpm::Scheme::NAMES.join(", ")
+    )))
+}
+
+/// The shape keys of a profile (`center`/`width` or `lower`/`upper`), as `key` reports them.
+fn check_shape(
+    k: &str,
+    profile: &str,
+    center: &Option<Vec<f64>>,
+    width: Option<f64>,
+    bounds: (&Option<Vec<f64>>, &Option<Vec<f64>>),
+    dim: usize,
+) -> CliResult<()> {
+    match profile {
+        "sech2" | "gaussian" => {
+            let c = center.as_ref().ok_or_else(|| {
+                CliError::input(format!("{k}.center is missing: profile {profile:?} needs a center"))
+            })?;
+            check_len(&format!("{k}.center"), c, dim)?;
+            positive(&format!("{k}.width"), width.unwrap_or(f64::NAN)).map_err(|_| {
+                CliError::input(format!(
+                    "{k}.width = {}: profile {profile:?} needs a positive width",
+                    width.map_or("missing".into(), |w| w.to_string()),
+                ))
+            })?;
+        }
+        "tophat" => {
+            let missing = |which: &str| {
+                CliError::input(format!("{k}.{which} is missing: profile \"tophat\" needs lower and upper"))
+            };
+            let lo = bounds.0.as_ref().ok_or_else(|| missing("lower"))?;
+            let hi = bounds.1.as_ref().ok_or_else(|| missing("upper"))?;
+            check_len(&format!("{k}.lower"), lo, dim)?;
+            check_len(&format!("{k}.upper"), hi, dim)?;
+            if lo.iter().zip(hi).any(|(a, b)| a >= b) {
+                return Err(CliError::input(format!(
+                    "{k}: lower = {lo:?} must be below upper = {hi:?} on every axis"
+                )));
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+fn absolute(base: &Path, f: &mut String) {
+    let p = PathBuf::from(&*f);
+    if p.is_relative() {
+        *f = base.join(p).to_string_lossy().into_owned();
+    }
+}
+
+/// Momenta, masses and point particles: each profile and file key checked against the
+/// dimension and the model (masses exactly when the model has an advected density).
+fn resolve_initial(
+    sc: &mut Scene,
+    base: &Path,
+    dim: usize,
+    name: &str,
+    model: &dyn Configured,
+) -> CliResult<()> {
+    let ini = &mut sc.initial;
+    match (&ini.q_file, &ini.p_file) {
+        (Some(_), None) => {
+            return Err(CliError::input("initial.q_file is given without initial.p_file: give both"))
+        }
+        (None, Some(_)) => {
+            return Err(CliError::input("initial.p_file is given without initial.q_file: give both"))
+        }
+        _ => {}
+    }
+    for f in [&mut ini.q_file, &mut ini.p_file, &mut ini.m_file].into_iter().flatten() {
+        absolute(base, f);
+    }
+    for (i, pr) in ini.momentum.iter().enumerate() {
+        let k = format!("initial.momentum[{i}]");
+        check_name(&format!("{k}.profile"), &pr.profile, &PROFILES)?;
+        check_len(&format!("{k}.amplitude"), &pr.amplitude, dim)?;
+        check_shape(&k, &pr.profile, &pr.center, pr.width, (&pr.lower, &pr.upper), dim)?;
+    }
+    check_density(ini, dim)?;
+    check_masses(ini, name, model)?;
+    for (i, pk) in ini.peakons.iter().enumerate() {
+        let k = format!("initial.peakons[{i}]");
+        check_len(&format!("{k}.position"), &pk.position, dim)?;
+        match (&pk.momentum, pk.height) {
+            (Some(m), None) => check_len(&format!("{k}.momentum"), m, dim)?,
+            (None, Some(h)) => {
+                if dim != 1 {
+                    return Err(CliError::input(format!(
+                        "{k}.height: only for 1D scenes; give {k}.momentum = [..] in {dim}D"
+                    )));
+                }
+                if !h.is_finite() {
+                    return Err(CliError::input(format!("{k}.height = {h}: must be finite")));
+                }
+                if model.height_momentum(h).is_none() {
+                    return Err(CliError::input(format!(
+                        "{k}.height: this model has no peakon height; give {k}.momentum = [..]"
+                    )));
+                }
+            }
+            _ => return Err(CliError::input(format!("{k}: give exactly one of momentum or height"))),
+        }
+    }
+    if ini.q_file.is_none() && ini.momentum.is_empty() && ini.peakons.is_empty() && ini.density.is_empty() {
+        return Err(CliError::input(
+            "no initial condition: give initial.q_file and initial.p_file, [[initial.momentum]] profiles, [[initial.density]] profiles or [[initial.peakons]]",
+        ));
+    }
+    Ok(())
+}
+
+fn check_density(ini: &Initial, dim: usize) -> CliResult<()> {
+    for (i, pr) in ini.density.iter().enumerate() {
+        let k = format!("initial.density[{i}]");
+        check_name(&format!("{k}.profile"), &pr.profile, &DENSITY_PROFILES)?;
+        if !pr.amplitude.is_finite() {
+            return Err(CliError::input(format!("{k}.amplitude = {}: must be finite", pr.amplitude)));
+        }
+        check_shape(&k, &pr.profile, &pr.center, pr.width, (&pr.lower, &pr.upper), dim)?;
+        if pr.profile == "step" {
+            let x = pr.position.ok_or_else(|| {
+                CliError::input(format!(
+                    "{k}.position is missing: profile \"step\" needs the step's position"
+                ))
+            })?;
+            if !x.is_finite() {
+                return Err(CliError::input(format!("{k}.position = {x}: must be finite")));
+            }
+            let axis = pr.axis.unwrap_or(0);
+            if axis < 0 || axis as usize >= dim {
+                return Err(CliError::input(format!(
+                    "{k}.axis = {axis}: must be an axis of the {dim}D domain (0{})",
+                    if dim == 2 { " or 1" } else { "" }
+                )));
+            }
+        } else if pr.position.is_some() || pr.axis.is_some() {
+            return Err(CliError::input(format!(
+                "{k}: position and axis are keys of profile \"step\", not {:?}",
+                pr.profile
+            )));
+        }
+        if pr.profile == "wave" {
+            let n = pr.mode.as_ref().ok_or_else(|| {
+                CliError::input(format!(
+                    "{k}.mode is missing: profile \"wave\" needs the mode, one integer per axis"
+                ))
+            })?;
+            if n.len() != dim {
+                return Err(CliError::input(format!(
+                    "{k}.mode has {} entries but the domain is {dim}-dimensional; give {dim}",
+                    n.len()
+                )));
+            }
+            if n.iter().any(|&x| x.unsigned_abs() > 1 << 20) {
+                return Err(CliError::input(format!("{k}.mode = {n:?}: entries at most 2^20 in size")));
+            }
+            if let Some(ph) = pr.phase.filter(|p| !p.is_finite()) {
+                return Err(CliError::input(format!("{k}.phase = {ph}: must be finite")));
+            }
+        } else if pr.mode.is_some() || pr.phase.is_some() {
+            return Err(CliError::input(format!(
+                "{k}: mode and phase are keys of profile \"wave\", not {:?}",
+                pr.profile
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Masses are given exactly when the model needs them, in one way.
+fn check_masses(ini: &Initial, name: &str, model: &dyn Configured) -> CliResult<()> {
+    let given = ini.m_file.is_some() || !ini.density.is_empty();
+    if !model.needs_mass() {
+        if given {
+            return Err(CliError::input(format!(
+                "initial.{}: model {name:?} has no advected density, so particles carry no mass; \
+                 masses are for models such as shallow-water and epdiff-h1-potential",
+                if ini.m_file.is_some() { "m_file" } else { "density" }
+            )));
+        }
+        return Ok(());
+    }
+    if !given && ini.q_file.is_some() {
+        return Err(CliError::input(format!(
+            "initial.q_file is given without initial.m_file: model {name:?} needs particle masses; with particle files, give them as initial.m_file"
+        )));
+    }
+    if !given {
+        return Err(CliError::input(format!(
+            "model {name:?} needs particle masses: give [[initial.density]] profiles (with the particles lattice) or initial.m_file (with initial.q_file)"
+        )));
+    }
+    match (&ini.q_file, &ini.m_file) {
+        (Some(_), None) => Err(CliError::input(
+            "initial.q_file is given without initial.m_file: with particle files, give the masses as initial.m_file ([[initial.density]] needs the particles lattice)",
+        )),
+        (None, Some(_)) => Err(CliError::input(
+            "initial.m_file is given without initial.q_file: give the positions and momenta as files too, or use [[initial.density]] on the lattice",
+        )),
+        (Some(_), Some(_)) if !ini.density.is_empty() => Err(CliError::input(
+            "initial.m_file and [[initial.density]] are both given: give one of them",
+        )),
+        _ if !ini.peakons.is_empty() => Err(CliError::input(
+            "[[initial.peakons]]: point particles carry no mass; with an advected density give momenta as [[initial.momentum]] profiles",
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// What the output section resolves to.
+struct ResolvedOutput {
+    fields: Fields,
+    diag: Diags,
+    plots: Vec<String>,
+    plot_times: Vec<f64>,
+    loop_plot_times: Vec<f64>,
+}
+
+fn check_output_values(o: &Output, dim: usize, model: &dyn Model) -> CliResult<()> {
+    positive_int("output.every", o.every)?;
+    if let Some(c) = o.checkpoint_every {
+        positive_int("output.checkpoint_every", c)?;
+    }
+    check_names("output.fields", &o.fields, &FIELDS)?;
+    let mut diagnostics: Vec<&str> = DIAGNOSTICS.to_vec();
+    diagnostics.extend(model.diagnostics().iter().map(|d| d.name));
+    check_names("output.diagnostics", &o.diagnostics, &diagnostics)?;
+    check_names("output.plots", &o.plots, &PLOTS)?;
+    if o.pj_sample < 0 {
+        return Err(CliError::input(format!("output.pj_sample = {}: must be 0 or more", o.pj_sample)));
+    }
+    positive_int("output.peakons_max", o.peakons_max)?;
+    if o.peakons_max > MAX_PEAKONS {
+        return Err(CliError::input(format!(
+            "output.peakons_max = {}: at most {MAX_PEAKONS}",
+            o.peakons_max
+        )));
+    }
+    if o.plot_times.len() > MAX_PLOT_TIMES {
+        return Err(CliError::input(format!(
+            "output.plot_times has {} times: at most {MAX_PLOT_TIMES}",
+            o.plot_times.len()
+        )));
+    }
+    for &t in &o.plot_times {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(CliError::input(format!("output.plot_times contains {t}: times must be >= 0")));
+        }
+    }
+    for (i, l) in o.loops.iter().enumerate() {
+        let k = format!("output.loops[{i}]");
+        if dim != 2 {
+            return Err(CliError::input(format!("{k}: circulation loops need a 2D domain")));
+        }
+        check_len(&format!("{k}.center"), &l.center, dim)?;
+        positive(&format!("{k}.radius"), l.radius)?;
+        if l.points < 3 {
+            return Err(CliError::input(format!("{k}.points = {}: need at least 3", l.points)));
+        }
+        if l.points > MAX_LOOP_POINTS {
+            return Err(CliError::input(format!("{k}.points = {}: at most {MAX_LOOP_POINTS}", l.points)));
+        }
+    }
+    Ok(())
+}
+
+/// Which outputs need which dimension and masses.
+fn check_output_fit(o: &Output, dim: usize, masses: bool) -> CliResult<()> {
+    let has = |list: &[String], n: &str| list.iter().any(|x| x == n);
+    for (name, needs2) in [
+        ("speed", true),
+        ("density", true),
+        ("loop", true),
+        ("line-elements", true),
+        ("u", false),
+        ("rho", false),
+    ] {
+        if has(&o.plots, name) && (dim == 2) != needs2 {
+            return Err(CliError::input(format!(
+                "output.plots = {name:?}: this plot is for {}D scenes; the domain is {dim}D",
+                if needs2 { 2 } else { 1 }
+            )));
+        }
+    }
+    if !masses {
+        let what = [("fields", &o.fields, "rho"), ("diagnostics", &o.diagnostics, "mass")]
+            .into_iter()
+            .chain([("plots", &o.plots, "rho"), ("plots", &o.plots, "density")])
+            .find(|(_, list, n)| has(list, n));
+        if let Some((key, _, n)) = what {
+            return Err(CliError::input(format!(
+                "output.{key} = {n:?}: needs particle masses (a model with an advected density)"
+            )));
+        }
+    }
+    if has(&o.diagnostics, "circulation") && dim != 2 {
+        return Err(CliError::input("output.diagnostics = \"circulation\": needs a 2D domain"));
+    }
+    Ok(())
+}
+
+fn resolve_output(
+    sc: &mut Scene,
+    base: &Path,
+    dim: usize,
+    steps: u64,
+    kind: &dyn Model,
+    model: &dyn Configured,
+) -> CliResult<ResolvedOutput> {
+    check_output_values(&sc.output, dim, kind)?;
+    check_output_fit(&sc.output, dim, model.needs_mass())?;
+    let o = &mut sc.output;
+    if let Some(d) = &mut o.dir {
+        absolute(base, d);
+    }
+    let has = |list: &[String], n: &str| list.iter().any(|x| x == n);
+    let fields = Fields {
+        q: has(&o.fields, "q"),
+        p: has(&o.fields, "p"),
+        u: has(&o.fields, "u"),
+        j: has(&o.fields, "j"),
+        rho: has(&o.fields, "rho"),
+    };
+    let loops_needed = has(&o.diagnostics, "circulation")
+        || has(&o.plots, "circulation")
+        || has(&o.plots, "loop")
+        || has(&o.plots, "line-elements");
+    if loops_needed && o.loops.is_empty() {
+        let l = &sc.domain.length;
+        o.loops.push(LoopSpec {
+            center: vec![0.5 * l[0], 0.5 * l[1]],
+            radius: 0.25 * l[0].min(l[1]),
+            points: 64,
+        });
+    }
+    let own = kind.diagnostics();
+    let diag = Diags {
+        pj: has(&o.diagnostics, "pj") || has(&o.plots, "pj"),
+        circulation: loops_needed,
+        model: o.diagnostics.iter().filter(|d| own.iter().any(|x| x.name == d.as_str())).cloned().collect(),
+    };
+    for d in &diag.model {
+        model.check_diagnostic(d, dim)?;
+    }
+    let t_end = steps as f64 * sc.time.dt;
+    let even = |n: usize| -> Vec<f64> { (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect() };
+    let plot_times = if o.plot_times.is_empty() { even(4) } else { o.plot_times.clone() };
+    let loop_plot_times = if o.plot_times.is_empty() { even(9) } else { o.plot_times.clone() };
+    Ok(ResolvedOutput { fields, diag, plots: o.plots.clone(), plot_times, loop_plot_times })
+}

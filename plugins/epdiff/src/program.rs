@@ -1,0 +1,258 @@
+//! The EPDiff models of the `vpm` program ([`vpm_driver::Model`]):
+//!
+//! - `epdiff-h1`: $L(u) = \tfrac12\|u\|^2 + \tfrac{\alpha^2}{2}\|\nabla u\|^2$ with P1/Q1
+//!   elements ([`crate::h1_lagrangian`]); key `alpha`; point particles by height
+//!   ($P = 2\alpha c$); the `peakons` diagnostic (1D: positions and heights of the highest
+//!   peaks of $u$ in `peakons.csv`);
+//! - `epdiff-h1-potential`: the same kinetic energy minus the smoothed potential
+//!   $\tfrac g2 V\rho\cdot S\rho$ of an advected density ([`crate::H1Potential`]); keys
+//!   `alpha`, `g`, `smoothing` (ℓ); particles carry masses.
+//!
+//! Sweep results (from `peakons.csv`, [`crate::peakons::results`]): `first-peakon-speed`
+//! (Fig 5: the slope of the tallest peak's track over t ≥ 30, exact 2/3) and `phase-shift`
+//! (Fig 7: the intercept of the fast peak's line over t ≥ 50 minus that over t ∈ [0, 5],
+//! exact 2α ln(c₁/(c₁ − c₂)) = ln 4 for the scene's heights).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use vpm::Grid;
+use vpm_driver::model::{non_negative, positive, section, to_table, SMOOTHING_KEY};
+use vpm_driver::{
+    CliError, CliResult, Configured, DynLagrangian, KeyDoc, Model, NameDoc, Resolved, RunLog, View,
+};
+
+use crate::peakons::results::{FIG7_AFTER, FIG7_BEFORE};
+use crate::peakons::{
+    fast_phase_shift, find_peaks_into, first_peakon_speed, tallest_peak_track, Peak, Refine, ShiftOrigin,
+};
+
+/// `model.name = "epdiff-h1"`.
+pub static EPDIFF_H1: EpdiffH1 = EpdiffH1;
+/// `model.name = "epdiff-h1-potential"`.
+pub static EPDIFF_H1_POTENTIAL: EpdiffH1Potential = EpdiffH1Potential;
+
+const ALPHA: KeyDoc =
+    KeyDoc { key: "alpha", kind: "float > 0", default: "1.0", doc: "length scale of the H1 metric" };
+const PEAKONS: NameDoc =
+    NameDoc { name: "peakons", doc: "peakons.csv: positions and heights of the highest peaks of u (1D)" };
+const RESULTS: [NameDoc; 2] = [
+    NameDoc {
+        name: "first-peakon-speed",
+        doc: "Fig 5: speed of the tallest peak over t >= 30 (peakons.csv; exact 2/3 from sech^2 data)",
+    },
+    NameDoc {
+        name: "phase-shift",
+        doc: "Fig 7: shift of the fast peak, line over t >= 50 minus line over [0, 5] (peakons.csv)",
+    },
+];
+
+/// A result of [`RESULTS`] from the run folder's `peakons.csv`.
+fn peak_result(name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
+    let path = dir.join("peakons.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        CliError::input(format!(
+            "result {name:?} needs the peakons diagnostic (output.diagnostics = [\"peakons\"]): {}: {e}",
+            path.display()
+        ))
+    })?;
+    let err = |e| CliError::run(format!("result {name:?} from {}: {e}", path.display()));
+    let (t, x) = tallest_peak_track(&text).map_err(err)?;
+    let period = res.scene.domain.length[0];
+    match name {
+        "first-peakon-speed" => first_peakon_speed(&t, &x, period).map_err(err),
+        "phase-shift" => {
+            fast_phase_shift(&t, &x, period, ShiftOrigin::Fit(FIG7_BEFORE), FIG7_AFTER).map_err(err)
+        }
+        _ => Err(CliError::input(format!("result {name:?}: not offered by this model"))),
+    }
+}
+
+/// EPDiff with the H¹ metric.
+#[derive(Debug)]
+pub struct EpdiffH1;
+
+/// EPDiff-H¹ with the potential energy of an advected density.
+#[derive(Debug)]
+pub struct EpdiffH1Potential;
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct H1Keys {
+    #[serde(default = "one")]
+    alpha: f64,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PotentialKeys {
+    #[serde(default = "one")]
+    alpha: f64,
+    g: f64,
+    #[serde(default)]
+    smoothing: f64,
+}
+
+impl Model for EpdiffH1 {
+    fn name(&self) -> &'static str {
+        "epdiff-h1"
+    }
+    fn about(&self) -> &'static str {
+        "EPDiff with the H1 metric, L = 1/2 |u|^2 + alpha^2/2 |grad u|^2 (P1/Q1 elements)"
+    }
+    fn keys(&self) -> &'static [KeyDoc] {
+        &[ALPHA]
+    }
+    fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>> {
+        let k: H1Keys = section(table)?;
+        positive("model.alpha", k.alpha)?;
+        Ok(Box::new(k))
+    }
+    fn diagnostics(&self) -> &'static [NameDoc] {
+        &[PEAKONS]
+    }
+    fn results(&self) -> &'static [NameDoc] {
+        &RESULTS
+    }
+}
+
+impl Model for EpdiffH1Potential {
+    fn name(&self) -> &'static str {
+        "epdiff-h1-potential"
+    }
+    fn about(&self) -> &'static str {
+        "EPDiff-H1 minus the potential g/2 V rho.S rho of an advected density (particles carry masses)"
+    }
+    fn keys(&self) -> &'static [KeyDoc] {
+        &[
+            ALPHA,
+            KeyDoc { key: "g", kind: "float > 0", default: "required", doc: "strength of the potential" },
+            SMOOTHING_KEY,
+        ]
+    }
+    fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>> {
+        let k: PotentialKeys = section(table)?;
+        positive("model.alpha", k.alpha)?;
+        positive("model.g", k.g)?;
+        non_negative("model.smoothing", k.smoothing)?;
+        Ok(Box::new(k))
+    }
+    fn diagnostics(&self) -> &'static [NameDoc] {
+        &[PEAKONS]
+    }
+}
+
+fn model_err(key: &str, e: impl std::fmt::Display) -> CliError {
+    CliError::input(format!("{key}: cannot build the model: {e}"))
+}
+
+fn h1<const D: usize>(grid: &Grid<D>, alpha: f64) -> CliResult<DynLagrangian<D>> {
+    Ok(Box::new(crate::h1_lagrangian(grid, alpha).map_err(|e| model_err("model.alpha", e))?))
+}
+
+fn potential<const D: usize>(grid: &Grid<D>, k: &PotentialKeys) -> CliResult<DynLagrangian<D>> {
+    let lag = crate::H1Potential::new(grid, k.alpha, k.g, k.smoothing).map_err(|e| model_err("model", e))?;
+    Ok(Box::new(lag))
+}
+
+fn check_peakons(name: &str, dim: usize) -> CliResult<()> {
+    if name == "peakons" && dim != 1 {
+        return Err(CliError::input("output.diagnostics = \"peakons\": needs a 1D domain"));
+    }
+    Ok(())
+}
+
+fn peak_log(name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
+    check_peakons(name, res.dim)?;
+    Ok(Box::new(PeakLog { max: res.scene.output.peakons_max as usize, buf: Vec::new() }))
+}
+
+impl Configured for H1Keys {
+    fn table(&self) -> toml::Table {
+        to_table(self)
+    }
+    fn height_momentum(&self, height: f64) -> Option<f64> {
+        // A line peakon of speed c carries P = 2αc.
+        Some(2.0 * self.alpha * height)
+    }
+    fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
+        h1(grid, self.alpha)
+    }
+    fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
+        h1(grid, self.alpha)
+    }
+    fn check_diagnostic(&self, name: &str, dim: usize) -> CliResult<()> {
+        check_peakons(name, dim)
+    }
+    fn log_1d(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
+        peak_log(name, res)
+    }
+    fn result(&self, name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
+        peak_result(name, dir, res)
+    }
+}
+
+impl Configured for PotentialKeys {
+    fn table(&self) -> toml::Table {
+        to_table(self)
+    }
+    fn needs_mass(&self) -> bool {
+        true
+    }
+    fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
+        potential(grid, self)
+    }
+    fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
+        potential(grid, self)
+    }
+    fn check_diagnostic(&self, name: &str, dim: usize) -> CliResult<()> {
+        check_peakons(name, dim)
+    }
+    fn log_1d(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
+        peak_log(name, res)
+    }
+}
+
+/// `peakons.csv`: `count` and the `(x_k, u_k)` of the highest peaks of $u$.
+struct PeakLog {
+    max: usize,
+    buf: Vec<Peak>,
+}
+
+impl RunLog<1> for PeakLog {
+    fn file_name(&self) -> &'static str {
+        "peakons.csv"
+    }
+    fn header(&self) -> String {
+        let mut h = String::from("count");
+        for k in 0..self.max {
+            h.push_str(&format!(",x_{k},u_{k}"));
+        }
+        h
+    }
+    fn row(&mut self, view: &View<1>, row: &mut String) -> CliResult<()> {
+        let h = view.grid.spacing()[0];
+        let u = view.u.component(0);
+        // Peaks below 1e-3 of max |u| are round-off ripples, not peakons.
+        let floor = 1e-3 * u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        find_peaks_into(u, h, floor, Refine::Parabolic, &mut self.buf);
+        self.buf.truncate(self.max);
+        row.push_str(&format!(",{}", self.buf.len()));
+        for k in 0..self.max {
+            match self.buf.get(k) {
+                Some(pk) => {
+                    row.push(',');
+                    vpm_driver::num(row, pk.position);
+                    row.push(',');
+                    vpm_driver::num(row, pk.height);
+                }
+                None => row.push_str(",,"),
+            }
+        }
+        Ok(())
+    }
+}
