@@ -239,7 +239,10 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
                 }
             }
         }
-        state.t += dt;
+        // A state on the uniform time grid from 0 (t = n·Δt exactly, as every run from
+        // t = 0 with a fixed Δt is) stays on it: t = (n + 1)·Δt is computed, not summed, so
+        // no round-off accumulates over long runs. Any other state sums.
+        state.t = if state.t == state.step as f64 * dt { (state.step + 1) as f64 * dt } else { state.t + dt };
         state.step += 1;
         self.history.end_step(state.step, state.t);
         Ok(total)

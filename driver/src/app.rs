@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::{Parser, Subcommand};
 
 use crate::error::{CliError, CliResult};
+use crate::lock::FolderLock;
 use crate::model::Models;
 use crate::run::{self as driver, RunOpts};
 use crate::scene::{self, Resolved};
@@ -124,9 +125,9 @@ fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
         }
         Some(Command::Resume { dir, quiet, verbose }) => {
             let sp = dir.join("scene.toml");
-            if !sp.exists() {
+            if !crate::output::is_run_folder(&dir) || !sp.exists() {
                 return Err(CliError::input(format!(
-                    "{}: not a vpm run folder (no scene.toml)",
+                    "{}: not a vpm run folder (no run.json and scene.toml written by vpm)",
                     dir.display()
                 )));
             }
@@ -134,6 +135,13 @@ fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
             run_resolved(&res, dir, quiet, verbose, true, models)
         }
         Some(Command::Plot { dir }) => {
+            if !dir.is_dir() {
+                return Err(CliError::input(format!(
+                    "{}: not a vpm run folder (no such folder)",
+                    dir.display()
+                )));
+            }
+            let _lock = FolderLock::acquire(&dir, "plot")?;
             for p in plot::render(&dir, models)? {
                 println!("{}", p.display());
             }
@@ -155,6 +163,12 @@ pub fn run_resolved(
     resume: bool,
     models: Models,
 ) -> CliResult<()> {
+    if out.exists() && !out.is_dir() {
+        return Err(CliError::input(format!("output folder {}: exists and is not a folder", out.display())));
+    }
+    std::fs::create_dir_all(&out)
+        .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", out.display())))?;
+    let _lock = FolderLock::acquire(&out, if resume { "resume" } else { "run" })?;
     let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line: command_line() };
     let s = driver::run(res, &opts)?;
     if !res.plots.is_empty() {

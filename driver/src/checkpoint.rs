@@ -172,11 +172,17 @@ pub fn path_of(dir: &Path, step: u64) -> PathBuf {
     dir.join("checkpoints").join(format!("ckpt_{}.bin", step_tag(step)))
 }
 
-/// Write atomically and keep only the two newest checkpoints.
+/// Write atomically and durably (the file's data and the folder entry are synced to disk
+/// before an older checkpoint is removed, so a power loss leaves a readable one), and keep
+/// only the two newest checkpoints.
 pub fn save(dir: &Path, c: &Checkpoint, buf: &mut Vec<u8>) -> CliResult<()> {
     encode(c, buf);
     let path = path_of(dir, c.step);
-    atomic_write_with(&path, buf, false).map_err(|e| write_err(&path, e))?;
+    atomic_write_with(&path, buf, true).map_err(|e| write_err(&path, e))?;
+    let folder = dir.join("checkpoints");
+    if let Ok(f) = std::fs::File::open(&folder) {
+        f.sync_all().map_err(|e| write_err(&folder, e))?;
+    }
     let mut all = list(dir);
     all.sort_unstable();
     if all.len() > 2 {
@@ -205,15 +211,26 @@ pub fn list(dir: &Path) -> Vec<(u64, PathBuf)> {
     out
 }
 
-/// The newest readable checkpoint.
+/// The newest readable checkpoint; when a newer one is unreadable (damaged), the fallback
+/// to an older one is reported on stderr.
 pub fn load_newest(dir: &Path) -> CliResult<Checkpoint> {
     let mut all = list(dir);
     all.sort_unstable();
     let mut why = Vec::new();
     for (_, p) in all.iter().rev() {
         match std::fs::read(p).map_err(|e| e.to_string()).and_then(|b| decode(&b)) {
-            Ok(c) => return Ok(c),
-            Err(e) => why.push(format!("{}: {e}", p.display())),
+            Ok(c) => {
+                if !why.is_empty() {
+                    eprintln!(
+                        "warning: {}; resuming from the older checkpoint {} (step {})",
+                        why.join("; "),
+                        p.display(),
+                        c.step
+                    );
+                }
+                return Ok(c);
+            }
+            Err(e) => why.push(format!("{}: unreadable ({e})", p.display())),
         }
     }
     if why.is_empty() {

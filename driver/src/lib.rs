@@ -21,6 +21,7 @@ mod error;
 mod init;
 mod limits;
 mod list;
+mod lock;
 pub mod model;
 mod npy;
 mod output;

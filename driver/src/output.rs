@@ -165,31 +165,71 @@ pub fn git_hash() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+/// Whether `dir` holds a run written by vpm: its `run.json` carries `"program": "vpm"`
+/// (or, for runs before that marker, vpm's own keys). A `scene.toml` alone does not make a
+/// run folder.
+pub fn is_run_folder(dir: &Path) -> bool {
+    let Ok(text) = std::fs::read_to_string(dir.join("run.json")) else { return false };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return false };
+    v["program"] == "vpm" || (v["command_line"].is_array() && v["status"].is_string() && v["steps"].is_u64())
+}
+
+/// The files vpm writes in each sub-folder of a run (by name): only these are removed when
+/// a fresh run reuses the folder.
+fn written_by_vpm(sub: &str, name: &str) -> bool {
+    let ext = |e: &str| name.ends_with(e);
+    match sub {
+        "snapshots" | "final" => ext(".npy"),
+        "checkpoints" => name.starts_with("ckpt_") && ext(".bin"),
+        "vtk" => ext(".vti") || ext(".vtp") || name == "run.pvd",
+        "plots" => ext(".png") || ext(".svg"),
+        _ => false,
+    }
+}
+
+/// Remove vpm's files (and its temporaries) from sub-folder `sub` of `dir`; the folder goes
+/// too when nothing else is left in it.
+fn clear_sub(dir: &Path, sub: &str) -> CliResult<()> {
+    let p = dir.join(sub);
+    let Ok(rd) = std::fs::read_dir(&p) else { return Ok(()) };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let temp = name.starts_with('.') && name.contains(".tmp");
+        if e.path().is_file() && (written_by_vpm(sub, &name) || temp) {
+            std::fs::remove_file(e.path()).map_err(|err| {
+                CliError::input(format!("output folder {}: cannot clear {sub}/{name}: {err}", dir.display()))
+            })?;
+        }
+    }
+    let _ = std::fs::remove_dir(&p); // only if empty
+    Ok(())
+}
+
 /// Make sure `dir` can be used as a run folder: create it, refuse a non-empty folder that
-/// is not a vpm run, check that it is writable. A fresh run into an earlier run's folder
-/// removes that run's outputs: its sub-folders, the generic logs and the model logs `logs`.
+/// is not a vpm run, check that it is writable, and mark it (`run.json` with status
+/// `starting`) before anything else is written, so that a run killed in its first
+/// milliseconds still leaves a folder vpm recognises. A fresh run into an earlier run's
+/// folder removes only that run's outputs: vpm's files in its sub-folders, the generic
+/// logs and the model logs `logs`; anything else the folder holds is kept.
 pub fn prepare_dir(dir: &Path, fresh: bool, logs: &[&str]) -> CliResult<()> {
     if dir.exists() && !dir.is_dir() {
         return Err(CliError::input(format!("output folder {}: exists and is not a folder", dir.display())));
     }
     if fresh && dir.is_dir() {
-        let nonempty = std::fs::read_dir(dir).map(|mut r| r.next().is_some()).unwrap_or(false);
-        if nonempty && !dir.join("scene.toml").exists() {
+        let nonempty = std::fs::read_dir(dir)
+            .map(|r| r.flatten().any(|e| e.file_name() != crate::lock::LOCK_FILE))
+            .unwrap_or(false);
+        if nonempty && !is_run_folder(dir) {
             return Err(CliError::input(format!(
-                "output folder {}: not empty and not a vpm run folder (no scene.toml); choose another --out",
+                "output folder {}: not empty and not a vpm run folder (no run.json written by vpm); choose another --out",
                 dir.display()
             )));
         }
         if nonempty {
             for sub in ["snapshots", "final", "checkpoints", "vtk", "plots"] {
-                let p = dir.join(sub);
-                if p.is_dir() {
-                    std::fs::remove_dir_all(&p).map_err(|e| {
-                        CliError::input(format!("output folder {}: cannot clear {sub}/: {e}", dir.display()))
-                    })?;
-                }
+                clear_sub(dir, sub)?;
             }
-            let generic = ["diagnostics.csv", "pj.csv", "energy.csv", "run.json", "loops.json"];
+            let generic = ["diagnostics.csv", "pj.csv", "energy.csv", "loops.json", "scene.toml"];
             for f in generic.iter().chain(logs) {
                 let _ = std::fs::remove_file(dir.join(f));
             }
@@ -197,14 +237,24 @@ pub fn prepare_dir(dir: &Path, fresh: bool, logs: &[&str]) -> CliResult<()> {
     }
     std::fs::create_dir_all(dir)
         .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", dir.display())))?;
-    let probe = dir.join(".vpm-write-test");
-    std::fs::write(&probe, b"")
+    let marker = "{\n  \"program\": \"vpm\",\n  \"status\": \"starting\"\n}\n";
+    atomic_write(&dir.join("run.json"), marker.as_bytes())
         .map_err(|e| CliError::input(format!("output folder {}: not writable: {e}", dir.display())))?;
-    let _ = std::fs::remove_file(probe);
     for sub in ["snapshots", "final", "checkpoints"] {
         let p = dir.join(sub);
         std::fs::create_dir_all(&p)
             .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", p.display())))?;
+    }
+    Ok(())
+}
+
+/// The sub-folders a resumed run writes into, recreated if they were deleted.
+pub fn ensure_subfolders(dir: &Path) -> CliResult<()> {
+    for sub in ["snapshots", "final", "checkpoints"] {
+        let p = dir.join(sub);
+        std::fs::create_dir_all(&p).map_err(|e| {
+            CliError::input(format!("run folder {}: cannot recreate {sub}/: {e}", dir.display()))
+        })?;
     }
     Ok(())
 }

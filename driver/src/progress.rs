@@ -66,6 +66,7 @@ impl RunInfo {
     ) -> CliResult<()> {
         let end = SystemTime::now();
         let v = serde_json::json!({
+            "program": "vpm",
             "version": env!("CARGO_PKG_VERSION"),
             "git": output::git_hash(),
             "command_line": self.command_line,

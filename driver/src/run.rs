@@ -248,6 +248,7 @@ fn resume_into<const D: usize>(
     for sub in ["snapshots", "final", "checkpoints", "vtk"] {
         output::remove_temporaries(&dir.join(sub));
     }
+    output::ensure_subfolders(dir)?;
     Ok(c)
 }
 

@@ -1,0 +1,136 @@
+//! The run folder is the user's: one process at a time (a lock naming the holder), a folder
+//! counts as a run only by vpm's own marker, a re-run removes only vpm's files, `resume`
+//! recreates deleted sub-folders and reports a fallback to an older checkpoint, and time
+//! is t = n·Δt to the last digit.
+
+mod cli_support;
+use cli_support::*;
+use std::process::{Command, Stdio};
+
+fn scene_path(t: &Tmp, steps: usize) -> std::path::PathBuf {
+    t.write("scene.toml", &SCENE_1D.replace("steps = 20", &format!("steps = {steps}")))
+}
+
+#[test]
+fn a_second_process_on_the_same_folder_is_refused_naming_the_holder() {
+    let t = Tmp::new("lock");
+    let sp = scene_path(&t, 200_000);
+    let out = t.path("out");
+    let mut first = Command::new(BIN)
+        .args(["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the first run to hold the lock.
+    let lock = out.join(".vpm.lock");
+    for _ in 0..200 {
+        if lock.exists() && std::fs::read_to_string(&lock).is_ok_and(|s| s.contains(' ')) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(lock.exists(), "the first run never took the lock");
+    for args in [
+        vec!["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"],
+        vec!["resume", out.to_str().unwrap(), "--quiet"],
+        vec!["plot", out.to_str().unwrap()],
+    ] {
+        let o = vpm(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("in use by vpm process {}", first.id())), "{args:?}: {err}");
+    }
+    first.kill().unwrap(); // SIGKILL: the lock stays behind, stale
+    first.wait().unwrap();
+    assert!(lock.exists());
+    // A stale lock (its process is gone) is taken over, and released.
+    ok(&vpm(&["plot", out.to_str().unwrap()]));
+    assert!(!lock.exists());
+}
+
+#[test]
+fn only_vpm_run_folders_are_reused_and_only_vpm_files_removed() {
+    let t = Tmp::new("marker");
+    let sp = scene_path(&t, 20);
+    // A folder of the user's with a scene.toml and plots/ is not a run folder: refused, untouched.
+    let user = t.path("user");
+    std::fs::create_dir_all(user.join("plots")).unwrap();
+    std::fs::write(user.join("scene.toml"), "title = \"mine\"\n").unwrap();
+    std::fs::write(user.join("plots/figure.png"), b"user data").unwrap();
+    let o = vpm(&["run", sp.to_str().unwrap(), "--out", user.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a vpm run folder"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(user.join("plots/figure.png")).unwrap(), b"user data");
+    assert_eq!(std::fs::read_to_string(user.join("scene.toml")).unwrap(), "title = \"mine\"\n");
+
+    // A vpm run folder is reused; the user's own files in it survive a re-run.
+    let out = t.path("out");
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    std::fs::write(out.join("notes.txt"), b"keep").unwrap();
+    std::fs::write(out.join("snapshots/analysis.py"), b"keep").unwrap();
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"keep");
+    assert_eq!(std::fs::read(out.join("snapshots/analysis.py")).unwrap(), b"keep");
+    assert!(!out.join(".vpm.lock").exists(), "lock released");
+
+    // A run killed before it wrote anything but its marker is still a run folder.
+    let early = t.path("early");
+    std::fs::create_dir_all(&early).unwrap();
+    std::fs::write(early.join("run.json"), "{\n  \"program\": \"vpm\",\n  \"status\": \"starting\"\n}\n")
+        .unwrap();
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", early.to_str().unwrap(), "--quiet"]));
+}
+
+#[test]
+fn resume_recreates_folders_and_reports_a_checkpoint_fallback() {
+    let t = Tmp::new("resume-folders");
+    let sp = t.write(
+        "scene.toml",
+        &SCENE_1D
+            .replace("steps = 20", "steps = 40")
+            .replace("every = 5", "every = 5\ncheckpoint_every = 10"),
+    );
+    let a = t.path("a");
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", a.to_str().unwrap(), "--quiet"]));
+    // A damaged newest checkpoint: the fallback to the older one is reported.
+    let c = t.path("c");
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", c.to_str().unwrap(), "--quiet"]));
+    let ckpts = files_under(&c.join("checkpoints"));
+    assert_eq!(ckpts.len(), 2, "{ckpts:?}");
+    let newest = c.join("checkpoints").join(&ckpts[1]);
+    let mut bytes = std::fs::read(&newest).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0xff;
+    std::fs::write(&newest, bytes).unwrap();
+    std::fs::remove_dir_all(c.join("snapshots")).unwrap();
+    std::fs::remove_dir_all(c.join("final")).unwrap();
+    let o = vpm(&["resume", c.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("resuming from the older checkpoint"), "{}", stderr(&o));
+    // The folders were recreated and the run ends as the uninterrupted one.
+    assert!(std::fs::read(c.join("final/q.npy")).unwrap() == std::fs::read(a.join("final/q.npy")).unwrap());
+}
+
+#[test]
+fn time_is_n_times_dt_to_the_last_digit() {
+    let t = Tmp::new("time");
+    let sp = t.write(
+        "scene.toml",
+        &SCENE_1D
+            .replace("steps = 20", "steps = 3000")
+            .replace("dt = 0.05", "dt = 0.1")
+            .replace("every = 5", "every = 1000"),
+    );
+    let out = t.path("out");
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    for line in diag.lines().skip(1) {
+        let mut cells = line.split(',');
+        let n: u64 = cells.next().unwrap().parse().unwrap();
+        let time: f64 = cells.next().unwrap().parse().unwrap();
+        assert_eq!(time, n as f64 * 0.1, "step {n}: t = {time}");
+    }
+    // 3000 sums of 0.1 would give 299.99999999996…; the product is 300 exactly.
+    assert!(diag.lines().last().unwrap().starts_with("3000,300,"), "{}", diag.lines().last().unwrap());
+}
