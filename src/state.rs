@@ -11,6 +11,8 @@ pub enum StateError {
     MassCount { expected: usize, got: usize },
     /// A mass is negative, NaN or infinite.
     BadMass { particle: usize, value: f64 },
+    /// A position or momentum is NaN or infinite (a step destroyed the solution).
+    NonFinite { particle: usize, what: &'static str, value: f64 },
 }
 
 impl fmt::Display for StateError {
@@ -21,6 +23,9 @@ impl fmt::Display for StateError {
             }
             StateError::BadMass { particle, value } => {
                 write!(f, "mass of particle {particle} is {value}; masses must be finite and >= 0")
+            }
+            StateError::NonFinite { particle, what, value } => {
+                write!(f, "the {what} of particle {particle} is {value}: the solution is no longer finite")
             }
         }
     }
@@ -34,7 +39,8 @@ impl std::error::Error for StateError {}
 /// Arrays are flat: `q[β*D + a]`, `p[β*D + a]`, `j[β*D*D + i*D + j]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParticleState<const D: usize> {
-    /// Positions (not wrapped into the box; the distribution wraps them).
+    /// Positions (the distribution wraps them, so they may leave the box; [`wrap`](Self::wrap)
+    /// keeps them in it and counts the images in [`images`](Self::images)).
     pub q: Vec<f64>,
     /// Momenta.
     pub p: Vec<f64>,
@@ -49,6 +55,9 @@ pub struct ParticleState<const D: usize> {
     pub t: f64,
     /// Steps taken.
     pub step: u64,
+    /// Periodic image counts per particle and axis once [`wrap`](Self::wrap) has been used:
+    /// the continuous (unwrapped) position is $q + n L$ ([`unwrapped`](Self::unwrapped)).
+    pub images: Option<Vec<i64>>,
 }
 
 impl<const D: usize> ParticleState<D> {
@@ -56,7 +65,48 @@ impl<const D: usize> ParticleState<D> {
     pub fn new(q: Vec<f64>, p: Vec<f64>) -> Self {
         assert_eq!(q.len(), p.len(), "q and p must have the same length");
         assert_eq!(q.len() % D, 0, "arrays must hold n_p * D entries");
-        Self { q, p, j: None, m: None, t: 0.0, step: 0 }
+        Self { q, p, j: None, m: None, t: 0.0, step: 0, images: None }
+    }
+
+    /// Keep the positions in the periodic box $[0, L)^D$: $q \leftarrow q - L\lfloor q/L\rfloor$,
+    /// adding the images moved to [`images`](Self::images). Positions and momenta are
+    /// checked finite first: a non-finite one is [`StateError::NonFinite`] and nothing is
+    /// changed. Positions inside the box are left bit for bit.
+    pub fn wrap(&mut self, length: [f64; D]) -> Result<(), StateError> {
+        for (what, v) in [("position", &self.q), ("momentum", &self.p)] {
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                return Err(StateError::NonFinite { particle: k / D, what, value: v[k] });
+            }
+        }
+        let images = self.images.get_or_insert_with(|| vec![0; self.q.len()]);
+        images.resize(self.q.len(), 0);
+        for (k, (x, n)) in self.q.iter_mut().zip(images.iter_mut()).enumerate() {
+            let l = length[k % D];
+            if *x < 0.0 || *x >= l {
+                let s = (*x / l).floor();
+                *x -= s * l;
+                *n += s as i64;
+                // Round-off at the edges: a tiny negative x wraps to exactly L.
+                if *x >= l {
+                    *x -= l;
+                    *n += 1;
+                } else if *x < 0.0 {
+                    *x += l;
+                    *n -= 1;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The continuous positions $q + n L$ (just `q` before any [`wrap`](Self::wrap)).
+    pub fn unwrapped(&self, length: [f64; D]) -> Vec<f64> {
+        match &self.images {
+            None => self.q.clone(),
+            Some(n) => {
+                self.q.iter().zip(n).enumerate().map(|(k, (x, &i))| x + i as f64 * length[k % D]).collect()
+            }
+        }
     }
 
     /// Start tracking $J$ at the identity.

@@ -134,3 +134,33 @@ fn time_is_n_times_dt_to_the_last_digit() {
     // 3000 sums of 0.1 would give 299.99999999996…; the product is 300 exactly.
     assert!(diag.lines().last().unwrap().starts_with("3000,300,"), "{}", diag.lines().last().unwrap());
 }
+
+#[test]
+fn positions_stay_in_the_box_with_their_image_counts() {
+    let t = Tmp::new("wrap");
+    let sp = t.write(
+        "scene.toml",
+        &SCENE_1D.replace("steps = 20", "steps = 1200").replace("every = 5", "every = 100"),
+    );
+    let out = t.path("out");
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    let q = npy_f64(&out.join("final/q.npy"));
+    assert!(q.iter().all(|&x| (0.0..10.0).contains(&x)), "positions outside [0, 10)");
+    let b = std::fs::read(out.join("final/images.npy")).unwrap();
+    let hl = u16::from_le_bytes([b[8], b[9]]) as usize;
+    let images: Vec<i64> =
+        b[10 + hl..].chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect();
+    assert_eq!(images.len(), q.len());
+    // The emitted peakon travels ~0.5 per unit time for t = 60 on a box of 10: it wraps.
+    let most = images.iter().copied().max().unwrap();
+    assert!(most >= 2, "the leading particles should have wrapped at least twice: {most}");
+    // Snapshots of every output step are in the box too.
+    for f in files_under(&out.join("snapshots")) {
+        if f.starts_with("q_") {
+            assert!(
+                npy_f64(&out.join("snapshots").join(&f)).iter().all(|&x| (0.0..10.0).contains(&x)),
+                "{f}"
+            );
+        }
+    }
+}

@@ -1,12 +1,13 @@
 //! Checkpoints: the full integrated state in a little-endian binary form that round-trips
 //! every f64 bit, plus the byte lengths of the CSV logs, with a checksum.
 //!
-//! Layout: `b"VPMCKPT1"`, then u64 words: scene hash, dimension, step, t (f64 bits),
+//! Layout: `b"VPMCKPT3"`, then u64 words: scene hash, dimension, step, t (f64 bits),
 //! particle count n, has-J flag; then n particle indices, n·d positions, n·d momenta,
 //! [n·d² deformation gradients]; log count and lengths; wall seconds so far; the
 //! predictor's history (step, t, stage count, per stage τ, count, length and the `count`
-//! corrections); checksum (FNV-1a of everything before). `VPMCKPT1` files (no predictor
-//! history) are still read: their run resumes with a fresh predictor.
+//! corrections); has-images flag and [n·d periodic image counts (i64 bits)]; checksum
+//! (FNV-1a of everything before). `VPMCKPT2` files (no image counts) and `VPMCKPT1` files
+//! (no predictor history either) are still read.
 
 use std::path::{Path, PathBuf};
 
@@ -15,7 +16,8 @@ use vpm::predictor::{GuessHistory, StageHistory};
 use super::error::{CliError, CliResult};
 use super::output::{atomic_write_with, step_tag, write_err};
 
-const MAGIC: &[u8; 8] = b"VPMCKPT2";
+const MAGIC: &[u8; 8] = b"VPMCKPT3";
+const MAGIC_V2: &[u8; 8] = b"VPMCKPT2";
 const MAGIC_V1: &[u8; 8] = b"VPMCKPT1";
 
 /// What a checkpoint holds.
@@ -33,6 +35,8 @@ pub struct Checkpoint {
     pub wall_s: f64,
     /// The integrator's predictor history (for a bit-identical resume).
     pub guess: GuessHistory,
+    /// Periodic image counts of the positions (n·d), when they are kept in the box.
+    pub images: Option<Vec<i64>>,
 }
 
 /// FNV-1a 64-bit.
@@ -79,16 +83,22 @@ pub fn encode(c: &Checkpoint, buf: &mut Vec<u8>) {
             w(x.to_bits());
         }
     }
+    w(u64::from(c.images.is_some()));
+    for &i in c.images.iter().flatten() {
+        w(i as u64);
+    }
     let sum = fnv1a(buf);
     buf.extend_from_slice(&sum.to_le_bytes());
 }
 
 /// Decode, checking the magic, sizes and checksum.
 pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
-    if bytes.len() < 8 + 8 * 8 || (&bytes[..8] != MAGIC && &bytes[..8] != MAGIC_V1) {
+    let magic = bytes.get(..8).unwrap_or_default();
+    if bytes.len() < 8 + 8 * 8 || (magic != MAGIC && magic != MAGIC_V2 && magic != MAGIC_V1) {
         return Err("not a vpm checkpoint".into());
     }
-    let v1 = &bytes[..8] == MAGIC_V1;
+    let v1 = magic == MAGIC_V1;
+    let v3 = magic == MAGIC;
     let (body, tail) = bytes.split_at(bytes.len() - 8);
     if fnv1a(body) != u64::from_le_bytes(tail.try_into().unwrap()) {
         return Err("checksum mismatch".into());
@@ -164,7 +174,16 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
             guess.stages.push(StageHistory { tau, count, newest, older });
         }
     }
-    Ok(Checkpoint { scene_hash, dim, step, t, idx, q, p, j, logs, wall_s, guess })
+    let images = if v3 && next()? != 0 {
+        let mut v = Vec::with_capacity(n * dim);
+        for _ in 0..n * dim {
+            v.push(next()? as i64);
+        }
+        Some(v)
+    } else {
+        None
+    };
+    Ok(Checkpoint { scene_hash, dim, step, t, idx, q, p, j, logs, wall_s, guess, images })
 }
 
 /// Path of the checkpoint at `step`.
@@ -263,6 +282,7 @@ mod tests {
             logs: vec![0],
             wall_s: 0.0,
             guess: GuessHistory::default(),
+            images: None,
         };
         let mut buf = Vec::new();
         encode(&c, &mut buf);
@@ -303,6 +323,7 @@ mod tests {
                     StageHistory { tau: 0.025, count: 1, newest: vec![7.0; 4], older: Vec::new() },
                 ],
             },
+            images: Some(vec![0, -3, i64::MAX, 12]),
         };
         let mut buf = Vec::new();
         encode(&c, &mut buf);
@@ -330,6 +351,7 @@ mod tests {
             logs: vec![4],
             wall_s: 0.5,
             guess: GuessHistory::default(),
+            images: None,
         };
         let mut buf = Vec::new();
         encode(&c, &mut buf);

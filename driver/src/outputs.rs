@@ -275,10 +275,13 @@ impl<const D: usize> Outputs<D> {
 
     pub fn loop_snapshot(&mut self, state: &ParticleState<D>) -> CliResult<()> {
         let dir = self.dir.join("snapshots");
+        let length = self.grid.length();
         for (k, lp) in self.loops.iter().enumerate() {
+            // Continuous positions: a loop crossing the boundary stays one curve.
             self.loop_q.clear();
             for &b in &lp.path.indices {
-                self.loop_q.extend_from_slice(&state.q[b * D..b * D + D]);
+                let n = state.images.as_ref().map_or([0; D], |im| std::array::from_fn(|a| im[b * D + a]));
+                self.loop_q.extend((0..D).map(|a| state.q[b * D + a] + n[a] as f64 * length[a]));
             }
             self.loop_dx.clear();
             self.loop_dx.extend(lp.path.line_elements(state).map_err(diag_err)?.iter().flatten());
@@ -317,6 +320,9 @@ impl<const D: usize> Outputs<D> {
             let idx: Vec<i64> = self.idx.iter().map(|&i| i as i64).collect();
             write_file(&dir.join("index.npy"), &npy::i64_bytes(&[idx.len()], &idx))?;
         }
+        if let Some(images) = &state.images {
+            write_file(&dir.join("images.npy"), &npy::i64_bytes(&[state.len(), D], images))?;
+        }
         self.write_u(&dir.join("u.npy"))?;
         if res.masses {
             self.write_rho(&dir.join("rho.npy"))?;
@@ -347,6 +353,7 @@ impl<const D: usize> Outputs<D> {
             logs,
             wall_s,
             guess: guess.clone(),
+            images: state.images.clone(),
         };
         checkpoint::save(&self.dir, &c, &mut self.ckpt_buf)
     }

@@ -161,6 +161,9 @@ fn start_state<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Star
     if res.needs_j() {
         state = state.with_deformation();
     }
+    // Positions live in the box from the start (input positions may lie outside it); the
+    // image counts keep the continuous positions.
+    state.wrap(grid.length()).map_err(|e| CliError::input(format!("initial condition: {e}")))?;
     let carriers: Vec<usize> =
         (0..idx.len()).filter(|&b| state.p[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
     let ns = (res.scene.output.pj_sample as usize).min(carriers.len());
@@ -242,6 +245,7 @@ fn resume_into<const D: usize>(
     state.q = std::mem::take(&mut c.q);
     state.p = std::mem::take(&mut c.p);
     state.j = c.j.take();
+    state.images = c.images.take();
     state.t = c.t;
     state.step = c.step;
     output::remove_temporaries(dir);
@@ -434,6 +438,19 @@ where
                 )));
             }
         };
+        // Keep positions in the box; a step that made the solution non-finite is a failure
+        // (the last checkpoint, of a finite state, is kept).
+        if let Err(e) = state.wrap(out.grid.length()) {
+            progress.finish();
+            let wall = t0.elapsed().as_secs_f64();
+            info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
+            return Err(CliError::run(format!(
+                "step {} (t = {}): {e}; diagnostics are flushed and the last checkpoint (of a finite state) is in {}",
+                state.step - 1,
+                state.t - sc.time.dt,
+                dir.join("checkpoints").display()
+            )));
+        }
         let elapsed = wall_before + t0.elapsed().as_secs_f64();
         emit(res, &cadence, &mut out, &mut integ, &state, &step_info, (opts.verbose, hash, elapsed))?;
         progress.update(state.step, state.t, step_info.iterations, false);
