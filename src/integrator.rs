@@ -34,10 +34,22 @@ pub struct StepError {
 
 impl fmt::Display for StepError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Shortest round-trip form, in exponent notation when tiny or huge (never 100 digits).
+        let num = |x: f64| {
+            if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+                format!("{x}")
+            } else {
+                format!("{x:e}")
+            }
+        };
         write!(
             f,
             "step {} (t = {}, dt = {}) stage {}: {}",
-            self.step, self.t, self.dt, self.stage, self.source
+            self.step,
+            num(self.t),
+            num(self.dt),
+            self.stage,
+            self.source
         )
     }
 }

@@ -164,3 +164,40 @@ fn positions_stay_in_the_box_with_their_image_counts() {
         }
     }
 }
+
+#[test]
+fn a_step_size_that_destroys_the_solution_fails_typed_never_panics_or_accepts() {
+    // Iterates at 1e100 used to index outside the grid (panic) or be accepted at a
+    // "round-off floor" of 1e28 (exit 0 with garbage).
+    let t = Tmp::new("huge-dt");
+    let sp = scene_path(&t, 3);
+    for (scheme, solver) in
+        [("stormer-verlet", "newton"), ("symplectic-euler-b", "fixed-point"), ("stormer-verlet", "auto")]
+    {
+        let out = t.path(&format!("{scheme}-{solver}"));
+        let o = vpm(&[
+            "run",
+            sp.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--set",
+            &format!("time.scheme={scheme}"),
+            "--set",
+            &format!("solver.kind={solver}"),
+            "--set",
+            "time.dt=1e100",
+            "--set",
+            "output.every=1",
+        ]);
+        let err = stderr(&o);
+        assert!(!err.contains("panicked"), "{scheme}/{solver}: {err}");
+        assert_eq!(o.status.code(), Some(3), "{scheme}/{solver}: {err}");
+        assert!(!err.contains("0000000000"), "numbers in short form: {err}");
+        let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+        for line in diag.lines().skip(1) {
+            let residual: f64 = line.split(',').nth(4).unwrap().parse().unwrap();
+            assert!(residual <= 1e-8, "{scheme}/{solver}: a step was accepted at residual {residual}");
+        }
+    }
+}

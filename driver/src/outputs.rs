@@ -18,6 +18,10 @@ use crate::output::{self, step_tag, write_file, CsvLog};
 use crate::scene::Resolved;
 use crate::vtk;
 
+/// The largest relative energy change a run accepts before it fails (see
+/// [`Outputs::energy_guard`]).
+pub const ENERGY_GUARD: f64 = 0.5;
+
 /// A model diagnostic with its open log.
 pub struct ModelLog<const D: usize> {
     pub log: CsvLog,
@@ -39,6 +43,8 @@ pub struct Outputs<const D: usize> {
     pub idx: Vec<usize>,
     pub all_integrated: bool,
     pub p0: Vec<f64>,
+    /// Energy of the initial state (the guard compares every logged energy with it).
+    pub e0: f64,
     pub pj_sample: Vec<usize>,
     pub b: GridField<D>,
     pub u: GridField<D>,
@@ -53,6 +59,13 @@ pub struct Outputs<const D: usize> {
 /// A diagnostic that cannot fail on a well-formed run (J is tracked whenever it is needed).
 fn diag_err(e: DiagnosticsError) -> CliError {
     CliError::run(format!("diagnostics: {e}"))
+}
+
+/// `x` in the form [`num`] writes (for messages: never 300 digits).
+pub fn short(x: f64) -> String {
+    let mut s = String::new();
+    num(&mut s, x);
+    s
 }
 
 /// Append `x` exactly (shortest round-trip form), in exponent notation when tiny or huge.
@@ -116,6 +129,7 @@ impl<const D: usize> Outputs<D> {
         info: &SolveInfo,
     ) -> CliResult<()> {
         let energy = self.fields(integ, state)?;
+        self.energy_guard(state, energy)?;
         let r = self.diag.row();
         let _ = write!(r, "{},", state.step);
         num(r, state.t);
@@ -165,6 +179,25 @@ impl<const D: usize> Outputs<D> {
         Ok(())
     }
 
+    /// A symplectic step conserves the energy up to its truncation error; a logged energy
+    /// that is not finite or differs from the initial one by more than [`ENERGY_GUARD`]
+    /// (relative) means the steps destroyed the solution (a step size far too large): a
+    /// run-time failure, not a result.
+    fn energy_guard(&self, state: &ParticleState<D>, energy: f64) -> CliResult<()> {
+        let bad = !energy.is_finite()
+            || (self.e0 != 0.0 && (energy - self.e0).abs() > ENERGY_GUARD * self.e0.abs());
+        if bad {
+            return Err(CliError::run(format!(
+                "step {} (t = {}): the energy is {energy:e}, against {:e} at the start (more than {}% apart): the time step destroyed the solution; reduce time.dt",
+                state.step,
+                short(state.t),
+                self.e0,
+                ENERGY_GUARD * 100.0
+            )));
+        }
+        Ok(())
+    }
+
     /// A row of `energy.csv` (the grid fields are computed when `fields_current` is false).
     pub fn energy_row<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         &mut self,
@@ -175,6 +208,7 @@ impl<const D: usize> Outputs<D> {
             return Ok(());
         }
         let e = self.fields(integ, state)?;
+        self.energy_guard(state, e)?;
         let log = self.energy.as_mut().expect("checked");
         let r = log.row();
         let _ = write!(r, "{},", state.step);

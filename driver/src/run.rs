@@ -353,6 +353,8 @@ where
         .iter()
         .map(|name| <Dims as ForDim<D>>::log(res.model.as_ref(), name, res))
         .collect::<CliResult<_>>()?;
+    // The initial energy, for the energy guard (before a resume replaces the state).
+    let e0 = integ.energy(&start.state).map_err(|e| CliError::input(format!("initial state: {e}")))?;
     let started = SystemTime::now();
     let resumed = if opts.resume {
         Some(resume_into(res, &dir, &mut start)?)
@@ -389,6 +391,7 @@ where
         idx,
         all_integrated,
         p0,
+        e0,
         pj_sample,
         b: GridField::zeros(nodes),
         u: GridField::zeros(nodes),
@@ -447,12 +450,19 @@ where
             return Err(CliError::run(format!(
                 "step {} (t = {}): {e}; diagnostics are flushed and the last checkpoint (of a finite state) is in {}",
                 state.step - 1,
-                state.t - sc.time.dt,
+                crate::outputs::short(state.t - sc.time.dt),
                 dir.join("checkpoints").display()
             )));
         }
         let elapsed = wall_before + t0.elapsed().as_secs_f64();
-        emit(res, &cadence, &mut out, &mut integ, &state, &step_info, (opts.verbose, hash, elapsed))?;
+        if let Err(e) =
+            emit(res, &cadence, &mut out, &mut integ, &state, &step_info, (opts.verbose, hash, elapsed))
+        {
+            progress.finish();
+            let wall = t0.elapsed().as_secs_f64();
+            info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
+            return Err(e);
+        }
         progress.update(state.step, state.t, step_info.iterations, false);
     }
     progress.update(state.step, state.t, 0, true);

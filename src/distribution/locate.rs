@@ -36,6 +36,10 @@ impl<const D: usize> Locator<D> {
             let n = self.cells[a] as f64;
             let x = qb[a] * self.inv_h[a];
             let xw = x - n * (x * self.inv_cells[a]).floor();
+            // A huge position (an iterate of a diverging solve) cancels catastrophically:
+            // reduce it exactly, so the index stays in the grid whatever the value. NaN
+            // stays NaN (its base index is 0) and reaches the solver's residual.
+            let xw = if (-1.0..n + 1.0).contains(&xw) || xw.is_nan() { xw } else { x.rem_euclid(n) };
             let (base, wa, dwa) = K::weights_and_derivative(xw);
             let base = if base < 0 { base + self.cells[a] as i64 } else { base } as usize;
             let base = if base >= self.cells[a] { base - self.cells[a] } else { base };

@@ -78,7 +78,9 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         let threshold = if for_auto { params.stall_factor * prev } else { prev };
         stalled = if r >= threshold { stalled + 1 } else { 0 };
         if stalled >= params.stall_window {
-            if !for_auto && floor_reached(problem, ws, r).map_err(|error| map_error(error, &info))? {
+            if !for_auto
+                && floor_reached(problem, ws, r, params.tol).map_err(|error| map_error(error, &info))?
+            {
                 info.map_evals += 2;
                 return Ok(info);
             }
@@ -102,7 +104,7 @@ pub(super) fn fixed_point<P: FixedPointProblem>(
         // The last map is in `ws.gx` at the iterate before the swap: undo it and test.
         std::mem::swap(&mut ws.x, &mut ws.gx);
         let r = info.residual;
-        if floor_reached(problem, ws, r).map_err(|error| map_error(error, &info))? {
+        if floor_reached(problem, ws, r, params.tol).map_err(|error| map_error(error, &info))? {
             info.map_evals += 2;
             return Ok(info);
         }
@@ -115,11 +117,12 @@ fn floor_reached<P: FixedPointProblem>(
     problem: &mut P,
     ws: &mut SolverWorkspace,
     r: f64,
+    tol: f64,
 ) -> Result<bool, super::MapError> {
     let SolverWorkspace { x, gx, floor: (w, trial, gtrial), .. } = ws;
     w.clear();
     w.extend_from_slice(problem.weights());
-    super::at_round_off_floor(problem, x, gx, w, r, trial, gtrial)
+    super::at_round_off_floor(problem, x, gx, w, r, tol, trial, gtrial)
 }
 
 fn map_error(error: super::MapError, info: &SolveInfo) -> (SolveError, SolveInfo) {

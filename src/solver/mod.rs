@@ -274,27 +274,52 @@ pub fn effective_tol(tol: f64, weights: &[f64], x: &[f64]) -> f64 {
 }
 
 /// Whether the residual `r` of the iterate `x` (with `gx = G(x)`) is at the round-off floor
-/// of the map: the change of $G$ under a relative perturbation of `x` by $4\varepsilon$ is pure
-/// rounding noise (plus an $O(\varepsilon)$ derivative term), and `r` within 16 times it cannot
-/// be reduced by any solver. Costs two maps; the problem's cache is left at `x` (its output
-/// `gx` recomputed bit for bit).
+/// of the map. The floor is measured as the second difference
+/// $G(x(1+\delta)) - 2G(x) + G(x(1-\delta))$, $\delta = 4\varepsilon$: the perturbations
+/// only change the rounding of the evaluation, and the derivative term $\pm\delta G'x$ cancels
+/// (a first difference would count it as noise, and a stiff map with a large $G'$ would then
+/// accept an unconverged iterate). `r` within 16 times that noise cannot be reduced by any
+/// solver. A floor above [`FLOOR_CAP`] times the tolerance is never accepted: the map is
+/// then too ill-conditioned (or its iterate too far out, e.g. positions at 1e100 in a
+/// diverging step) for its rounding to be the limit, and the solve fails instead of
+/// accepting an unconverged step. Costs three maps; the problem's cache is left at `x`
+/// (its output `gx` recomputed bit for bit).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn at_round_off_floor<P: FixedPointProblem>(
     problem: &mut P,
     x: &[f64],
     gx: &mut [f64],
     weights: &[f64],
     r: f64,
+    tol: f64,
     trial: &mut Vec<f64>,
     gtrial: &mut Vec<f64>,
 ) -> Result<bool, MapError> {
+    if r.is_nan() || r > FLOOR_CAP * tol {
+        return Ok(false);
+    }
+    let delta = 4.0 * f64::EPSILON;
     trial.clear();
-    trial.extend(x.iter().map(|v| v * (1.0 + 4.0 * f64::EPSILON)));
+    trial.extend(x.iter().map(|v| v * (1.0 + delta)));
     gtrial.resize(x.len(), 0.0);
     problem.map(trial, gtrial, false)?;
-    let noise = residual(weights, gx, gtrial);
+    trial.clear();
+    trial.extend(x.iter().map(|v| v * (1.0 - delta)));
+    // gx is recomputed below: use it for G(x(1 − δ)) meanwhile.
+    let g0: Vec<f64> = gx.to_vec();
+    problem.map(trial, gx, false)?;
+    let mut noise: f64 = 0.0;
+    for k in 0..x.len() {
+        let d = ((gtrial[k] - g0[k]) + (gx[k] - g0[k])).abs() * weights[k];
+        noise = noise.max(if d.is_nan() { f64::INFINITY } else { d });
+    }
     problem.map(x, gx, false)?;
     Ok(r <= 16.0 * noise.max(f64::EPSILON))
 }
+
+/// The largest residual, as a multiple of the tolerance, accepted as a round-off floor
+/// (the measured floors of well-posed stages lie within 20 times the default 1e-12).
+pub const FLOOR_CAP: f64 = 1e4;
 
 /// Buffers of every solver, reused across steps.
 #[derive(Debug, Default)]

@@ -117,6 +117,7 @@ pub(super) fn newton<P: FixedPointProblem>(
                 &mut ws.gx,
                 weights,
                 r,
+                params.tol,
                 &mut nw.trial,
                 &mut nw.gtrial,
             )
