@@ -197,7 +197,8 @@ fn a_step_size_that_destroys_the_solution_fails_typed_never_panics_or_accepts() 
         let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
         for line in diag.lines().skip(1) {
             let residual: f64 = line.split(',').nth(4).unwrap().parse().unwrap();
-            assert!(residual <= 1e-8, "{scheme}/{solver}: a step was accepted at residual {residual}");
+            // At most the round-off floor cap, 1e6 × tol (vpm::solver::FLOOR_CAP).
+            assert!(residual <= 1e-6, "{scheme}/{solver}: a step was accepted at residual {residual}");
         }
     }
 }

@@ -317,9 +317,12 @@ pub(crate) fn at_round_off_floor<P: FixedPointProblem>(
     Ok(r <= 16.0 * noise.max(f64::EPSILON))
 }
 
-/// The largest residual, as a multiple of the tolerance, accepted as a round-off floor
-/// (the measured floors of well-posed stages lie within 20 times the default 1e-12).
-pub const FLOOR_CAP: f64 = 1e4;
+/// The largest residual, as a multiple of the tolerance, accepted as a round-off floor.
+/// Well-conditioned stages stall within 20 times the default 1e-12; a shallow-water stage
+/// whose node masses have thinned (u = [P]^G/[m]^G sensitive) stalls at 1.4e-8
+/// (`plugins/swe/tests/structure.rs`); the diverging steps this cap exists for stall at
+/// 1e28 and beyond.
+pub const FLOOR_CAP: f64 = 1e6;
 
 /// Buffers of every solver, reused across steps.
 #[derive(Debug, Default)]
