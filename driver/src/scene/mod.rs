@@ -13,6 +13,7 @@ use crate::error::{CliError, CliResult};
 use crate::limits::MAX_KEY_DEPTH;
 use crate::model::Models;
 
+mod initial;
 mod resolve;
 
 pub use resolve::{Diags, Fields, Resolved};
