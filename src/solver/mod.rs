@@ -303,17 +303,21 @@ pub(crate) fn at_round_off_floor<P: FixedPointProblem>(
     trial.extend(x.iter().map(|v| v * (1.0 + delta)));
     gtrial.resize(x.len(), 0.0);
     problem.map(trial, gtrial, false)?;
+    // gtrial ← G(x(1+δ)) − G(x); then G(x(1−δ)) goes through gx into trial, and gx is
+    // recomputed at x bit for bit (no buffer allocated inside the step).
+    for (a, b) in gtrial.iter_mut().zip(gx.iter()) {
+        *a -= b;
+    }
     trial.clear();
     trial.extend(x.iter().map(|v| v * (1.0 - delta)));
-    // gx is recomputed below: use it for G(x(1 − δ)) meanwhile.
-    let g0: Vec<f64> = gx.to_vec();
     problem.map(trial, gx, false)?;
+    trial.copy_from_slice(gx);
+    problem.map(x, gx, false)?;
     let mut noise: f64 = 0.0;
     for k in 0..x.len() {
-        let d = ((gtrial[k] - g0[k]) + (gx[k] - g0[k])).abs() * weights[k];
+        let d = (gtrial[k] + (trial[k] - gx[k])).abs() * weights[k];
         noise = noise.max(if d.is_nan() { f64::INFINITY } else { d });
     }
-    problem.map(x, gx, false)?;
     Ok(r <= 16.0 * noise.max(f64::EPSILON))
 }
 
