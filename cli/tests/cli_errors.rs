@@ -335,6 +335,49 @@ fn zero_momentum_everywhere_fails_check_too() {
         &t,
         SCENE_1D,
         &[zero, "output.fields=[\"u\"]"],
-        &["zero momentum", "nothing would move"],
+        &["scene file", "zero momentum", "nothing would move"],
     );
+}
+
+/// Extreme domain lengths are refused by `check` and `run` naming `domain.length` (they used
+/// to pass `check` and fail in the initial condition or the model build, blaming
+/// `model.alpha` or a particle volume, without the scene file's name).
+#[test]
+fn extreme_domain_lengths_name_the_length_and_the_scene_file() {
+    let t = Tmp::new("lengths");
+    for l in ["1e-300", "1e300"] {
+        bad_run_and_check(
+            &t,
+            SCENE_1D,
+            &[&format!("domain.length=[{l}]")],
+            &["scene file", &format!("domain.length[0] = {l}"), "grid spacing", "rescale"],
+        );
+        bad_run_and_check(
+            &t,
+            SCENE_2D,
+            &[&format!("domain.length=[2.0, {l}]")],
+            &["scene file", &format!("domain.length[1] = {l}"), "grid spacing"],
+        );
+    }
+}
+
+/// A peakon–antipeakon collision: P·J is conserved, so the colliding particles' momenta
+/// diverge while u stays bounded, and the stage becomes unsolvable. The run fails typed
+/// (exit 3, a checkpoint kept) and says that particles collide, instead of accepting the
+/// unconverged steps.
+#[test]
+fn a_peakon_antipeakon_collision_fails_typed_naming_the_collision() {
+    let t = Tmp::new("collision");
+    let scene = "[model]\nname = \"epdiff-h1\"\nalpha = 1.0\n[domain]\nlength = [20.0]\ncells = [200]\n\
+        [[initial.peakons]]\nposition = [8.0]\nheight = 1.0\n[[initial.peakons]]\nposition = [12.0]\nheight = -1.0\n\
+        [time]\nscheme = \"stormer-verlet\"\ndt = 0.01\nt_end = 20.0\n[output]\nevery = 10\nfields = [\"p\"]\n";
+    let sp = t.write("collide.toml", scene);
+    let out = t.path("run");
+    let o = vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "expected exit 3: {err}");
+    assert!(err.contains("particles are colliding") && err.contains("max |P| has grown"), "{err}");
+    assert!(std::fs::read_dir(out.join("checkpoints")).unwrap().count() > 0, "a checkpoint is kept");
+    let run_json = std::fs::read_to_string(out.join("run.json")).unwrap();
+    assert!(run_json.contains("\"failed\""), "{run_json}");
 }

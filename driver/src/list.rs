@@ -22,14 +22,15 @@ fn human_bytes(b: f64) -> String {
 /// `vpm check`.
 pub fn check(path: &Path, set: &[String], models: Models) -> CliResult<()> {
     let res = scene::load(path, set, models)?;
-    driver::check_grid(&res)?;
+    driver::check_grid(&res).map_err(|e| res.in_scene(e))?;
     let d = res.dim;
     let (n_all, active) = match d {
-        1 => driver::particle_counts::<1>(&res)?,
-        _ => driver::particle_counts::<2>(&res)?,
-    };
+        1 => driver::particle_counts::<1>(&res),
+        _ => driver::particle_counts::<2>(&res),
+    }
+    .map_err(|e| res.in_scene(e))?;
     if active == 0 {
-        return Err(driver::nothing_moves());
+        return Err(res.in_scene(driver::nothing_moves()));
     }
     let nodes: usize = res.scene.domain.cells.iter().map(|&c| c as usize).product();
     let j = res.needs_j();

@@ -83,9 +83,14 @@ pub fn nothing_moves() -> CliError {
     CliError::input("every particle has zero momentum: nothing would move (check initial.momentum / p_file)")
 }
 
-/// (all particles, integrated particles) of a scene, as `vpm check` reports them.
-pub fn particle_counts<const D: usize>(res: &Resolved) -> CliResult<(usize, usize)> {
+/// (all particles, integrated particles) of a scene, as `vpm check` reports them; the
+/// model is built on the grid too, so that `check` refuses what `run` would.
+pub fn particle_counts<const D: usize>(res: &Resolved) -> CliResult<(usize, usize)>
+where
+    Dims: ForDim<D>,
+{
     let grid = make_grid::<D>(res)?;
+    <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), &grid)?;
     let all = init::build(res, &grid)?;
     let loops = diag::build_loops(res, &all)?;
     Ok((all.len(), integrated_set(res, &all, &loops).len()))
@@ -169,6 +174,50 @@ fn start_state<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Star
     let ns = (res.scene.output.pj_sample as usize).min(carriers.len());
     let pj_sample: Vec<usize> = (0..ns).map(|k| carriers[k * carriers.len() / ns.max(1)]).collect();
     Ok(Start { state, n_all, idx, loops, pj_sample })
+}
+
+/// Growth of max |P| since the start beyond which a solver failure is explained as a
+/// collision of particles.
+const COLLISION_GROWTH: f64 = 1e3;
+
+/// Why a stage may have become unsolvable: when max |P| has grown by more than
+/// [`COLLISION_GROWTH`], particles are colliding. P·J is conserved per particle, so where
+/// two fronts of opposite momentum meet (a peakon–antipeakon collision; in 2D often a
+/// filament meeting its own periodic image) J → 0 and |P| diverges while u stays bounded;
+/// the grid momentum is then a cancellation of particle momenta many orders larger than
+/// itself, and no fixed step solves the stage to the tolerance.
+fn collision_hint(p0: &[f64], p: &[f64]) -> String {
+    let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (m0, m) = (max(p0), max(p));
+    if m0 > 0.0 && m > COLLISION_GROWTH * m0 {
+        format!(
+            " (max |P| has grown {:.1e}x since t = 0, to {:.1e}: particles are colliding; the momenta of colliding fronts diverge while u stays bounded, so the stage cannot be solved to the tolerance; in a periodic domain a larger domain.length delays a front meeting its own image)",
+            m / m0,
+            m
+        )
+    } else {
+        String::new()
+    }
+}
+
+/// The grid, the integrator and the initial particles of a scene.
+#[allow(clippy::type_complexity)]
+fn setup<const D: usize, K: Basis1d>(
+    res: &Resolved,
+) -> CliResult<(Grid<D>, Integrator<D, DynLagrangian<D>, BSplineDistribution<D, K>>, Start<D>)>
+where
+    Dims: ForDim<D>,
+{
+    let grid = make_grid::<D>(res)?;
+    check_grid(res)?;
+    let lag: DynLagrangian<D> = <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), &grid)?;
+    let scheme =
+        Scheme::by_name(&res.scene.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
+    let params = solver_params(res)?;
+    let start = start_state::<D>(res, &grid)?;
+    let integ = Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, params)
+        .map_err(|e| CliError::input(e.to_string()))?;
+    Ok((grid, integ, start))
 }
 
 /// The logs of a run: created fresh, or reopened at the checkpoint's lengths.
@@ -333,17 +382,9 @@ where
     Dims: ForDim<D>,
 {
     let sc = &res.scene;
-    let grid = make_grid::<D>(res)?;
-    check_grid(res)?;
-    let lag: DynLagrangian<D> = <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), &grid)?;
-    let scheme =
-        Scheme::by_name(&sc.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
-    let params = solver_params(res)?;
-    let mut start = start_state::<D>(res, &grid)?;
+    let (grid, mut integ, mut start) = setup::<D, K>(res).map_err(|e| res.in_scene(e))?;
     let p0 = start.state.p.clone();
     let nodes = grid.nodes();
-    let mut integ = Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, params)
-        .map_err(|e| CliError::input(e.to_string()))?;
     let dir = opts.out.clone();
     let hash = scene_hash(res);
 
@@ -354,7 +395,9 @@ where
         .map(|name| <Dims as ForDim<D>>::log(res.model.as_ref(), name, res))
         .collect::<CliResult<_>>()?;
     // The initial energy, for the energy guard (before a resume replaces the state).
-    let e0 = integ.energy(&start.state).map_err(|e| CliError::input(format!("initial state: {e}")))?;
+    let e0 = integ
+        .energy(&start.state)
+        .map_err(|e| res.in_scene(CliError::input(format!("initial state: {e}"))))?;
     let started = SystemTime::now();
     let resumed = if opts.resume {
         Some(resume_into(res, &dir, &mut start)?)
@@ -435,7 +478,8 @@ where
                 out.checkpoint(&state, integ.guess_history(), hash, wall_before + wall)?;
                 info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
                 return Err(CliError::run(format!(
-                    "solver failure at {e}; diagnostics are flushed and a checkpoint of step {} is in {}",
+                    "solver failure at {e}{}; diagnostics are flushed and a checkpoint of step {} is in {}",
+                    collision_hint(&out.p0, &state.p),
                     state.step,
                     dir.join("checkpoints").display()
                 )));

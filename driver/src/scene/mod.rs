@@ -543,9 +543,11 @@ pub fn load(path: &Path, overrides: &[String], models: Models) -> CliResult<Reso
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let base = if base.as_os_str().is_empty() { PathBuf::from(".") } else { base };
     let base = std::fs::canonicalize(&base).unwrap_or(base);
-    scene
-        .resolve(&base, models)
-        .map_err(|e| CliError::input(format!("scene file {}: {}", path.display(), e.msg)))
+    let origin = format!("scene file {}", path.display());
+    let mut res =
+        scene.resolve(&base, models).map_err(|e| CliError::input(format!("{origin}: {}", e.msg)))?;
+    res.origin = origin;
+    Ok(res)
 }
 
 #[cfg(test)]

@@ -6,9 +6,10 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::*;
-use crate::error::{suggestion, CliError, CliResult};
+use crate::error::{suggestion, CliError, CliResult, EXIT_INPUT};
 use crate::limits::{check_memory, MAX_LOOP_POINTS, MAX_PEAKONS, MAX_PLOT_TIMES};
 use crate::model::{positive, Configured, Model, Models};
+use crate::outputs::short;
 
 use super::initial::{absolute, resolve_initial};
 
@@ -32,6 +33,8 @@ pub struct Resolved {
     pub plots: Vec<String>,
     pub plot_times: Vec<f64>,
     pub loop_plot_times: Vec<f64>,
+    /// Where the scene came from ("scene file PATH"; empty for a table built in code).
+    pub origin: String,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -52,6 +55,14 @@ pub struct Diags {
 }
 
 impl Resolved {
+    /// An input error found after the scene was read (the initial condition, the model
+    /// build) with the scene file named in front, as the parser's own errors are.
+    pub fn in_scene(&self, e: CliError) -> CliError {
+        if e.code != EXIT_INPUT || self.origin.is_empty() || e.msg.starts_with(&self.origin) {
+            return e;
+        }
+        CliError { code: e.code, msg: format!("{}: {}", self.origin, e.msg) }
+    }
     /// J is integrated (P·J, circulation, loops or the `j` field asked for).
     pub fn needs_j(&self) -> bool {
         self.fields.j || self.diag.pj || self.diag.circulation || self.needs_loops()
@@ -163,6 +174,7 @@ impl Scene {
             plots: out.plots,
             plot_times: out.plot_times,
             loop_plot_times: out.loop_plot_times,
+            origin: String::new(),
         })
     }
 
@@ -216,6 +228,7 @@ fn resolve_domain(sc: &Scene) -> CliResult<(usize, usize)> {
         if n > 1 << 24 {
             return Err(CliError::input(format!("domain.cells[{a}] = {n}: at most {}", 1 << 24)));
         }
+        check_spacing(a, sc.domain.length[a], n)?;
     }
     check_name("discretization.basis", &sc.discretization.basis, &BASES)?;
     check_name("discretization.fe", &sc.discretization.fe, &FES)?;
@@ -232,6 +245,25 @@ fn resolve_domain(sc: &Scene) -> CliResult<(usize, usize)> {
     }
 
     Ok((dim, degree))
+}
+
+/// The grid spacing h = L/n must keep the discrete operators in double precision's range:
+/// cell volumes h^D, stencils 1/h² and their products with α² stay finite and normal.
+pub const SPACING_RANGE: (f64, f64) = (1e-100, 1e100);
+
+fn check_spacing(a: usize, length: f64, cells: i64) -> CliResult<()> {
+    let h = length / cells as f64;
+    let (lo, hi) = SPACING_RANGE;
+    if h < lo || h > hi {
+        return Err(CliError::input(format!(
+            "domain.length[{a}] = {}: with domain.cells[{a}] = {cells} the grid spacing is h = {}, outside [{}, {}] where the discrete operators (volumes h^D, stencils 1/h²) stay in double precision's range; rescale the problem's units",
+            short(length),
+            short(h),
+            short(lo),
+            short(hi)
+        )));
+    }
+    Ok(())
 }
 
 fn check_particles(sc: &Scene, dim: usize) -> CliResult<()> {
