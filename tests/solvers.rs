@@ -122,3 +122,42 @@ fn fixed_point_stops_at_the_measured_round_off_floor_and_not_above() {
     let err = solve(&mut problem(&[0.99], 0.0), &slow, &mut ws).unwrap_err();
     assert!(matches!(err, SolveError::NotConverged { .. }), "{err}");
 }
+
+/// Library users get a `Result`, never a panic, from `Integrator::new` and `set_solver` with
+/// bad parameters (issue #14) or a distribution on another grid.
+#[test]
+fn integrator_constructors_return_typed_errors_on_bad_parameters() {
+    use vpm::integrator::IntegratorError;
+    use vpm::prelude::*;
+    #[path = "common/mod.rs"]
+    mod common;
+    let grid = Grid::new([16], [1.0]).unwrap();
+    let other = Grid::new([8], [1.0]).unwrap();
+    let dist = || BSplineDistribution::<1, BSpline3>::new(grid.clone());
+    let bad = [
+        SolverParams { tol: 0.0, ..SolverParams::default() },
+        SolverParams { tol: f64::NAN, ..SolverParams::default() },
+        SolverParams { max_iter: 0, ..SolverParams::default() },
+        SolverParams { krylov_dim: 0, ..SolverParams::default() },
+        SolverParams { stall_factor: 1.5, ..SolverParams::default() },
+    ];
+    for params in bad {
+        let r = Integrator::new(common::h1(&grid, 0.2), dist(), Scheme::stormer_verlet(), params.clone());
+        assert!(matches!(r, Err(IntegratorError::InvalidSolver { .. })), "{params:?}");
+        let mut ok = Integrator::new(
+            common::h1(&grid, 0.2),
+            dist(),
+            Scheme::stormer_verlet(),
+            SolverParams::default(),
+        )
+        .expect("valid");
+        assert!(ok.set_solver(params.clone()).is_err(), "set_solver({params:?})");
+    }
+    let r = Integrator::new(
+        common::h1(&grid, 0.2),
+        BSplineDistribution::<1, BSpline3>::new(other),
+        Scheme::stormer_verlet(),
+        SolverParams::default(),
+    );
+    assert!(matches!(r, Err(IntegratorError::GridMismatch)));
+}
