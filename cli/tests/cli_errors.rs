@@ -271,6 +271,14 @@ fn sizes_bounded_by_the_machine() {
         &["output.loops[0].points = 1000000000", "at most"],
     );
     bad_run_and_check(&t, SCENE_2D, &[&lp("9223372036854775807")], &["output.loops[0].points", "at most"]);
+    // Found by the fuzzer (case 8237 of seed 14): a loop far larger than the box used to
+    // pass and then spend minutes rasterizing its plot.
+    bad_run_and_check(
+        &t,
+        SCENE_2D,
+        &["output.loops=[{center = [0.5, 0.5], radius = 1e9, points = 100000}]"],
+        &["output.loops[0].radius = 1000000000", "fit in the periodic box"],
+    );
     bad_run_and_check(&t, SCENE_1D, &["output.peakons_max=1000000000"], &["output.peakons_max", "at most"]);
     let times: Vec<String> = (0..8000).map(|i| format!("{}", i as f64 * 1e-4)).collect();
     let pt = format!("output.plot_times=[{}]", times.join(","));

@@ -1,6 +1,9 @@
 //! Helpers for the tests that run the real `vpm` binary.
 #![allow(dead_code)]
 
+#[path = "../fuzz_gen/mod.rs"]
+mod fuzz_gen;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
@@ -167,15 +170,7 @@ pub fn write_npy(path: &Path, descr: &str, shape: &[usize], payload: &[u8]) {
         1 => format!("({},)", shape[0]),
         _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
     };
-    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_txt}, }}");
-    let total = 10 + header.len() + 1;
-    header.push_str(&" ".repeat((64 - total % 64) % 64));
-    header.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    out.extend_from_slice(header.as_bytes());
-    out.extend_from_slice(payload);
-    std::fs::write(path, out).unwrap();
+    std::fs::write(path, fuzz_gen::npy_bytes(descr, false, &shape_txt, payload)).unwrap();
 }
 
 pub fn write_npy_f64(path: &Path, shape: &[usize], data: &[f64]) {

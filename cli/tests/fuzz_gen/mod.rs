@@ -257,7 +257,7 @@ fn mutate_bytes(rng: &mut Rng, text: &str) -> String {
     String::from_utf8_lossy(&b).into_owned()
 }
 
-/// A valid NPY file of f64 values.
+/// An NPY (version 1.0) file: the header dictionary padded to 64 bytes, then `payload`.
 pub fn npy_bytes(descr: &str, fortran: bool, shape: &str, payload: &[u8]) -> Vec<u8> {
     let mut header = format!(
         "{{'descr': '{descr}', 'fortran_order': {}, 'shape': {shape}, }}",

@@ -363,7 +363,8 @@ struct ResolvedOutput {
     loop_plot_times: Vec<f64>,
 }
 
-fn check_output_values(o: &Output, dim: usize, model: &dyn Model) -> CliResult<()> {
+fn check_output_values(o: &Output, lengths: &[f64], model: &dyn Model) -> CliResult<()> {
+    let dim = lengths.len();
     positive_int("output.every", o.every)?;
     if let Some(c) = o.checkpoint_every {
         positive_int("output.checkpoint_every", c)?;
@@ -401,6 +402,14 @@ fn check_output_values(o: &Output, dim: usize, model: &dyn Model) -> CliResult<(
         }
         check_len(&format!("{k}.center"), &l.center, dim)?;
         positive(&format!("{k}.radius"), l.radius)?;
+        let fit = 0.5 * lengths.iter().copied().fold(f64::INFINITY, f64::min);
+        if l.radius >= fit {
+            return Err(CliError::input(format!(
+                "{k}.radius = {}: the loop must fit in the periodic box (radius < min(domain.length)/2 = {}); a larger circle overlaps its own periodic images",
+                short(l.radius),
+                short(fit)
+            )));
+        }
         if l.points < 3 {
             return Err(CliError::input(format!("{k}.points = {}: need at least 3", l.points)));
         }
@@ -454,7 +463,7 @@ fn resolve_output(
     kind: &dyn Model,
     model: &dyn Configured,
 ) -> CliResult<ResolvedOutput> {
-    check_output_values(&sc.output, dim, kind)?;
+    check_output_values(&sc.output, &sc.domain.length, kind)?;
     check_output_fit(&sc.output, dim, model.needs_mass())?;
     let o = &mut sc.output;
     if let Some(d) = &mut o.dir {
