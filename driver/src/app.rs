@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 use crate::error::{CliError, CliResult};
 use crate::lock::FolderLock;
 use crate::model::Models;
-use crate::run::{self as driver, RunOpts};
+use crate::run::{self as driver, RunOpts, StepHook};
 use crate::scene::{self, Resolved};
 use crate::{plot, sweep};
 
@@ -163,13 +163,25 @@ pub fn run_resolved(
     resume: bool,
     models: Models,
 ) -> CliResult<()> {
+    run_resolved_with(res, out, (quiet, verbose, resume), models, None)
+}
+
+/// [`run_resolved`] with `(quiet, verbose, resume)` and a hook called after every step
+/// ([`StepHook`]: the Python package's progress bar and Ctrl-C).
+pub fn run_resolved_with(
+    res: &Resolved,
+    out: PathBuf,
+    (quiet, verbose, resume): (bool, bool, bool),
+    models: Models,
+    on_step: Option<StepHook>,
+) -> CliResult<()> {
     if out.exists() && !out.is_dir() {
         return Err(CliError::input(format!("output folder {}: exists and is not a folder", out.display())));
     }
     std::fs::create_dir_all(&out)
         .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", out.display())))?;
     let _lock = FolderLock::acquire(&out, if resume { "resume" } else { "run" })?;
-    let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line: command_line() };
+    let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line: command_line(), on_step };
     let s = driver::run(res, &opts)?;
     if !res.plots.is_empty() {
         plot::render(&out, models)?;

@@ -33,9 +33,10 @@ pub mod scene;
 mod sweep;
 mod vtk;
 
-pub use app::main;
+pub use app::{main, run_resolved, run_resolved_with};
 pub use error::{CliError, CliResult, EXIT_INPUT, EXIT_RUN};
 pub use model::{Configured, DynLagrangian, KeyDoc, Model, Models, NameDoc, RunLog, View};
 pub use outputs::num;
 pub use plot::Csv;
+pub use run::StepHook;
 pub use scene::Resolved;

@@ -19,6 +19,10 @@ use crate::outputs::{diag_header, ModelLog, Outputs};
 use crate::progress::{Progress, RunInfo};
 use crate::scene::Resolved;
 
+/// Called after every step with (step, total steps); `false` stops the run there, with a
+/// checkpoint of that step (`vpm resume` continues it) and a run error saying so.
+pub type StepHook = std::sync::Arc<dyn Fn(u64, u64) -> bool + Send + Sync>;
+
 /// How a run is started.
 pub struct RunOpts {
     pub out: PathBuf,
@@ -26,6 +30,7 @@ pub struct RunOpts {
     pub verbose: bool,
     pub resume: bool,
     pub command_line: Vec<String>,
+    pub on_step: Option<StepHook>,
 }
 
 /// What a finished run did.
@@ -464,6 +469,19 @@ where
             return Err(e);
         }
         progress.update(state.step, state.t, step_info.iterations, false);
+        if opts.on_step.as_ref().is_some_and(|h| !h(state.step, res.steps)) {
+            progress.finish();
+            let wall = t0.elapsed().as_secs_f64();
+            out.checkpoint(&state, integ.guess_history(), hash, wall_before + wall)?;
+            info.write(&dir, "interrupted", state.step - first_step, wall, wall_before + wall)?;
+            return Err(CliError::run(format!(
+                "interrupted at step {} (t = {}); a checkpoint of step {} is in {} (vpm resume continues)",
+                state.step,
+                crate::outputs::short(state.t),
+                state.step,
+                dir.join("checkpoints").display()
+            )));
+        }
     }
     progress.update(state.step, state.t, 0, true);
     progress.finish();
