@@ -1,0 +1,269 @@
+//! The integrator behind `vpm.Integrator`, with its dimension and basis chosen at run time.
+//!
+//! [`Core`] owns a [`vpm::Integrator`] over a boxed Lagrangian (a model of the `vpm` program
+//! built by its plugin, or a Python Lagrangian of [`crate::pylag`]) and a
+//! [`BSplineDistribution`], and the [`ParticleState`] it steps; [`Engine`] is its object-safe
+//! face with flat arrays; [`build`] picks `D ∈ {1, 2}` and the B-spline degree 1–4. After
+//! every step positions are wrapped into the box, as the driver does.
+
+use std::sync::Arc;
+
+use pyo3::prelude::*;
+use vpm::prelude::*;
+use vpm::{
+    BSpline1, BSpline2, BSpline3, BSpline4, GuessHistory, LagrangianError, SolveInfo, StateError, StepError,
+};
+use vpm_driver::model::{Dims, ForDim};
+use vpm_driver::{Configured, DynLagrangian};
+
+use crate::pylag::{ErrorSlot, PyGeneral, PyQuadratic};
+
+/// Where the Lagrangian comes from.
+pub enum LagSource {
+    /// A configured model of the `vpm` program (`epdiff-h1`, ...).
+    Model(Arc<dyn Configured>),
+    /// A Python object with `apply_h` and `solve_h`.
+    Quadratic(Py<PyAny>),
+    /// A Python object with `value`, `momentum`, `velocity`, `velocity_derivative`.
+    General(Py<PyAny>),
+}
+
+/// Why a step or an evaluation failed.
+pub enum EngineError {
+    Step(StepError),
+    Lagrangian(LagrangianError),
+    State(StateError),
+    Python(PyErr),
+    Input(String),
+}
+
+/// Everything fixed when an integrator is built.
+pub struct Spec {
+    pub cells: Vec<usize>,
+    pub length: Vec<f64>,
+    pub degree: usize,
+    pub scheme: Scheme,
+    pub solver: SolverParams,
+}
+
+/// The initial particles.
+pub struct Particles {
+    pub q: Vec<f64>,
+    pub p: Vec<f64>,
+    pub m: Option<Vec<f64>>,
+    pub track_j: bool,
+}
+
+/// An integrator and its state, dimension-erased. Arrays are flat, `n * d` (or `n * d * d`
+/// for J, `n` for m); grid fields component-major (`c * nodes + k`).
+pub trait Engine: Send {
+    fn dim(&self) -> usize;
+    fn len(&self) -> usize;
+    fn step(&mut self, dt: f64) -> Result<SolveInfo, EngineError>;
+    fn state(&self) -> StateRef<'_>;
+    /// Replace positions and momenta (same particle count); the predictor restarts.
+    fn set_qp(&mut self, q: Option<Vec<f64>>, p: Option<Vec<f64>>) -> Result<(), EngineError>;
+    fn set_j(&mut self, j: Option<Vec<f64>>);
+    fn set_m(&mut self, m: Option<Vec<f64>>) -> Result<(), EngineError>;
+    fn set_time(&mut self, t: f64, step: u64);
+    /// Grid momentum b and velocity u of the state (component-major).
+    fn grid_fields(&mut self) -> Result<(Vec<f64>, Vec<f64>), EngineError>;
+    fn grid_density(&mut self) -> Vec<f64>;
+    fn energy(&mut self) -> Result<f64, EngineError>;
+    fn scheme(&self) -> &Scheme;
+    fn set_scheme(&mut self, s: Scheme);
+    fn solver(&self) -> &SolverParams;
+    fn set_solver(&mut self, s: SolverParams) -> Result<(), EngineError>;
+    /// Same layout as the grid's C-order `(*cells, d)` arrays.
+    fn to_c_order(&self, f: &[f64]) -> Vec<f64>;
+}
+
+/// A borrowed view of the state.
+pub struct StateRef<'a> {
+    pub q: &'a [f64],
+    pub p: &'a [f64],
+    pub j: Option<&'a [f64]>,
+    pub m: Option<&'a [f64]>,
+    pub images: Option<&'a [i64]>,
+    pub t: f64,
+    pub step: u64,
+}
+
+struct Core<const D: usize, K: Basis1d> {
+    integ: Integrator<D, DynLagrangian<D>, BSplineDistribution<D, K>>,
+    state: ParticleState<D>,
+    grid: Grid<D>,
+    slot: ErrorSlot,
+}
+
+impl<const D: usize, K: Basis1d + 'static> Core<D, K>
+where
+    Dims: ForDim<D>,
+{
+    fn boxed(
+        spec: Spec,
+        lag: LagSource,
+        parts: Particles,
+        slot: ErrorSlot,
+    ) -> Result<Box<dyn Engine>, EngineError> {
+        let input = EngineError::Input;
+        let cells: [usize; D] = std::array::from_fn(|a| spec.cells[a]);
+        let length: [f64; D] = std::array::from_fn(|a| spec.length[a]);
+        let grid = Grid::new(cells, length).map_err(|e| input(format!("grid: {e}")))?;
+        BSplineDistribution::<D, K>::check_grid(&grid).map_err(|e| input(format!("grid: {e}")))?;
+        let lag: DynLagrangian<D> = match lag {
+            LagSource::Model(m) => {
+                <Dims as ForDim<D>>::lagrangian(m.as_ref(), &grid).map_err(|e| input(e.msg))?
+            }
+            LagSource::Quadratic(o) => Box::new(PyQuadratic::new(o, grid.clone(), slot.clone())),
+            LagSource::General(o) => Box::new(PyGeneral::new(o, grid.clone(), slot.clone())),
+        };
+        let dist = BSplineDistribution::<D, K>::new(grid.clone());
+        let integ = Integrator::new(lag, dist, spec.scheme, spec.solver).map_err(|e| input(e.to_string()))?;
+        let mut state = ParticleState::<D>::new(parts.q, parts.p);
+        if let Some(m) = parts.m {
+            state = state.with_masses(m).map_err(EngineError::State)?;
+        }
+        if parts.track_j {
+            state = state.with_deformation();
+        }
+        state.wrap(length).map_err(EngineError::State)?;
+        Ok(Box::new(Self { integ, state, grid, slot }))
+    }
+
+    fn python_error(&self) -> Option<EngineError> {
+        self.slot.lock().ok().and_then(|mut s| s.take()).map(EngineError::Python)
+    }
+
+    fn lag_err(&self, e: LagrangianError) -> EngineError {
+        self.python_error().unwrap_or(EngineError::Lagrangian(e))
+    }
+}
+
+impl<const D: usize, K: Basis1d + 'static> Engine for Core<D, K>
+where
+    Dims: ForDim<D>,
+{
+    fn dim(&self) -> usize {
+        D
+    }
+    fn len(&self) -> usize {
+        self.state.len()
+    }
+    fn step(&mut self, dt: f64) -> Result<SolveInfo, EngineError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(EngineError::Input(format!("dt = {dt}: must be a positive finite number")));
+        }
+        let r = self.integ.step(&mut self.state, dt);
+        if let Some(e) = self.python_error() {
+            return Err(e);
+        }
+        let info = r.map_err(EngineError::Step)?;
+        self.state.wrap(self.grid.length()).map_err(EngineError::State)?;
+        Ok(info)
+    }
+    fn state(&self) -> StateRef<'_> {
+        let s = &self.state;
+        StateRef {
+            q: &s.q,
+            p: &s.p,
+            j: s.j.as_deref(),
+            m: s.m.as_deref(),
+            images: s.images.as_deref(),
+            t: s.t,
+            step: s.step,
+        }
+    }
+    fn set_qp(&mut self, q: Option<Vec<f64>>, p: Option<Vec<f64>>) -> Result<(), EngineError> {
+        let mut next = self.state.clone();
+        if let Some(q) = q {
+            next.q = q;
+            next.images = None;
+        }
+        if let Some(p) = p {
+            next.p = p;
+        }
+        next.wrap(self.grid.length()).map_err(EngineError::State)?;
+        self.state = next;
+        self.integ.set_guess_history(GuessHistory::default());
+        Ok(())
+    }
+    fn set_j(&mut self, j: Option<Vec<f64>>) {
+        self.state.j = j;
+        self.integ.set_guess_history(GuessHistory::default());
+    }
+    fn set_m(&mut self, m: Option<Vec<f64>>) -> Result<(), EngineError> {
+        let mut s = self.state.clone();
+        s.m = None;
+        if let Some(m) = m {
+            s = s.with_masses(m).map_err(EngineError::State)?;
+        }
+        self.state = s;
+        self.integ.set_guess_history(GuessHistory::default());
+        Ok(())
+    }
+    fn set_time(&mut self, t: f64, step: u64) {
+        self.state.t = t;
+        self.state.step = step;
+        self.integ.set_guess_history(GuessHistory::default());
+    }
+    fn grid_fields(&mut self) -> Result<(Vec<f64>, Vec<f64>), EngineError> {
+        match self.integ.grid_fields(&self.state) {
+            Ok((b, u)) => {
+                let out = (b.as_slice().to_vec(), u.as_slice().to_vec());
+                match self.python_error() {
+                    Some(e) => Err(e),
+                    None => Ok(out),
+                }
+            }
+            Err(e) => Err(self.lag_err(e)),
+        }
+    }
+    fn grid_density(&mut self) -> Vec<f64> {
+        self.integ.grid_density(&self.state).to_vec()
+    }
+    fn energy(&mut self) -> Result<f64, EngineError> {
+        let r = self.integ.energy(&self.state);
+        if let Some(e) = self.python_error() {
+            return Err(e);
+        }
+        r.map_err(EngineError::Lagrangian)
+    }
+    fn scheme(&self) -> &Scheme {
+        self.integ.scheme()
+    }
+    fn set_scheme(&mut self, s: Scheme) {
+        self.integ.set_scheme(s);
+    }
+    fn solver(&self) -> &SolverParams {
+        self.integ.solver()
+    }
+    fn set_solver(&mut self, s: SolverParams) -> Result<(), EngineError> {
+        self.integ.set_solver(s).map_err(|e| EngineError::Input(e.to_string()))
+    }
+    fn to_c_order(&self, f: &[f64]) -> Vec<f64> {
+        crate::pylag::field_to_c_order(&self.grid, f)
+    }
+}
+
+/// Build an engine for `spec.cells.len()` dimensions and B-spline degree `spec.degree`.
+pub fn build(
+    spec: Spec,
+    lag: LagSource,
+    parts: Particles,
+    slot: ErrorSlot,
+) -> Result<Box<dyn Engine>, EngineError> {
+    match (spec.cells.len(), spec.degree) {
+        (1, 1) => Core::<1, BSpline1>::boxed(spec, lag, parts, slot),
+        (1, 2) => Core::<1, BSpline2>::boxed(spec, lag, parts, slot),
+        (1, 3) => Core::<1, BSpline3>::boxed(spec, lag, parts, slot),
+        (1, 4) => Core::<1, BSpline4>::boxed(spec, lag, parts, slot),
+        (2, 1) => Core::<2, BSpline1>::boxed(spec, lag, parts, slot),
+        (2, 2) => Core::<2, BSpline2>::boxed(spec, lag, parts, slot),
+        (2, 3) => Core::<2, BSpline3>::boxed(spec, lag, parts, slot),
+        (2, 4) => Core::<2, BSpline4>::boxed(spec, lag, parts, slot),
+        (d, k) => Err(EngineError::Input(format!(
+            "unsupported dimension {d} or basis degree {k} (1D/2D, bspline1..bspline4)"
+        ))),
+    }
+}

@@ -1,0 +1,182 @@
+"""Type stubs of the vpm package (the native classes of vpm._vpm and the Python layer)."""
+
+import os
+from typing import Any, Callable, Mapping, Optional, Protocol, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from ._errors import (
+    LagrangianError as LagrangianError,
+    RunError as RunError,
+    SceneError as SceneError,
+    SolverError as SolverError,
+    StateError as StateError,
+    VpmError as VpmError,
+)
+
+__version__: str
+
+FloatArray = npt.NDArray[np.float64]
+ArrayLike = npt.ArrayLike
+
+class Grid:
+    """A periodic uniform grid: cells[a] nodes on axis a of a box of side length[a] (1D, 2D)."""
+
+    def __init__(self, cells: Sequence[int], length: Optional[Sequence[float]] = None) -> None: ...
+    @property
+    def cells(self) -> list[int]: ...
+    @property
+    def length(self) -> list[float]: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def spacing(self) -> list[float]: ...
+    def coordinates(self) -> FloatArray:
+        """Node coordinates, shape (*cells, d)."""
+
+class Model:
+    """A model of the vpm program by scene name ("epdiff-h1", "epdiff-h1-potential",
+    "shallow-water") with its [model] keys, e.g. Model("epdiff-h1", alpha=0.2)."""
+
+    def __init__(self, name: str, **keys: Any) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def keys(self) -> dict[str, Any]: ...
+    @property
+    def needs_mass(self) -> bool: ...
+
+class QuadraticLagrangian(Protocol):
+    """L(u) = 1/2 u.Hu: arrays of shape (*cells, d), float64, C order."""
+
+    def apply_h(self, u: FloatArray) -> ArrayLike: ...
+    def solve_h(self, b: FloatArray) -> ArrayLike: ...
+
+class GeneralLagrangian(Protocol):
+    """A non-quadratic L(u): value, dL/du, its inverse and the inverse's derivative."""
+
+    def value(self, u: FloatArray) -> float: ...
+    def momentum(self, u: FloatArray) -> ArrayLike: ...
+    def velocity(self, b: FloatArray, u_guess: FloatArray) -> ArrayLike: ...
+    def velocity_derivative(self, u: FloatArray, db: FloatArray) -> ArrayLike: ...
+
+class Trajectory:
+    """Records of Integrator.run: step, t, energy (k,), momentum (k, d), iterations,
+    residual (k,); fields q, p (k, n, d), u (k, *cells, d), j (k, n, d, d), pj (k, n, d)."""
+
+    diagnostics: dict[str, FloatArray]
+    fields: tuple[str, ...]
+    step: npt.NDArray[Any]
+    t: FloatArray
+    energy: FloatArray
+    momentum: FloatArray
+    iterations: npt.NDArray[Any]
+    residual: FloatArray
+    q: FloatArray
+    p: FloatArray
+    u: FloatArray
+    j: FloatArray
+    pj: FloatArray
+    def __len__(self) -> int: ...
+
+class Integrator:
+    """Steps particles with a Lagrangian, a basis, a scheme and a solver."""
+
+    def __init__(
+        self,
+        grid: Grid,
+        lagrangian: Union[Model, str, QuadraticLagrangian, GeneralLagrangian],
+        q: ArrayLike,
+        p: ArrayLike,
+        *,
+        m: Optional[ArrayLike] = None,
+        track_j: bool = False,
+        basis: str = "bspline3",
+        scheme: str = "symplectic-euler-a",
+        solver: str = "fixed-point",
+        tol: float = 1e-12,
+        max_iter: int = 100,
+        anderson_depth: int = 0,
+        predictor: str = "quadratic",
+    ) -> None: ...
+    @property
+    def grid(self) -> Grid: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def basis(self) -> str: ...
+    def __len__(self) -> int: ...
+    q: FloatArray
+    """Positions, (n, d), in the box [0, L)."""
+    p: FloatArray
+    """Momenta P (momentum x volume), (n, d)."""
+    j: Optional[FloatArray]
+    """Deformation gradients J, (n, d, d), or None."""
+    m: Optional[FloatArray]
+    """Masses, (n,), or None."""
+    t: float
+    @property
+    def images(self) -> npt.NDArray[np.int64]:
+        """Periodic image counts (n, d): q + images * L is the continuous position."""
+    @property
+    def step_count(self) -> int: ...
+    @property
+    def u(self) -> FloatArray:
+        """Grid velocity, (*cells, d)."""
+    @property
+    def b(self) -> FloatArray:
+        """Grid momentum [P]^G, (*cells, d)."""
+    @property
+    def rho(self) -> Optional[FloatArray]:
+        """Grid density, (*cells,), or None."""
+    scheme: str
+    @property
+    def solver(self) -> dict[str, Any]: ...
+    def set_solver(
+        self,
+        kind: Optional[str] = None,
+        tol: Optional[float] = None,
+        max_iter: Optional[int] = None,
+        anderson_depth: Optional[int] = None,
+        predictor: Optional[str] = None,
+    ) -> None: ...
+    def energy(self) -> float: ...
+    def momentum(self) -> FloatArray: ...
+    def pj(self) -> Optional[FloatArray]:
+        """P.J per particle, (n, d), or None without J."""
+    def step(self, dt: float) -> dict[str, Any]:
+        """One step; returns {iterations, residual, map_evals}. Raises SolverError."""
+    def run(
+        self,
+        dt: float,
+        steps: int,
+        every: int = 1,
+        callback: Optional[Callable[["Integrator"], Optional[bool]]] = None,
+        record: Sequence[str] = ("q", "p", "u"),
+        progress: Any = None,
+    ) -> Trajectory: ...
+
+class SceneResult:
+    """q, p (n, d), u (*cells, d), optional j, m, rho, images, index; diagnostics: the
+    columns of diagnostics.csv; out: the folder or None."""
+
+    q: FloatArray
+    p: FloatArray
+    u: FloatArray
+    j: Optional[FloatArray]
+    m: Optional[FloatArray]
+    rho: Optional[FloatArray]
+    images: Optional[npt.NDArray[np.int64]]
+    index: Optional[npt.NDArray[np.int64]]
+    diagnostics: dict[str, FloatArray]
+    out: Optional[str]
+
+def run_scene(
+    scene: Union[str, os.PathLike[str], Mapping[str, Any]],
+    out: Optional[Union[str, os.PathLike[str]]] = None,
+    set: Optional[Mapping[str, Any]] = None,
+    verbose: bool = False,
+    progress: Any = None,
+) -> SceneResult: ...
+def names() -> dict[str, list[str]]: ...
