@@ -73,6 +73,7 @@ numpy_s = Counted.seconds / args.steps
 print(f"{len(q)} particles, {n}x{n} grid, {args.steps} steps (best of {args.repeats})")
 print(f"Rust epdiff-h1:         {rust_s * 1e3:8.3f} ms/step")
 print(f"Python H1 (NumPy FFT):  {py_s * 1e3:8.3f} ms/step  ({py_s / rust_s:.2f}x)")
-print(f"  {calls:.1f} Python calls/step, {numpy_s * 1e3:.3f} ms/step inside them (NumPy FFTs), "
-      f"{(py_s - numpy_s) / calls * 1e6 if calls else 0:.1f} us/call outside them on average")
+cross = py_s - numpy_s - rust_s  # a lower bound: the Rust FFTs are not done either
+print(f"  {calls:.1f} Python calls/step, {numpy_s * 1e3:.3f} ms/step inside them (NumPy FFTs); "
+      f"crossing (GIL, copies, layout) >= {cross * 1e3:.3f} ms/step = {cross / max(calls, 1) * 1e6:.0f} us/call")
 print(f"  max |q_rust - q_python| = {np.abs(rust.q - py.q).max():.2e}")
