@@ -8,7 +8,13 @@ from vpm.lagrangians import H1
 from conftest import SCENES, tophat_state
 
 
-def test_invalid_scene_names_the_key():
+def test_invalid_scene_names_the_key(tmp_path):
+    bad = tmp_path / "output" / "model.toml"
+    bad.parent.mkdir()
+    bad.write_text((SCENES / "demo.toml").read_text().replace("dt = 0.1", "dt = -0.1"))
+    with pytest.raises(vpm.SceneError) as e:
+        vpm.run_scene(bad)
+    assert e.value.key == "time.dt", str(e.value)
     with pytest.raises(vpm.SceneError) as e:
         vpm.run_scene(SCENES / "demo.toml", set={"time.dtt": 0.1})
     assert "time.dtt" in str(e.value) and isinstance(e.value, ValueError)

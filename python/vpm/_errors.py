@@ -27,7 +27,9 @@ class SceneError(VpmError, ValueError):
     def __init__(self, msg, key=None):
         super().__init__(msg)
         if key is None:
-            m = _KEY.search(msg)
+            # Past the "scene file PATH: " prefix (a path may contain a section's name).
+            body = msg.split(": ", 1)[1] if msg.startswith("scene file ") and ": " in msg else msg
+            m = _KEY.search(body)
             key = m.group(1) if m else None
         self.key = key
 
