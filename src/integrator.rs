@@ -172,6 +172,12 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         })
     }
 
+    /// The Lagrangian and the distribution, for code that linearises the stages (the
+    /// discrete adjoint, [`crate::adjoint`]).
+    pub fn parts_mut(&mut self) -> (&mut L, &mut X) {
+        (&mut self.lagrangian, &mut self.distribution)
+    }
+
     /// The scheme.
     pub fn scheme(&self) -> &Scheme {
         &self.scheme

@@ -45,6 +45,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod action;
+pub mod adjoint;
 pub mod basis;
 pub mod diagnostics;
 pub mod distribution;
