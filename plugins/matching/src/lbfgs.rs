@@ -1,0 +1,267 @@
+//! Inexact landmark matching with argmin's L-BFGS and More–Thuente line search.
+//!
+//! argmin asks for the cost and the gradient separately; both come from one forward and one
+//! reverse sweep ([`Landmarks::evaluate`]), cached by parameter vector. The observer writes
+//! one row per iteration: iteration, objective, energy, data term, gradient norm
+//! ($\lvert\nabla J\rvert_2$, the quantity L-BFGS stops on) and wall time.
+
+use std::cell::RefCell;
+use std::io::Write;
+use std::path::PathBuf;
+use std::rc::Rc;
+use std::time::Instant;
+
+use argmin::core::observers::{Observe, ObserverMode};
+use argmin::core::{CostFunction, Error, Executor, Gradient, IterState, State, TerminationReason, KV};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
+use vpm::{FluidLagrangian, VpmDistribution};
+
+use crate::landmarks::{Evaluation, Landmarks, MatchError};
+
+/// Parameters of [`match_landmarks`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatchParams {
+    /// Most L-BFGS iterations.
+    pub max_iter: u64,
+    /// Stop when $\lvert\nabla J\rvert_2 <$ `gtol`.
+    pub gtol: f64,
+    /// L-BFGS memory.
+    pub memory: usize,
+    /// Where to write the per-iteration CSV (none: rows are only returned).
+    pub csv: Option<PathBuf>,
+}
+
+impl Default for MatchParams {
+    fn default() -> Self {
+        Self { max_iter: 200, gtol: 1e-6, memory: 7, csv: None }
+    }
+}
+
+/// One iteration as the observer saw it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IterRow {
+    pub iteration: u64,
+    pub objective: f64,
+    pub energy: f64,
+    pub data: f64,
+    pub grad_norm: f64,
+    pub wall_s: f64,
+}
+
+/// The result of [`match_landmarks`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatchResult {
+    /// The best initial momenta.
+    pub p0: Vec<f64>,
+    /// Their evaluation ($J$, $E$, $D$, gradient, $Q(T)$).
+    pub best: Evaluation,
+    /// L-BFGS iterations.
+    pub iterations: u64,
+    /// Objective-and-gradient evaluations (forward plus reverse sweeps).
+    pub evaluations: usize,
+    /// Why the optimiser stopped.
+    pub reason: String,
+    /// Whether $\lvert\nabla_{P_0} J\rvert_2 \le$ `gtol` at [`Self::p0`] (argmin's cost-change
+    /// test is switched off: only the gradient counts).
+    pub converged: bool,
+    /// Wall time in seconds.
+    pub wall_s: f64,
+    /// One row per iteration.
+    pub history: Vec<IterRow>,
+}
+
+struct Shared<const D: usize, L, X> {
+    landmarks: Landmarks<D, L, X>,
+    cache: Vec<(Vec<f64>, Evaluation)>,
+    evaluations: usize,
+    error: Option<MatchError>,
+    history: Vec<IterRow>,
+    /// $c$ in $P_0 = c\,x$.
+    scale: f64,
+    csv: Option<std::io::BufWriter<std::fs::File>>,
+    start: Instant,
+}
+
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shared<D, L, X> {
+    /// The evaluation at $P_0 = c\,x$.
+    fn eval_x(&mut self, x: &[f64]) -> Result<Evaluation, Error> {
+        let p: Vec<f64> = x.iter().map(|v| self.scale * v).collect();
+        self.eval(&p)
+    }
+
+    fn eval(&mut self, p: &[f64]) -> Result<Evaluation, Error> {
+        if let Some((_, e)) = self.cache.iter().rev().find(|(x, _)| x.as_slice() == p) {
+            return Ok(e.clone());
+        }
+        match self.landmarks.evaluate(p) {
+            Ok(e) => {
+                self.evaluations += 1;
+                if self.cache.len() >= 16 {
+                    self.cache.remove(0);
+                }
+                self.cache.push((p.to_vec(), e.clone()));
+                Ok(e)
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                self.error = Some(e);
+                Err(Error::msg(msg))
+            }
+        }
+    }
+}
+
+struct Problem<const D: usize, L, X>(Rc<RefCell<Shared<D, L, X>>>);
+
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> CostFunction for Problem<D, L, X> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
+        Ok(self.0.borrow_mut().eval_x(p)?.objective)
+    }
+}
+
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Gradient for Problem<D, L, X> {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+    fn gradient(&self, p: &Self::Param) -> Result<Vec<f64>, Error> {
+        let mut sh = self.0.borrow_mut();
+        let c = sh.scale;
+        Ok(sh.eval_x(p)?.gradient.iter().map(|g| c * g).collect())
+    }
+}
+
+type St = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
+
+struct Observer<const D: usize, L, X>(Rc<RefCell<Shared<D, L, X>>>);
+
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Observe<St> for Observer<D, L, X> {
+    fn observe_iter(&mut self, state: &St, _kv: &KV) -> Result<(), Error> {
+        // A failed line search hands back a state without parameters: nothing to log.
+        let Some(p) = state.get_param() else { return Ok(()) };
+        let mut sh = self.0.borrow_mut();
+        let e = sh.eval_x(p)?;
+        let row = IterRow {
+            iteration: state.get_iter(),
+            objective: e.objective,
+            energy: e.energy,
+            data: e.data,
+            grad_norm: e.gradient.iter().map(|g| g * g).sum::<f64>().sqrt(),
+            wall_s: sh.start.elapsed().as_secs_f64(),
+        };
+        if let Some(w) = sh.csv.as_mut() {
+            let line = format!(
+                "{},{:e},{:e},{:e},{:e},{:.6}\n",
+                row.iteration, row.objective, row.energy, row.data, row.grad_norm, row.wall_s
+            );
+            if let Err(err) = w.write_all(line.as_bytes()).and_then(|_| w.flush()) {
+                sh.error = Some(MatchError::Io { reason: err.to_string() });
+                return Err(Error::msg(err.to_string()));
+            }
+        }
+        sh.history.push(row);
+        Ok(())
+    }
+}
+
+/// Minimise $J(P_0)$ from `p_init` (see the crate docs).
+pub fn match_landmarks<const D: usize, L, X>(
+    landmarks: Landmarks<D, L, X>,
+    p_init: &[f64],
+    params: &MatchParams,
+) -> Result<(MatchResult, Landmarks<D, L, X>), MatchError>
+where
+    L: FluidLagrangian<D> + 'static,
+    X: VpmDistribution<D> + 'static,
+{
+    landmarks.check(p_init)?;
+    if landmarks.sigma == 0.0 {
+        return Err(MatchError::BadInput { reason: "sigma = 0: use Landmarks::shoot_exact".into() });
+    }
+    if !(params.gtol.is_finite() && params.gtol > 0.0) || params.memory == 0 {
+        return Err(MatchError::BadInput { reason: "gtol must be > 0 and memory >= 1".into() });
+    }
+    let csv = match &params.csv {
+        Some(path) => {
+            let f = std::fs::File::create(path)
+                .map_err(|e| MatchError::Io { reason: format!("{}: {e}", path.display()) })?;
+            let mut w = std::io::BufWriter::new(f);
+            w.write_all(b"iteration,objective,energy,data,grad_norm,wall_s\n")
+                .map_err(|e| MatchError::Io { reason: e.to_string() })?;
+            Some(w)
+        }
+        None => None,
+    };
+    let start = Instant::now();
+    let mut landmarks = landmarks;
+    let scale = initial_scale(&mut landmarks, p_init)?;
+    let shared = Rc::new(RefCell::new(Shared {
+        landmarks,
+        cache: Vec::new(),
+        evaluations: 0,
+        error: None,
+        history: Vec::new(),
+        scale,
+        csv,
+        start,
+    }));
+    let opt = |e: Error| MatchError::Optimizer { reason: e.to_string() };
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), params.memory)
+        .with_tolerance_grad(scale * params.gtol)
+        .and_then(|s| s.with_tolerance_cost(0.0))
+        .map_err(opt)?;
+    let run = Executor::new(Problem(shared.clone()), solver)
+        .configure(|s| s.param(p_init.iter().map(|v| v / scale).collect()).max_iters(params.max_iter))
+        .add_observer(Observer(shared.clone()), ObserverMode::Always)
+        .run();
+    let state = match run {
+        Ok(r) => r.state,
+        Err(e) => {
+            let stored = shared.borrow_mut().error.take();
+            return Err(stored.unwrap_or_else(|| opt(e)));
+        }
+    };
+    let reason =
+        state.get_termination_reason().cloned().unwrap_or(TerminationReason::SolverExit("none".into()));
+    let p0: Vec<f64> = match state.get_best_param() {
+        Some(x) => x.iter().map(|v| scale * v).collect(),
+        None => p_init.to_vec(),
+    };
+    let best = shared.borrow_mut().eval(&p0).map_err(opt)?;
+    let converged = best.gradient.iter().map(|g| g * g).sum::<f64>().sqrt() <= params.gtol;
+    drop(state);
+    let sh = Rc::try_unwrap(shared)
+        .map_err(|_| MatchError::Optimizer { reason: "problem still shared after the run".into() })?
+        .into_inner();
+    let result = MatchResult {
+        p0,
+        best,
+        iterations: sh.history.last().map_or(0, |r| r.iteration + 1),
+        evaluations: sh.evaluations,
+        converged,
+        reason: reason.text().to_string(),
+        wall_s: start.elapsed().as_secs_f64(),
+        history: sh.history,
+    };
+    Ok((result, sh.landmarks))
+}
+
+/// $c = \kappa^{-1/2}$ (see the module docs); 1 where the estimate is not positive.
+fn initial_scale<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+    lm: &mut Landmarks<D, L, X>,
+    p_init: &[f64],
+) -> Result<f64, MatchError> {
+    let g = lm.evaluate(p_init)?.gradient;
+    let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(norm.is_finite() && norm > 0.0) {
+        return Ok(1.0);
+    }
+    let d: Vec<f64> = g.iter().map(|v| v / norm).collect();
+    let (_, kd) = lm.energy(&d)?;
+    let t = lm.dt * lm.steps as f64;
+    let dkd: f64 = d.iter().zip(&kd).map(|(a, b)| a * b).sum();
+    let kd2: f64 = kd.iter().map(|v| v * v).sum();
+    let kappa = dkd + t * t * kd2 / (lm.sigma * lm.sigma);
+    Ok(if kappa.is_finite() && kappa > 0.0 { 1.0 / kappa.sqrt() } else { 1.0 })
+}

@@ -1,0 +1,25 @@
+//! # vpm-matching — diffeomorphic matching by geodesic shooting
+//!
+//! EPDiff is the geodesic equation of diffeomorphic shape matching; the VPM discretisation
+//! shoots a template $Q_0$ with initial momenta $P_0$ to $Q(T)$ (Cotter, *The variational
+//! particle-mesh method for matching curves*, 2008). This crate matches landmarks:
+//!
+//! - inexact matching ([`match_landmarks`]): minimise
+//!   $$J(P_0) = E(P_0) + \frac{1}{2\sigma^2}\,\lvert Q(T) - Y\rvert^2,\qquad E(P_0) = H(Q_0, P_0) = \tfrac12\, b\cdot u,$$
+//!   with $\nabla_{P_0} E = \[u\]^P(Q_0)$ (Hamilton's equation) and the data term's gradient
+//!   from the discrete adjoint ([`vpm::adjoint`]), by argmin's L-BFGS with the More–Thuente
+//!   line search; an observer keeps (and optionally writes as CSV) one row per iteration;
+//! - exact matching, $\sigma = 0$ ([`Landmarks::shoot_exact`]): solve $Q(T; P_0) = Y$ by
+//!   Gauss–Newton with the Jacobian $\partial Q(T)/\partial P_0$ from the tangent-linear
+//!   model (one forward sweep with $nD$ directions, a dense LU solve).
+//!
+//! Why a crate of its own: argmin (and its math backend) stay out of the `vpm` framework
+//! crate, which only gains the model-agnostic adjoint.
+
+mod exact;
+mod landmarks;
+mod lbfgs;
+
+pub use exact::{ExactInfo, ExactParams};
+pub use landmarks::{Evaluation, Landmarks, MatchError};
+pub use lbfgs::{match_landmarks, IterRow, MatchParams, MatchResult};
