@@ -2,6 +2,9 @@
 //! (dot-product test), for every scheme in 1D and 2D; checkpointing plans and errors.
 //!
 //! `cargo test --release -p vpm --test adjoint -- --nocapture` prints the table of errors.
+//! The central differences use ε = 1e-6 (`FD_EPS=1e-5` in the environment overrides it);
+//! their error is the truncation error, O(ε²): 1e-4 → 7.5e-6, 1e-5 → 7.5e-8, 1e-6 → 8e-10 in
+//! 1D, where the particles move 1.6 cells.
 
 mod common;
 
@@ -60,12 +63,27 @@ fn check<const D: usize>(
     dt: f64,
     steps: usize,
 ) -> (f64, f64) {
+    check_with_tracers(cells, scheme, n, 0, amp, dt, steps)
+}
+
+/// As [`check`], with the first `tracers` particles carrying no momentum (the integrator
+/// advects them as passive tracers, apart from the others).
+fn check_with_tracers<const D: usize>(
+    cells: [usize; D],
+    scheme: &str,
+    n: usize,
+    tracers: usize,
+    amp: f64,
+    dt: f64,
+    steps: usize,
+) -> (f64, f64) {
     let mut sh = shooting(cells, scheme, tight());
-    let (q0, p0) = particles::<D>(n, amp, 7 + D as u64);
+    let (q0, mut p0) = particles::<D>(n, amp, 7 + D as u64);
+    p0[..tracers * D].iter_mut().for_each(|v| *v = 0.0);
     let g = sh.gradient(&q0, &p0, dt, steps, objective).unwrap();
     let moved = g.q.iter().zip(&q0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     let grad: Vec<f64> = g.dq0.iter().chain(&g.dp0).copied().collect();
-    let eps = 1e-5;
+    let eps: f64 = std::env::var("FD_EPS").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-6);
     let mut fd = vec![0.0; grad.len()];
     for (k, f) in fd.iter_mut().enumerate() {
         let (mut qp, mut pp) = (q0.clone(), p0.clone());
@@ -118,6 +136,16 @@ fn gradient_matches_finite_differences_and_tangent_2d() {
         let (fd, dot) = check::<2>([8, 8], name, 4, 0.05, 0.05, 3);
         assert!(fd <= 1e-6, "2D {name}: FD relative error {fd:e}");
         assert!(dot <= 1e-10, "2D {name}: dot-product error {dot:e}");
+    }
+}
+
+#[test]
+fn gradient_with_passive_tracers() {
+    for name in ["symplectic-euler-a", "symplectic-euler-b", "implicit-midpoint"] {
+        let (fd, dot) = check_with_tracers::<1>([16], name, 6, 2, 0.4, 0.05, 4);
+        assert!(fd <= 1e-6 && dot <= 1e-10, "1D {name} with tracers: FD {fd:e}, dot {dot:e}");
+        let (fd, dot) = check_with_tracers::<2>([8, 8], name, 5, 2, 0.05, 0.05, 3);
+        assert!(fd <= 1e-6 && dot <= 1e-10, "2D {name} with tracers: FD {fd:e}, dot {dot:e}");
     }
 }
 

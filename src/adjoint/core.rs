@@ -7,7 +7,7 @@
 //! inverse of a Hessian). The tangent in direction $(\delta X, \delta c)$ is
 //! $$\delta u = K\big(S_X\,\delta c + S'_X[\delta X]\,c\big),\quad
 //! \delta v = \[\delta u\]^P + A\,\delta X,\quad
-//! \delta A = \nabla\[\delta u\] + \nabla^2[u]\,\delta X,$$
+//! \delta A = \nabla\[\delta u\] + \nabla^2\[u\]\,\delta X,$$
 //! and its transpose, for cotangents $(\bar v, \bar A)$, is
 //! $$\bar u = S_X \bar v + \textstyle\sum_\beta \bar A_\beta : \nabla\psi(X_\beta),\quad \bar b = K\bar u,\quad
 //! \bar c = \[\bar b\]^P,\quad

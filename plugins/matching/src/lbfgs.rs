@@ -52,7 +52,7 @@ pub struct IterRow {
 /// The result of [`match_landmarks`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatchResult {
-    /// The best initial momenta.
+    /// The initial momenta of the last iterate.
     pub p0: Vec<f64>,
     /// Their evaluation ($J$, $E$, $D$, gradient, $Q(T)$).
     pub best: Evaluation,
@@ -224,7 +224,9 @@ where
     };
     let reason =
         state.get_termination_reason().cloned().unwrap_or(TerminationReason::SolverExit("none".into()));
-    let p0: Vec<f64> = match state.get_best_param() {
+    // The last iterate (the one argmin's gradient test saw; L-BFGS with a Wolfe line search
+    // decreases J, so it is also the best up to round-off).
+    let p0: Vec<f64> = match state.get_param().or(state.get_best_param()) {
         Some(x) => x.iter().map(|v| scale * v).collect(),
         None => p_init.to_vec(),
     };
