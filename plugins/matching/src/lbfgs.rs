@@ -1,7 +1,7 @@
 //! Inexact landmark matching with argmin's L-BFGS and More–Thuente line search.
 //!
 //! argmin asks for the cost and the gradient separately; both come from one forward and one
-//! reverse sweep ([`Landmarks::evaluate`]), cached by parameter vector. The observer writes
+//! reverse sweep ([`MatchingProblem::evaluate`]), cached by parameter vector. The observer writes
 //! one row per iteration: iteration, objective, energy, data term, gradient norm
 //! ($\lvert\nabla J\rvert_2$, the quantity L-BFGS stops on) and wall time.
 
@@ -18,6 +18,38 @@ use argmin::solver::quasinewton::LBFGS;
 use vpm::{FluidLagrangian, VpmDistribution};
 
 use crate::landmarks::{Evaluation, Landmarks, MatchError};
+
+/// A matching objective $J(P_0)$ for [`minimize`].
+pub trait MatchingProblem {
+    /// Number of unknowns.
+    fn dim(&self) -> usize;
+    /// Whether `p0` is a valid argument.
+    fn check(&self, p0: &[f64]) -> Result<(), MatchError>;
+    /// $J(P_0)$, its parts and gradient.
+    fn evaluate(&mut self, p0: &[f64]) -> Result<Evaluation, MatchError>;
+    /// An estimate of $d\cdot\nabla^2 J\, d$ at `p0` for a unit vector `d` (for scaling the
+    /// unknowns; a value that is not positive turns the scaling off).
+    fn curvature(&mut self, p0: &[f64], d: &[f64]) -> Result<f64, MatchError>;
+}
+
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MatchingProblem for Landmarks<D, L, X> {
+    fn dim(&self) -> usize {
+        Landmarks::dim(self)
+    }
+    fn check(&self, p0: &[f64]) -> Result<(), MatchError> {
+        Landmarks::check(self, p0)
+    }
+    fn evaluate(&mut self, p0: &[f64]) -> Result<Evaluation, MatchError> {
+        Landmarks::evaluate(self, p0)
+    }
+    fn curvature(&mut self, _p0: &[f64], d: &[f64]) -> Result<f64, MatchError> {
+        let (_, kd) = self.energy(d)?;
+        let t = self.dt * self.steps as f64;
+        let dkd: f64 = d.iter().zip(&kd).map(|(a, b)| a * b).sum();
+        let kd2: f64 = kd.iter().map(|v| v * v).sum();
+        Ok(dkd + t * t * kd2 / (self.sigma * self.sigma))
+    }
+}
 
 /// Parameters of [`match_landmarks`].
 #[derive(Clone, Debug, PartialEq)]
@@ -71,8 +103,8 @@ pub struct MatchResult {
     pub history: Vec<IterRow>,
 }
 
-struct Shared<const D: usize, L, X> {
-    landmarks: Landmarks<D, L, X>,
+struct Shared<P> {
+    problem: P,
     cache: Vec<(Vec<f64>, Evaluation)>,
     evaluations: usize,
     error: Option<MatchError>,
@@ -83,7 +115,7 @@ struct Shared<const D: usize, L, X> {
     start: Instant,
 }
 
-impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shared<D, L, X> {
+impl<P: MatchingProblem> Shared<P> {
     /// The evaluation at $P_0 = c\,x$.
     fn eval_x(&mut self, x: &[f64]) -> Result<Evaluation, Error> {
         let p: Vec<f64> = x.iter().map(|v| self.scale * v).collect();
@@ -94,7 +126,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shared<D, L, 
         if let Some((_, e)) = self.cache.iter().rev().find(|(x, _)| x.as_slice() == p) {
             return Ok(e.clone());
         }
-        match self.landmarks.evaluate(p) {
+        match self.problem.evaluate(p) {
             Ok(e) => {
                 self.evaluations += 1;
                 if self.cache.len() >= 16 {
@@ -112,9 +144,9 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shared<D, L, 
     }
 }
 
-struct Problem<const D: usize, L, X>(Rc<RefCell<Shared<D, L, X>>>);
+struct Problem<P>(Rc<RefCell<Shared<P>>>);
 
-impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> CostFunction for Problem<D, L, X> {
+impl<P: MatchingProblem> CostFunction for Problem<P> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
@@ -122,7 +154,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> CostFunction 
     }
 }
 
-impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Gradient for Problem<D, L, X> {
+impl<P: MatchingProblem> Gradient for Problem<P> {
     type Param = Vec<f64>;
     type Gradient = Vec<f64>;
     fn gradient(&self, p: &Self::Param) -> Result<Vec<f64>, Error> {
@@ -134,9 +166,9 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Gradient for 
 
 type St = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
 
-struct Observer<const D: usize, L, X>(Rc<RefCell<Shared<D, L, X>>>);
+struct Observer<P>(Rc<RefCell<Shared<P>>>);
 
-impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Observe<St> for Observer<D, L, X> {
+impl<P: MatchingProblem> Observe<St> for Observer<P> {
     fn observe_iter(&mut self, state: &St, _kv: &KV) -> Result<(), Error> {
         // A failed line search hands back a state without parameters: nothing to log.
         let Some(p) = state.get_param() else { return Ok(()) };
@@ -165,7 +197,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Observe<St> f
     }
 }
 
-/// Minimise $J(P_0)$ from `p_init` (see the crate docs).
+/// Landmark matching: [`minimize`] for [`Landmarks`] (σ > 0).
 pub fn match_landmarks<const D: usize, L, X>(
     landmarks: Landmarks<D, L, X>,
     p_init: &[f64],
@@ -175,10 +207,19 @@ where
     L: FluidLagrangian<D> + 'static,
     X: VpmDistribution<D> + 'static,
 {
-    landmarks.check(p_init)?;
     if landmarks.sigma == 0.0 {
         return Err(MatchError::BadInput { reason: "sigma = 0: use Landmarks::shoot_exact".into() });
     }
+    minimize(landmarks, p_init, params)
+}
+
+/// Minimise $J(P_0)$ from `p_init` by L-BFGS (see the module docs); returns the problem too.
+pub fn minimize<P: MatchingProblem + 'static>(
+    problem: P,
+    p_init: &[f64],
+    params: &MatchParams,
+) -> Result<(MatchResult, P), MatchError> {
+    problem.check(p_init)?;
     if !(params.gtol.is_finite() && params.gtol > 0.0) || params.memory == 0 {
         return Err(MatchError::BadInput { reason: "gtol must be > 0 and memory >= 1".into() });
     }
@@ -194,10 +235,10 @@ where
         None => None,
     };
     let start = Instant::now();
-    let mut landmarks = landmarks;
-    let scale = initial_scale(&mut landmarks, p_init)?;
+    let mut problem = problem;
+    let scale = initial_scale(&mut problem, p_init)?;
     let shared = Rc::new(RefCell::new(Shared {
-        landmarks,
+        problem,
         cache: Vec::new(),
         evaluations: 0,
         error: None,
@@ -246,24 +287,17 @@ where
         wall_s: start.elapsed().as_secs_f64(),
         history: sh.history,
     };
-    Ok((result, sh.landmarks))
+    Ok((result, sh.problem))
 }
 
 /// $c = \kappa^{-1/2}$ (see the module docs); 1 where the estimate is not positive.
-fn initial_scale<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
-    lm: &mut Landmarks<D, L, X>,
-    p_init: &[f64],
-) -> Result<f64, MatchError> {
-    let g = lm.evaluate(p_init)?.gradient;
+fn initial_scale<P: MatchingProblem>(problem: &mut P, p_init: &[f64]) -> Result<f64, MatchError> {
+    let g = problem.evaluate(p_init)?.gradient;
     let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
     if !(norm.is_finite() && norm > 0.0) {
         return Ok(1.0);
     }
     let d: Vec<f64> = g.iter().map(|v| v / norm).collect();
-    let (_, kd) = lm.energy(&d)?;
-    let t = lm.dt * lm.steps as f64;
-    let dkd: f64 = d.iter().zip(&kd).map(|(a, b)| a * b).sum();
-    let kd2: f64 = kd.iter().map(|v| v * v).sum();
-    let kappa = dkd + t * t * kd2 / (lm.sigma * lm.sigma);
+    let kappa = problem.curvature(p_init, &d)?;
     Ok(if kappa.is_finite() && kappa > 0.0 { 1.0 / kappa.sqrt() } else { 1.0 })
 }

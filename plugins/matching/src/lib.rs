@@ -13,13 +13,19 @@
 //!   Gauss–Newton with the Jacobian $\partial Q(T)/\partial P_0$ from the tangent-linear
 //!   model (one forward sweep with $nD$ directions, a dense LU solve).
 //!
+//! - curves ([`Curves`]): a polyline template matched to a polyline target with any number
+//!   of points through their currents on the grid, compared in the metric's dual norm
+//!   (Cotter 2008), by the same L-BFGS ([`minimize`]).
+//!
 //! Why a crate of its own: argmin (and its math backend) stay out of the `vpm` framework
 //! crate, which only gains the model-agnostic adjoint.
 
+mod curves;
 mod exact;
 mod landmarks;
 mod lbfgs;
 
+pub use curves::{Curves, Polyline};
 pub use exact::{ExactInfo, ExactParams};
 pub use landmarks::{Evaluation, Landmarks, MatchError};
-pub use lbfgs::{match_landmarks, IterRow, MatchParams, MatchResult};
+pub use lbfgs::{match_landmarks, minimize, IterRow, MatchParams, MatchResult, MatchingProblem};

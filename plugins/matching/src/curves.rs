@@ -1,0 +1,189 @@
+//! Curve matching through currents on the grid (Cotter 2008): the result does not depend on
+//! how either curve is sampled.
+//!
+//! A polyline with vertices $x_i$ has segments $s = (x_i, x_{i+1})$ with midpoints
+//! $m_s = \tfrac12(x_i + x_{i+1})$ and tangents $\tau_s = x_{i+1} - x_i$; its current on the
+//! grid is the spread $c_k = \sum_s \tau_s\,\psi_k(m_s)$. Two curves are compared in the
+//! metric's dual norm, with the same inverse Legendre (FFT) solve $K = H^{-1}$ as the flow:
+//! $$D(Q) = \frac{1}{2\sigma^2}\,\langle r, K r\rangle,\qquad r = c(Q) - c(Y).$$
+//! With $w = K r/\sigma^2$: $\partial D/\partial\tau_s = \[w\]^P(m_s)$ and
+//! $\partial D/\partial m_s = \tau_s\,A_w(m_s)$ ($A_w$ the gradient of $w$), chained to the
+//! vertices. The template's vertices are the shooting particles; the target may have any
+//! number of points. $J(P_0) = E(P_0) + D(Q(T))$, its gradient by the discrete adjoint.
+
+use vpm::adjoint::Shooting;
+use vpm::{FluidLagrangian, GridField, VpmDistribution};
+
+use crate::landmarks::{Evaluation, MatchError};
+use crate::lbfgs::MatchingProblem;
+
+/// A polyline: `n D` vertex coordinates, open or closed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polyline {
+    pub points: Vec<f64>,
+    pub closed: bool,
+}
+
+impl Polyline {
+    /// Midpoints and tangents of its segments.
+    fn segments<const D: usize>(&self, points: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let n = points.len() / D;
+        let segs = if self.closed { n } else { n.saturating_sub(1) };
+        let (mut m, mut t) = (Vec::with_capacity(segs * D), Vec::with_capacity(segs * D));
+        for s in 0..segs {
+            let (i, j) = (s, (s + 1) % n);
+            for a in 0..D {
+                m.push(0.5 * (points[i * D + a] + points[j * D + a]));
+                t.push(points[j * D + a] - points[i * D + a]);
+            }
+        }
+        (m, t)
+    }
+}
+
+/// A curve-matching problem: template (shot) and target compared as currents.
+pub struct Curves<const D: usize, L, X> {
+    shooting: Shooting<D, L, X>,
+    lag: L,
+    dist: X,
+    template: Polyline,
+    target_current: GridField<D>,
+    sigma: f64,
+    dt: f64,
+    steps: usize,
+}
+
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, X> {
+    /// `lag` and `dist` give the currents' metric (e.g. clones of the flow's); σ > 0.
+    pub fn new(
+        shooting: Shooting<D, L, X>,
+        (lag, dist): (L, X),
+        template: Polyline,
+        target: &Polyline,
+        sigma: f64,
+        t_end: f64,
+        steps: usize,
+    ) -> Result<Self, MatchError> {
+        let bad = |reason: String| Err(MatchError::BadInput { reason });
+        for (name, c) in [("template", &template), ("target", target)] {
+            if c.points.len() < 2 * D || c.points.len() % D != 0 || c.points.iter().any(|v| !v.is_finite()) {
+                return bad(format!("{name}: need at least 2 finite {D}-D points"));
+            }
+        }
+        if !(sigma.is_finite() && sigma > 0.0 && t_end.is_finite() && t_end > 0.0) || steps == 0 {
+            return bad(format!("sigma = {sigma}, t_end = {t_end}, steps = {steps}: need all > 0"));
+        }
+        let nodes = lag.grid().nodes();
+        let mut me = Self {
+            shooting,
+            lag,
+            dist,
+            template,
+            target_current: GridField::zeros(nodes),
+            sigma,
+            dt: t_end / steps as f64,
+            steps,
+        };
+        let (m, t) = target.segments::<D>(&target.points);
+        me.dist.locate(&m);
+        me.dist.spread(&t, &mut me.target_current);
+        Ok(me)
+    }
+
+    /// $D(Q)$ for template vertices `q`, and $\partial D/\partial Q$ into `grad`.
+    pub fn data(&mut self, q: &[f64], grad: &mut [f64]) -> Result<f64, MatchError> {
+        let (m, t) = self.template.segments::<D>(q);
+        let nodes = self.lag.grid().nodes();
+        let (mut r, mut w) = (GridField::<D>::zeros(nodes), GridField::<D>::zeros(nodes));
+        self.dist.locate(&m);
+        self.dist.spread(&t, &mut r);
+        r.as_mut_slice().iter_mut().zip(self.target_current.as_slice()).for_each(|(a, b)| *a -= b);
+        self.lag.velocity(&r, &[], &mut w)?;
+        let s2 = self.sigma * self.sigma;
+        let value = 0.5 * r.dot(&w) / s2;
+        let segs = m.len() / D;
+        let (mut gv, mut ga) = (vec![0.0; segs * D], vec![0.0; segs * D * D]);
+        self.dist.gather(&w, Some(&mut gv), Some(&mut ga));
+        let n = q.len() / D;
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        for s in 0..segs {
+            let (i, j) = (s, (s + 1) % n);
+            for b in 0..D {
+                let gt = gv[s * D + b] / s2;
+                let gm: f64 = (0..D).map(|a| t[s * D + a] * ga[s * D * D + a * D + b]).sum::<f64>() / s2;
+                grad[j * D + b] += gt + 0.5 * gm;
+                grad[i * D + b] += -gt + 0.5 * gm;
+            }
+        }
+        Ok(value)
+    }
+
+    /// $E(P_0)$ and its gradient $\[u\]^P(Q_0)$.
+    pub fn energy(&mut self, p0: &[f64]) -> Result<(f64, Vec<f64>), MatchError> {
+        let nodes = self.lag.grid().nodes();
+        let (mut b, mut u) = (GridField::<D>::zeros(nodes), GridField::<D>::zeros(nodes));
+        let (lag, dist) = self.shooting.integrator_mut().parts_mut();
+        dist.locate(&self.template.points);
+        dist.spread(p0, &mut b);
+        lag.velocity(&b, &[], &mut u)?;
+        let mut v = vec![0.0; p0.len()];
+        dist.gather(&u, Some(&mut v), None);
+        Ok((lag.energy(&b, &u, &[]), v))
+    }
+
+    /// $Q(T)$ for initial momenta `p0`.
+    pub fn shoot(&mut self, p0: &[f64]) -> Result<Vec<f64>, MatchError> {
+        self.check_p(p0)?;
+        Ok(self.shooting.shoot(&self.template.points, p0, self.dt, self.steps)?.0)
+    }
+
+    fn check_p(&self, p0: &[f64]) -> Result<(), MatchError> {
+        if p0.len() != self.template.points.len() || p0.iter().any(|v| !v.is_finite()) {
+            return Err(MatchError::BadInput {
+                reason: format!("p0 must hold {} finite entries", self.template.points.len()),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MatchingProblem for Curves<D, L, X> {
+    fn dim(&self) -> usize {
+        self.template.points.len()
+    }
+
+    fn check(&self, p0: &[f64]) -> Result<(), MatchError> {
+        self.check_p(p0)
+    }
+
+    fn evaluate(&mut self, p0: &[f64]) -> Result<Evaluation, MatchError> {
+        self.check_p(p0)?;
+        let (energy, mut gradient) = self.energy(p0)?;
+        let (q_final, _) = self.shooting.shoot(&self.template.points, p0, self.dt, self.steps)?;
+        let mut dq = vec![0.0; q_final.len()];
+        let data = self.data(&q_final, &mut dq)?;
+        let cot = |_: &[f64], _: &[f64], gq: &mut [f64], _: &mut [f64]| {
+            gq.copy_from_slice(&dq);
+            data
+        };
+        let g = self.shooting.gradient(&self.template.points, p0, self.dt, self.steps, cot)?;
+        gradient.iter_mut().zip(&g.dp0).for_each(|(a, b)| *a += b);
+        Ok(Evaluation { objective: energy + data, energy, data, gradient, q_final })
+    }
+
+    fn curvature(&mut self, p0: &[f64], d: &[f64]) -> Result<f64, MatchError> {
+        // Along d, by a difference of gradients over a step that moves the vertices by about
+        // 1e-3 grid spacings.
+        let (_, kd) = self.energy(d)?;
+        let speed = kd.iter().fold(0.0f64, |m, v| m.max(v.abs())) * self.dt * self.steps as f64;
+        if !speed.is_finite() || speed <= 0.0 {
+            return Ok(0.0);
+        }
+        let h = self.lag.grid().min_spacing();
+        let t = 1e-3 * h / speed;
+        let g0 = self.evaluate(p0)?.gradient;
+        let p1: Vec<f64> = p0.iter().zip(d).map(|(a, b)| a + t * b).collect();
+        let g1 = self.evaluate(&p1)?.gradient;
+        Ok(d.iter().zip(g1.iter().zip(&g0)).map(|(a, (x, y))| a * (x - y)).sum::<f64>() / t)
+    }
+}
