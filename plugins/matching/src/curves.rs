@@ -118,6 +118,16 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, 
         Ok(value)
     }
 
+    /// The shooting map (e.g. to carry grid lines along as passive tracers).
+    pub fn shooting_mut(&mut self) -> &mut Shooting<D, L, X> {
+        &mut self.shooting
+    }
+
+    /// The template.
+    pub fn template(&self) -> &Polyline {
+        &self.template
+    }
+
     /// $E(P_0)$ and its gradient $\[u\]^P(Q_0)$.
     pub fn energy(&mut self, p0: &[f64]) -> Result<(f64, Vec<f64>), MatchError> {
         let nodes = self.lag.grid().nodes();
@@ -184,6 +194,11 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MatchingProbl
         let g0 = self.evaluate(p0)?.gradient;
         let p1: Vec<f64> = p0.iter().zip(d).map(|(a, b)| a + t * b).collect();
         let g1 = self.evaluate(&p1)?.gradient;
-        Ok(d.iter().zip(g1.iter().zip(&g0)).map(|(a, (x, y))| a * (x - y)).sum::<f64>() / t)
+        let kappa = d.iter().zip(g1.iter().zip(&g0)).map(|(a, (x, y))| a * (x - y)).sum::<f64>() / t;
+        // A floor so that the first unit step, |g0|/κ along d, moves the vertices by at most
+        // about one grid spacing (the data term is far from quadratic on larger scales, and a
+        // much larger step can make the implicit stages fail).
+        let g0_norm = g0.iter().map(|v| v * v).sum::<f64>().sqrt();
+        Ok(kappa.max(g0_norm * speed / h))
     }
 }
