@@ -19,6 +19,8 @@
 //! - [`solver`]: fixed point (Anderson), Newton–Krylov and `auto` for the implicit stages,
 //!   started from guesses the [`predictor`] extrapolates from earlier steps;
 //! - [`Integrator`]: the loop that steps a [`ParticleState`];
+//! - [`adjoint`]: the tangent-linear and discrete adjoint models of every scheme (exact
+//!   gradients of functions of the final state, checkpointed reverse sweeps);
 //! - [`init`]: particle lattices and momenta from profiles, point particles;
 //! - [`diagnostics`]: energy, momenta, $P\cdot J$, Kelvin circulation around material loops.
 //!

@@ -80,6 +80,20 @@ fn exact_shooting_recovers_a_known_momentum_1d() {
 }
 
 #[test]
+fn matrix_free_exact_shooting_recovers_a_known_momentum() {
+    let (mut lm, p_true) = landmarks::<2>([16, 16], "stormer-verlet", 6, 0.0);
+    let params = ExactParams { matrix_free_above: 0, ..Default::default() };
+    let info = lm.shoot_exact(&vec![0.0; p_true.len()], &params).unwrap();
+    let err = rel(&info.p0, &p_true);
+    eprintln!(
+        "2D stormer-verlet: matrix-free exact shooting, {} Gauss-Newton iterations, {} tangent sweeps, {:.3} s, \
+         P0 relative error {err:.2e}",
+        info.iterations, info.products, info.wall_s
+    );
+    assert!(err <= 1e-8, "matrix-free: recovered P0 relative error {err:e}");
+}
+
+#[test]
 fn exact_shooting_recovers_a_known_momentum_2d() {
     exact::<2>([16, 16], 6);
 }
