@@ -2,14 +2,15 @@
 //! example of Cotter 2008), with the deformed grid carried along as passive tracers.
 //!
 //! `cargo run --release -p vpm-matching --example curve_match [-- OUT_DIR]` (default
-//! `vpm-curve-match` in the temporary folder; ≈ 1 min): writes `matching.csv` (one row per L-BFGS iteration), `template.csv`,
-//! `target.csv`, `matched.csv`, `grid_lines.csv` (line, x, y) and `curve_match.png`
-//! (deformed grid grey, template blue, target red, matched curve green).
+//! `vpm-curve-match` in the temporary folder; 1–3 min): writes `matching.csv` (one row per L-BFGS iteration), `template.csv`,
+//! `target.csv`, `matched.csv` and `grid_lines.csv` (line, x, y). The figure
+//! (`docs/img/curve_match.png`/`.svg`: the curves with the deformed grid, and the objective,
+//! data term, energy and gradient norm against the iteration) is drawn from them by
+//! `python3 plugins/matching/examples/plot_curve_match.py OUT_DIR` (matplotlib).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use plotters::prelude::*;
 use vpm::adjoint::{AdjointParams, Shooting};
 use vpm::prelude::*;
 use vpm_matching::{minimize, Curves, MatchParams, MatchingProblem, Polyline};
@@ -104,22 +105,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::write(out.join("template.csv"), csv(&cv.template().points))?;
     std::fs::write(out.join("target.csv"), csv(&shape(61, 0.25).points))?;
     std::fs::write(out.join("matched.csv"), csv(&res.best.q_final))?;
-    let png = out.join("curve_match.png");
-    let root = BitMapBackend::new(&png, (800, 800)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root).margin(10).build_cartesian_2d(0.05..0.95, 0.05..0.95)?;
-    for line in &grid_lines {
-        chart.draw_series(LineSeries::new(line.iter().copied(), RGBColor(170, 170, 170)))?;
-    }
-    let closed = |pts: &[f64]| {
-        let mut v: Vec<(f64, f64)> = pts.chunks_exact(2).map(|c| (c[0], c[1])).collect();
-        v.push(v[0]);
-        v
-    };
-    chart.draw_series(LineSeries::new(closed(&cv.template().points), BLUE.stroke_width(2)))?;
-    chart.draw_series(LineSeries::new(closed(&shape(61, 0.25).points), RED.stroke_width(2)))?;
-    chart.draw_series(LineSeries::new(closed(&res.best.q_final), GREEN.stroke_width(2)))?;
-    root.present()?;
     println!("wrote {}", out.display());
     Ok(())
 }
