@@ -296,31 +296,7 @@ impl<const D: usize> StageLin<D> {
         dz: &[f64],
         dzo: &mut [f64],
     ) -> Result<usize, AdjointError> {
-        let m = self.dim();
-        let mut rhs = std::mem::take(&mut self.rhs);
-        let (zx, mut sink_z) = (std::mem::take(&mut self.zero_x), std::mem::take(&mut self.sink_z));
-        self.apply(lag, dist, &zx, dz, &mut rhs, &mut sink_z)?;
-        rhs.iter_mut().for_each(|v| *v = -*v);
-        let zz = std::mem::take(&mut self.zero_z);
-        let mut dx = vec![0.0; m];
-        let (ones, mut ws) = (std::mem::take(&mut self.ones), std::mem::take(&mut self.ws));
-        let res = gmres(
-            |v, out| self.apply(lag, dist, v, &zz, out, &mut sink_z),
-            &rhs,
-            &ones,
-            &mut dx,
-            gmres_params(params),
-            &mut ws,
-        );
-        let mut df = std::mem::take(&mut self.sink_x);
-        let out = res.and_then(|info| {
-            check_converged(info)?;
-            self.apply(lag, dist, &dx, dz, &mut df, dzo)?;
-            Ok(info.matvecs)
-        });
-        (self.rhs, self.zero_x, self.sink_z, self.zero_z, self.ones, self.ws, self.sink_x) =
-            (rhs, zx, sink_z, zz, ones, ws, df);
-        out
+        self.solve(lag, dist, params, false, dz, dzo)
     }
 
     /// Adjoint of the stage: `zo` (output cotangent) ↦ `zbar` (input cotangent).
@@ -332,31 +308,65 @@ impl<const D: usize> StageLin<D> {
         zo: &[f64],
         zbar: &mut [f64],
     ) -> Result<usize, AdjointError> {
+        self.solve(lag, dist, params, true, zo, zbar)
+    }
+
+    /// [`apply`](Self::apply), or [`apply_t`](Self::apply_t) when `transpose`.
+    #[allow(clippy::too_many_arguments)]
+    fn apply_dir<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+        &mut self,
+        transpose: bool,
+        lag: &mut L,
+        dist: &mut X,
+        x: &[f64],
+        z: &[f64],
+        out_x: &mut [f64],
+        out_z: &mut [f64],
+    ) -> Result<(), AdjointError> {
+        if transpose {
+            self.apply_t(lag, dist, x, z, out_x, out_z)
+        } else {
+            self.apply(lag, dist, x, z, out_x, out_z)
+        }
+    }
+
+    /// The stage's linear solve in either direction: with `M = [F_x F_z; H_x H_z]` (or its
+    /// transpose), solve `M_xx x = −M_xz z` by GMRES, then return `M_zx x + M_zz z` in `out`.
+    /// Tangent: `z = dz`, `x = dx`; adjoint: `z = zo`, `x = λ`.
+    fn solve<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+        &mut self,
+        lag: &mut L,
+        dist: &mut X,
+        params: &AdjointParams,
+        transpose: bool,
+        z: &[f64],
+        out: &mut [f64],
+    ) -> Result<usize, AdjointError> {
         let m = self.dim();
         let mut rhs = std::mem::take(&mut self.rhs);
         let (zx, mut sink_z) = (std::mem::take(&mut self.zero_x), std::mem::take(&mut self.sink_z));
-        self.apply_t(lag, dist, &zx, zo, &mut rhs, &mut sink_z)?;
+        self.apply_dir(transpose, lag, dist, &zx, z, &mut rhs, &mut sink_z)?;
         rhs.iter_mut().for_each(|v| *v = -*v);
         let zz = std::mem::take(&mut self.zero_z);
-        let mut lam = vec![0.0; m];
+        let mut x = vec![0.0; m];
         let (ones, mut ws) = (std::mem::take(&mut self.ones), std::mem::take(&mut self.ws));
         let res = gmres(
-            |v, out| self.apply_t(lag, dist, v, &zz, out, &mut sink_z),
+            |v, o| self.apply_dir(transpose, lag, dist, v, &zz, o, &mut sink_z),
             &rhs,
             &ones,
-            &mut lam,
+            &mut x,
             gmres_params(params),
             &mut ws,
         );
-        let mut xb = std::mem::take(&mut self.sink_x);
-        let out = res.and_then(|info| {
+        let mut sink_x = std::mem::take(&mut self.sink_x);
+        let result = res.and_then(|info| {
             check_converged(info)?;
-            self.apply_t(lag, dist, &lam, zo, &mut xb, zbar)?;
+            self.apply_dir(transpose, lag, dist, &x, z, &mut sink_x, out)?;
             Ok(info.matvecs)
         });
         (self.rhs, self.zero_x, self.sink_z, self.zero_z, self.ones, self.ws, self.sink_x) =
-            (rhs, zx, sink_z, zz, ones, ws, xb);
-        out
+            (rhs, zx, sink_z, zz, ones, ws, sink_x);
+        result
     }
 }
 
