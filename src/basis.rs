@@ -12,6 +12,14 @@
 /// Most nodes one particle touches along one axis (degree 4).
 pub const MAX_WIDTH: usize = 5;
 
+/// Positions evaluated together by [`Basis1d::weights_and_derivative_lanes`]: one AVX2
+/// register of `f64`.
+pub const LANES: usize = 4;
+
+/// Base nodes (as floating-point integers), weights and derivatives of [`LANES`] positions,
+/// node-major: `w[r][l]` is weight `r` of position `l`.
+pub type LaneWeights = ([f64; LANES], [[f64; LANES]; MAX_WIDTH], [[f64; LANES]; MAX_WIDTH]);
+
 /// The 1D weights of one particle along one axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Weights1d {
@@ -42,6 +50,55 @@ pub trait Basis1d: Copy + Send + Sync + Default + 'static {
         let w = Self::weights(x);
         (w.base, w.w, w.dw)
     }
+    /// [`weights_and_derivative`](Self::weights_and_derivative) at [`LANES`] finite positions
+    /// at once, bit for bit the same per lane (the base as an `f64`). The default evaluates
+    /// lane by lane; the cubic B-spline evaluates the lanes in SIMD.
+    #[inline(always)]
+    fn weights_and_derivative_lanes(x: [f64; LANES]) -> LaneWeights {
+        lane_by_lane::<Self>(x)
+    }
+}
+
+/// [`Basis1d::weights_and_derivative_lanes`] by one scalar evaluation per lane.
+#[inline(always)]
+fn lane_by_lane<K: Basis1d>(x: [f64; LANES]) -> LaneWeights {
+    let mut out = ([0.0; LANES], [[0.0; LANES]; MAX_WIDTH], [[0.0; LANES]; MAX_WIDTH]);
+    for (l, &xl) in x.iter().enumerate() {
+        let (base, w, dw) = K::weights_and_derivative(xl);
+        out.0[l] = base as f64;
+        for r in 0..MAX_WIDTH {
+            out.1[r][l] = w[r];
+            out.2[r][l] = dw[r];
+        }
+    }
+    out
+}
+
+/// The cubic's [`LaneWeights`] in SIMD, the closed form of
+/// [`BSpline::weights_and_derivative`] term by term (so the same bits per lane).
+#[inline(always)]
+fn cubic_lanes(x: [f64; LANES]) -> LaneWeights {
+    use wide::f64x4;
+    let c = f64x4::splat;
+    let xs = f64x4::from(x);
+    let m = xs.floor();
+    let s = xs - m;
+    let t = c(1.0) - s;
+    let s2 = s * s;
+    let sixth = c(1.0 / 6.0);
+    let w = [
+        t * t * t * sixth,
+        (c(4.0) - c(6.0) * s2 + c(3.0) * s2 * s) * sixth,
+        (c(1.0) + c(3.0) * s + c(3.0) * s2 - c(3.0) * s2 * s) * sixth,
+        s2 * s * sixth,
+    ];
+    let dw = [c(-0.5) * t * t, c(-2.0) * s + c(1.5) * s2, c(0.5) + s - c(1.5) * s2, c(0.5) * s2];
+    let mut out = ((m - c(1.0)).to_array(), [[0.0; LANES]; MAX_WIDTH], [[0.0; LANES]; MAX_WIDTH]);
+    for r in 0..4 {
+        out.1[r] = w[r].to_array();
+        out.2[r] = dw[r].to_array();
+    }
+    out
 }
 
 /// Centred cardinal B-spline of degree `P` (1 ≤ P ≤ 4).
@@ -111,6 +168,15 @@ impl<const P: usize> Basis1d for BSpline<P> {
             }
         }
         (base, w, dw)
+    }
+
+    #[inline(always)]
+    fn weights_and_derivative_lanes(x: [f64; LANES]) -> LaneWeights {
+        if P == 3 {
+            cubic_lanes(x)
+        } else {
+            lane_by_lane::<Self>(x)
+        }
     }
 
     const WIDTH: usize = P + 1;

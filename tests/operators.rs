@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use vpm::basis::LANES;
 use vpm::distribution::VpmDistribution;
 use vpm::prelude::*;
 
@@ -185,6 +186,23 @@ fn fast_path_matches<K: Basis1d>() {
         assert_eq!(base, w.base);
         for r in 0..K::WIDTH {
             assert!((wf[r] - w.w[r]).abs() < 1e-15 && (dwf[r] - w.dw[r]).abs() < 1e-14, "{}", K::NAME);
+        }
+    }
+    // The SIMD lanes give the one-position form's bits, lane by lane, at ordinary, large,
+    // negative and signed-zero positions.
+    let odd = [0.0, -0.0, 1e15, -1e15, 7.0 - 1e-16, -1.0, 1e-300, 3.5];
+    let xs: Vec<f64> = (0..300).map(|i| -4.1 + i as f64 * 0.0377).chain(odd).collect();
+    for quad in xs.chunks(LANES) {
+        let mut x = [0.5; LANES];
+        x[..quad.len()].copy_from_slice(quad);
+        let (bases, w, dw) = K::weights_and_derivative_lanes(x);
+        for (l, &xl) in x.iter().enumerate() {
+            let (base, wf, dwf) = K::weights_and_derivative(xl);
+            assert_eq!(bases[l], base as f64, "{} base at {xl}", K::NAME);
+            for r in 0..K::WIDTH {
+                assert_eq!(w[r][l].to_bits(), wf[r].to_bits(), "{} w[{r}] at {xl}", K::NAME);
+                assert_eq!(dw[r][l].to_bits(), dwf[r].to_bits(), "{} dw[{r}] at {xl}", K::NAME);
+            }
         }
     }
 }

@@ -1,4 +1,6 @@
-//! The B-spline VPM distribution: stencils computed once per `locate`, fused parallel passes.
+//! The B-spline VPM distribution: stencils computed once per `locate` ([`LANES`] particles at
+//! a time, the weights in SIMD), fused parallel passes; passive positions
+//! ([`VpmDistribution::interpolate`]) computed on the fly.
 
 use std::marker::PhantomData;
 
@@ -6,10 +8,10 @@ use rayon::prelude::*;
 
 use super::kernels::{visit, visit_hessian, Stencil};
 use super::kernels2d;
-use super::locate::Locator;
+use super::locate::{for_stencils, Block, Locator};
 use super::padded::Padded;
 use super::VpmDistribution;
-use crate::basis::Basis1d;
+use crate::basis::{Basis1d, LANES};
 use crate::grid::{Grid, GridField};
 
 /// Particles per chunk below which spreading runs in one chunk.
@@ -19,6 +21,8 @@ const PARTICLES_PER_CHUNK: usize = 2048;
 const MAX_CHUNKS: usize = 8;
 /// Smallest rayon task in particle loops.
 const MIN_TASK: usize = 512;
+/// Particles per rayon task in the passes that compute stencils [`LANES`] at a time.
+const LANES_TASK: usize = 512;
 
 /// Tensor-product B-spline distribution of basis `K` on a periodic grid.
 ///
@@ -30,6 +34,7 @@ const MIN_TASK: usize = 512;
 pub struct BSplineDistribution<const D: usize, K: Basis1d> {
     grid: Grid<D>,
     padded: Padded<D>,
+    geo: Locator<D>,
     st: Stencils,
     /// One padded buffer (component-major) per scatter chunk.
     chunks: Vec<Vec<f64>>,
@@ -67,6 +72,7 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         }
         let padded = Padded::new(&grid, K::WIDTH);
         Self {
+            geo: Locator::new(&grid, padded.strides),
             grid,
             chunks: Vec::new(),
             gathered: vec![0.0; D * padded.len],
@@ -165,7 +171,7 @@ fn scatter<const D: usize>(
         match w {
             2 => return kernels2d::scatter::<2>(b0, b1, s.first, strides[1], s.w, cc),
             3 => return kernels2d::scatter::<3>(b0, b1, s.first, strides[1], s.w, cc),
-            4 => return kernels2d::scatter::<4>(b0, b1, s.first, strides[1], s.w, cc),
+            4 => return kernels2d::scatter4(b0, b1, s.first, strides[1], s.w, cc),
             5 => return kernels2d::scatter::<5>(b0, b1, s.first, strides[1], s.w, cc),
             _ => {}
         }
@@ -175,23 +181,6 @@ fn scatter<const D: usize>(
             buf[comp * len + k] += wt * cv;
         }
     });
-}
-
-/// Velocity (and, with `A`, its gradient) of padded field `pu` at one position, with the
-/// stencil computed on the stack.
-#[inline(always)]
-fn interpolate_one<const D: usize, K: Basis1d, const A: bool>(
-    geo: &Locator<D>,
-    pu: &[f64],
-    len: usize,
-    strides: &[usize; D],
-    qb: &[f64],
-) -> ([f64; D], [[f64; D]; D]) {
-    let mut w = [0.0; 3 * crate::basis::MAX_WIDTH];
-    let mut dw = [0.0; 3 * crate::basis::MAX_WIDTH];
-    let first = geo.stencil::<K>(qb, &mut w, &mut dw);
-    let s = Stencil { first, w: &w[..D * K::WIDTH], dw: &dw[..D * K::WIDTH] };
-    gather_one::<D, true, A>(pu, len, &s, K::WIDTH, strides)
 }
 
 impl Stencils {
@@ -230,7 +219,7 @@ fn gather_one<const D: usize, const V: bool, const A: bool>(
         let fixed = match w {
             2 => Some(kernels2d::gather::<2, V, A>(u0, u1, f, st1, s.w, s.dw)),
             3 => Some(kernels2d::gather::<3, V, A>(u0, u1, f, st1, s.w, s.dw)),
-            4 => Some(kernels2d::gather::<4, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            4 => Some(kernels2d::gather4::<V, A>(u0, u1, f, st1, s.w, s.dw)),
             5 => Some(kernels2d::gather::<5, V, A>(u0, u1, f, st1, s.w, s.dw)),
             _ => None,
         };
@@ -278,13 +267,24 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         st.dw.resize(n * block, 0.0);
         st.q.clear();
         st.q.extend_from_slice(q);
-        let geo = Locator::<D>::new(&self.grid, self.padded.strides);
+        let geo = &self.geo;
+        let task = LANES_TASK;
         st.first
-            .par_iter_mut()
-            .zip(st.w.par_chunks_mut(block).zip(st.dw.par_chunks_mut(block)))
-            .zip(q.par_chunks(D))
-            .with_min_len(MIN_TASK)
-            .for_each(|((first, (w, dw)), qb)| *first = geo.stencil::<K>(qb, w, dw));
+            .par_chunks_mut(task)
+            .zip(st.w.par_chunks_mut(task * block).zip(st.dw.par_chunks_mut(task * block)))
+            .zip(q.par_chunks(task * D))
+            .for_each(|((first, (w, dw)), qc)| {
+                let mut blk = Block::new();
+                for (i, quad) in qc.chunks(LANES * D).enumerate() {
+                    geo.block::<K>(quad, &mut blk);
+                    for l in 0..quad.len() / D {
+                        let (beta, s) = (i * LANES + l, blk.stencil(l, block));
+                        first[beta] = s.first;
+                        w[beta * block..(beta + 1) * block].copy_from_slice(s.w);
+                        dw[beta * block..(beta + 1) * block].copy_from_slice(s.dw);
+                    }
+                }
+            });
         let (nchunks, clen) = self.chunking();
         let span = 1 + (K::WIDTH - 1) * self.padded.strides.iter().sum::<usize>();
         let row_len = self.padded.row_len();
@@ -303,28 +303,28 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         assert_eq!(q.len() % D, 0, "interpolate: positions must be n_p * D");
         assert_eq!(v.len(), q.len(), "interpolate: wrong velocity length");
         self.fill_gathered(u);
-        let geo = Locator::<D>::new(&self.grid, self.padded.strides);
-        let (len, strides) = (self.padded.len, self.padded.strides);
-        let pu = &self.gathered;
-        let one = |qb: &[f64]| interpolate_one::<D, K, true>(&geo, pu, len, &strides, qb);
-        let one_v = |qb: &[f64]| interpolate_one::<D, K, false>(&geo, pu, len, &strides, qb).0;
+        let (geo, pu, len) = (&self.geo, &self.gathered, self.padded.len);
+        let strides = self.padded.strides;
+        let (dd, w, task) = (D * D, K::WIDTH, LANES_TASK);
+        let qs = q.par_chunks(D * task).zip(v.par_chunks_mut(D * task));
         match a {
             Some(a) => {
                 assert_eq!(a.len(), q.len() * D, "interpolate: wrong gradient length");
-                v.par_chunks_mut(D)
-                    .zip(a.par_chunks_mut(D * D))
-                    .zip(q.par_chunks(D))
-                    .with_min_len(MIN_TASK)
-                    .for_each(|((vb, ab), qb)| {
-                        let (vv, aa) = one(qb);
-                        vb.copy_from_slice(&vv);
-                        for i in 0..D {
-                            ab[i * D..i * D + D].copy_from_slice(&aa[i]);
+                qs.zip(a.par_chunks_mut(dd * task)).for_each(|((qc, vc), ac)| {
+                    for_stencils::<D, K>(geo, qc, 0, |i, s| {
+                        let (vv, aa) = gather_one::<D, true, true>(pu, len, s, w, &strides);
+                        vc[i * D..i * D + D].copy_from_slice(&vv);
+                        for r in 0..D {
+                            ac[i * dd + r * D..][..D].copy_from_slice(&aa[r]);
                         }
-                    });
+                    })
+                });
             }
-            None => v.par_chunks_mut(D).zip(q.par_chunks(D)).with_min_len(MIN_TASK).for_each(|(vb, qb)| {
-                vb.copy_from_slice(&one_v(qb));
+            None => qs.for_each(|(qc, vc)| {
+                for_stencils::<D, K>(geo, qc, 0, |i, s| {
+                    let (vv, _) = gather_one::<D, true, false>(pu, len, s, w, &strides);
+                    vc[i * D..i * D + D].copy_from_slice(&vv);
+                })
             }),
         }
     }

@@ -1,6 +1,9 @@
 //! Fixed-width 2D stencil kernels. With the basis width a const generic, every stencil row is
 //! a `[f64; W]`: the loops unroll fully and the rows map onto vector registers (W = 4 for the
-//! cubic B-spline, one AVX2 register per row and component).
+//! cubic B-spline, one AVX2 register per row and component; the cubic's kernels are written
+//! with `wide`'s registers, which the compiler does not find on its own).
+
+use wide::f64x4;
 
 /// Velocity (with `V`) and gradient (with `A`) at one particle from the padded components
 /// `u0`, `u1`: the lane vectors $R^w_c = \sum_{j_1} w_1(j_1)\, r_c(j_1,\cdot)$ and
@@ -68,4 +71,75 @@ pub(crate) fn scatter<const W: usize>(
 #[inline(always)]
 fn split<const W: usize>(w: &[f64]) -> ([f64; W], [f64; W]) {
     (w[..W].try_into().expect("W weights"), w[W..2 * W].try_into().expect("W weights"))
+}
+
+/// Four doubles of `x` from `at` as one SIMD register.
+#[inline(always)]
+fn load4(x: &[f64], at: usize) -> f64x4 {
+    let r: [f64; 4] = x[at..at + 4].try_into().expect("row of width 4");
+    f64x4::from(r)
+}
+
+/// The four sums $\sum_l x_k[l]$ as one register, each added left to right (the order of
+/// the scalar dot products, so the same bits).
+#[inline(always)]
+fn sums4(x: [f64x4; 4]) -> [f64; 4] {
+    let t = f64x4::transpose(x);
+    (((t[0] + t[1]) + t[2]) + t[3]).to_array()
+}
+
+/// [`gather`] for the cubic (`W = 4`) with one SIMD register per stencil row: the same
+/// operations in the same order, so the same bits.
+#[inline(always)]
+pub(crate) fn gather4<const V: bool, const A: bool>(
+    u0: &[f64],
+    u1: &[f64],
+    first: usize,
+    stride: usize,
+    w: &[f64],
+    dw: &[f64],
+) -> ([f64; 2], [[f64; 2]; 2]) {
+    let (w0, d0) = (load4(w, 0), load4(dw, 0));
+    let zero = f64x4::splat(0.0);
+    let (mut r0w, mut r0d, mut r1w, mut r1d) = (zero, zero, zero, zero);
+    for j1 in 0..4 {
+        let row = first + j1 * stride;
+        let (x0, x1) = (load4(u0, row), load4(u1, row));
+        let a = f64x4::splat(w[4 + j1]);
+        r0w += a * x0;
+        r1w += a * x1;
+        if A {
+            let b = f64x4::splat(dw[4 + j1]);
+            r0d += b * x0;
+            r1d += b * x1;
+        }
+    }
+    match (V, A) {
+        (_, true) => {
+            let s = sums4([w0 * r0w, w0 * r1w, d0 * r0w, w0 * r0d]);
+            let t = sums4([d0 * r1w, w0 * r1d, zero, zero]);
+            let v = if V { [s[0], s[1]] } else { [0.0; 2] };
+            (v, [[s[2], s[3]], [t[0], t[1]]])
+        }
+        (true, false) => {
+            let s = sums4([w0 * r0w, w0 * r1w, zero, zero]);
+            ([s[0], s[1]], [[0.0; 2]; 2])
+        }
+        (false, false) => ([0.0; 2], [[0.0; 2]; 2]),
+    }
+}
+
+/// [`scatter`] for the cubic (`W = 4`) with one SIMD register per stencil row (the same
+/// bits).
+#[inline(always)]
+pub(crate) fn scatter4(b0: &mut [f64], b1: &mut [f64], first: usize, stride: usize, w: &[f64], c: [f64; 2]) {
+    let w0 = load4(w, 0);
+    for j1 in 0..4 {
+        let row = first + j1 * stride;
+        let (c0, c1) = (w[4 + j1] * c[0], w[4 + j1] * c[1]);
+        let r0 = load4(b0, row) + w0 * f64x4::splat(c0);
+        b0[row..row + 4].copy_from_slice(r0.as_array());
+        let r1 = load4(b1, row) + w0 * f64x4::splat(c1);
+        b1[row..row + 4].copy_from_slice(r1.as_array());
+    }
 }

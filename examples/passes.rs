@@ -1,0 +1,104 @@
+//! One particle–grid pass of the Fig 8 scene repeated, for profilers (callgrind, perf):
+//! `cargo run --release --example passes -- PASS [REPS] [all|active]` with PASS one of
+//! `locate`, `spread`, `gather`, `fused`, `interpolate`, `solve`, or `step` (one Euler-A
+//! step of the whole integrator). Prints the median ms.
+
+use std::time::Instant;
+
+use vpm::prelude::*;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let pass = args.get(1).map(String::as_str).unwrap_or("fused").to_string();
+    let reps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(50);
+    let active = args.get(3).map(String::as_str) == Some("active");
+    let grid = Grid::new([128, 128], [1.0, 1.0]).unwrap();
+    let h = grid.spacing();
+    let (mut q, mut p) = (Vec::new(), Vec::new());
+    for j in 0..256 {
+        for i in 0..256 {
+            let x = (i as f64 + 0.5) * h[0] / 2.0;
+            let y = (j as f64 + 0.5) * h[1] / 2.0;
+            let inside = x > 0.25 && x < 0.5 && y > 0.25 && y < 0.75;
+            if active && !inside {
+                continue;
+            }
+            q.extend([x, y]);
+            p.extend([if inside { 1.0 / 65536.0 } else { 0.0 }, 0.0]);
+        }
+    }
+    let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
+    terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
+    let mut lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
+    let mut dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
+    let nodes = grid.nodes();
+    let (mut b, mut u) = (GridField::<2>::zeros(nodes), GridField::<2>::zeros(nodes));
+    dist.locate(&q);
+    dist.spread(&p, &mut b);
+    lag.velocity(&b, &mut u).unwrap();
+    if pass == "step" {
+        let mut state = ParticleState::new(q.clone(), p.clone());
+        let lag = CirculantLagrangian::new(grid.clone(), {
+            let mut t = vpm::linalg::fe::mass(&grid, 1.0);
+            t.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
+            t
+        })
+        .unwrap();
+        let dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
+        let mut integ =
+            Integrator::new(lag, dist, Scheme::symplectic_euler_a(), SolverParams::default()).unwrap();
+        for _ in 0..5 {
+            integ.step(&mut state, 1e-3).unwrap();
+        }
+        let mut t: Vec<f64> = (0..reps)
+            .map(|_| {
+                let t0 = Instant::now();
+                integ.step(&mut state, 1e-3).unwrap();
+                t0.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        t.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        println!(
+            "step: {} particles, median {:.4} ms over {reps}, threads {}",
+            q.len() / 2,
+            t[reps / 2],
+            rayon::current_num_threads()
+        );
+        return;
+    }
+    let mut c = p.clone();
+    let mut v = vec![0.0; p.len()];
+    let mut a = vec![0.0; 2 * p.len()];
+    let mut run = || match pass.as_str() {
+        "locate" => dist.locate(&q),
+        "spread" => dist.spread(&p, &mut b),
+        "gather" => dist.gather(&u, Some(&mut v), Some(&mut a)),
+        "interpolate" => dist.interpolate(&u, &q, &mut v, None),
+        "solve" => lag.velocity(&b, &mut u).unwrap(),
+        _ => dist.gradient_map_spread(
+            &u,
+            |beta, v, a, out, vb| {
+                vb.copy_from_slice(v);
+                vpm::linalg::small::row_solve_shifted::<2>(&p[2 * beta..2 * beta + 2], a, 1e-3, out);
+            },
+            &mut c,
+            &mut v,
+            2,
+            &mut b,
+        ),
+    };
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            run();
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    println!(
+        "{pass}: {} particles, median {:.4} ms over {reps}, threads {}",
+        q.len() / 2,
+        t[reps / 2],
+        rayon::current_num_threads()
+    );
+}
