@@ -129,6 +129,8 @@ pub struct Integrator<const D: usize, L, X> {
     own_guess: Vec<f64>,
     generic: GenericBuffers<D>,
     rho: Vec<f64>,
+    /// Positions and momenta of the momentum carriers, for [`Self::grid_state`].
+    carriers: (Vec<f64>, Vec<f64>),
     records: Option<Vec<StageRecord<D>>>,
     /// The full-length Π of the last split stage, when recording.
     last_pi: Vec<f64>,
@@ -166,6 +168,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             own_guess: Vec::new(),
             generic: GenericBuffers::new(nodes),
             rho: Vec::new(),
+            carriers: (Vec::new(), Vec::new()),
             records: None,
             last_pi: Vec::new(),
             force_generic: false,
@@ -478,9 +481,26 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         &mut self,
         state: &ParticleState<D>,
     ) -> Result<(&GridField<D>, &GridField<D>, &[f64]), LagrangianError> {
-        self.distribution.locate(&state.q);
-        self.locate_density(state);
-        self.distribution.spread(&state.p, &mut self.b);
+        if self.lagrangian.uses_density() && state.has_mass() {
+            self.distribution.locate(&state.q);
+            self.locate_density(state);
+            self.distribution.spread(&state.p, &mut self.b);
+        } else {
+            // Zero-momentum particles add nothing to b: spread the others only (a tracer
+            // scene then stores the stencils of its carriers alone, as its steps do).
+            let (cq, cp) = &mut self.carriers;
+            cq.clear();
+            cp.clear();
+            for (qb, pb) in state.q.chunks_exact(D).zip(state.p.chunks_exact(D)) {
+                if pb.iter().any(|&x| x != 0.0) {
+                    cq.extend_from_slice(qb);
+                    cp.extend_from_slice(pb);
+                }
+            }
+            self.distribution.locate(cq);
+            self.rho.clear();
+            self.distribution.spread(cp, &mut self.b);
+        }
         self.lagrangian.velocity(&self.b, &self.rho, &mut self.u)?;
         Ok((&self.b, &self.u, &self.rho))
     }

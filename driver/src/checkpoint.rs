@@ -9,12 +9,13 @@
 //! (FNV-1a of everything before). `VPMCKPT2` files (no image counts) and `VPMCKPT1` files
 //! (no predictor history either) are still read.
 
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use vpm::predictor::{GuessHistory, StageHistory};
 
 use super::error::{CliError, CliResult};
-use super::output::{atomic_write_with, step_tag, write_err};
+use super::output::{atomic_write_stream, step_tag, write_err};
 
 const MAGIC: &[u8; 8] = b"VPMCKPT3";
 const MAGIC_V2: &[u8; 8] = b"VPMCKPT2";
@@ -27,7 +28,7 @@ pub struct Checkpoint {
     pub dim: usize,
     pub step: u64,
     pub t: f64,
-    pub idx: Vec<u64>,
+    pub idx: Vec<usize>,
     pub q: Vec<f64>,
     pub p: Vec<f64>,
     pub j: Option<Vec<f64>>,
@@ -49,46 +50,113 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// Encode into `buf` (cleared).
-pub fn encode(c: &Checkpoint, buf: &mut Vec<u8>) {
-    buf.clear();
-    buf.extend_from_slice(MAGIC);
-    let mut w = |x: u64| buf.extend_from_slice(&x.to_le_bytes());
-    w(c.scene_hash);
-    w(c.dim as u64);
-    w(c.step);
-    w(c.t.to_bits());
-    w(c.idx.len() as u64);
-    w(u64::from(c.j.is_some()));
-    for &i in &c.idx {
-        w(i);
-    }
-    for x in c.q.iter().chain(&c.p).chain(c.j.iter().flatten()) {
-        w(x.to_bits());
-    }
-    w(c.logs.len() as u64);
-    for &l in &c.logs {
-        w(l);
-    }
-    w(c.wall_s.to_bits());
-    let g = &c.guess;
-    w(g.step);
-    w(g.t.to_bits());
-    w(g.stages.len() as u64);
-    for st in &g.stages {
-        w(st.tau.to_bits());
-        w(st.count as u64);
-        w(st.newest.len() as u64);
-        for x in [&st.newest, &st.older].into_iter().take(st.count).flatten() {
-            w(x.to_bits());
+/// A checkpoint's contents borrowed from the running state: what [`save`] streams to disk
+/// (no copy of the particle arrays).
+#[derive(Clone, Copy, Debug)]
+pub struct CheckpointRef<'a> {
+    pub scene_hash: u64,
+    pub dim: usize,
+    pub step: u64,
+    pub t: f64,
+    pub idx: &'a [usize],
+    pub q: &'a [f64],
+    pub p: &'a [f64],
+    pub j: Option<&'a [f64]>,
+    pub logs: &'a [u64],
+    pub wall_s: f64,
+    pub guess: &'a GuessHistory,
+    pub images: Option<&'a [i64]>,
+}
+
+#[cfg(test)]
+impl Checkpoint {
+    /// Borrowed view, for [`encode`].
+    pub fn view(&self) -> CheckpointRef<'_> {
+        CheckpointRef {
+            scene_hash: self.scene_hash,
+            dim: self.dim,
+            step: self.step,
+            t: self.t,
+            idx: &self.idx,
+            q: &self.q,
+            p: &self.p,
+            j: self.j.as_deref(),
+            logs: &self.logs,
+            wall_s: self.wall_s,
+            guess: &self.guess,
+            images: self.images.as_deref(),
         }
     }
-    w(u64::from(c.images.is_some()));
-    for &i in c.images.iter().flatten() {
-        w(i as u64);
+}
+
+/// A writer that hashes (FNV-1a) what passes through it.
+struct Hashing<W> {
+    inner: W,
+    hash: u64,
+}
+
+impl<W: Write> Write for Hashing<W> {
+    fn write(&mut self, bytes: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(bytes)?;
+        for &b in &bytes[..n] {
+            self.hash ^= b as u64;
+            self.hash = self.hash.wrapping_mul(0x100000001b3);
+        }
+        Ok(n)
     }
-    let sum = fnv1a(buf);
-    buf.extend_from_slice(&sum.to_le_bytes());
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Encode into `buf` (cleared).
+#[cfg(test)]
+pub fn encode(c: &Checkpoint, buf: &mut Vec<u8>) {
+    buf.clear();
+    encode_to(&c.view(), buf).expect("writing to memory");
+}
+
+/// Stream the encoding of `c` into `out`, checksum last.
+pub fn encode_to(c: &CheckpointRef<'_>, out: impl Write) -> io::Result<()> {
+    let mut h = Hashing { inner: out, hash: 0xcbf29ce484222325 };
+    h.write_all(MAGIC)?;
+    let mut w = |x: u64| h.write_all(&x.to_le_bytes());
+    w(c.scene_hash)?;
+    w(c.dim as u64)?;
+    w(c.step)?;
+    w(c.t.to_bits())?;
+    w(c.idx.len() as u64)?;
+    w(u64::from(c.j.is_some()))?;
+    for &i in c.idx {
+        w(i as u64)?;
+    }
+    for x in c.q.iter().chain(c.p).chain(c.j.into_iter().flatten()) {
+        w(x.to_bits())?;
+    }
+    w(c.logs.len() as u64)?;
+    for &l in c.logs {
+        w(l)?;
+    }
+    w(c.wall_s.to_bits())?;
+    let g = c.guess;
+    w(g.step)?;
+    w(g.t.to_bits())?;
+    w(g.stages.len() as u64)?;
+    for st in &g.stages {
+        w(st.tau.to_bits())?;
+        w(st.count as u64)?;
+        w(st.newest.len() as u64)?;
+        for x in [&st.newest, &st.older].into_iter().take(st.count).flatten() {
+            w(x.to_bits())?;
+        }
+    }
+    w(u64::from(c.images.is_some()))?;
+    for &i in c.images.into_iter().flatten() {
+        w(i as u64)?;
+    }
+    let sum = h.hash;
+    h.inner.write_all(&sum.to_le_bytes())?;
+    h.inner.flush()
 }
 
 /// Decode, checking the magic, sizes and checksum.
@@ -127,7 +195,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
     }
     let mut idx = Vec::with_capacity(n);
     for _ in 0..n {
-        idx.push(next()?);
+        idx.push(next()? as usize);
     }
     let mut read = |len: usize| -> Result<Vec<f64>, String> {
         let mut v = Vec::with_capacity(len);
@@ -194,10 +262,10 @@ pub fn path_of(dir: &Path, step: u64) -> PathBuf {
 /// Write atomically and durably (the file's data and the folder entry are synced to disk
 /// before an older checkpoint is removed, so a power loss leaves a readable one), and keep
 /// only the two newest checkpoints.
-pub fn save(dir: &Path, c: &Checkpoint, buf: &mut Vec<u8>) -> CliResult<()> {
-    encode(c, buf);
+pub fn save(dir: &Path, c: &CheckpointRef<'_>) -> CliResult<()> {
     let path = path_of(dir, c.step);
-    atomic_write_with(&path, buf, true).map_err(|e| write_err(&path, e))?;
+    atomic_write_stream(&path, true, |f| encode_to(c, io::BufWriter::new(f)))
+        .map_err(|e| write_err(&path, e))?;
     let folder = dir.join("checkpoints");
     if let Ok(f) = std::fs::File::open(&folder) {
         f.sync_all().map_err(|e| write_err(&folder, e))?;

@@ -6,7 +6,9 @@ use std::path::Path;
 use super::error::{CliError, CliResult};
 
 /// Bytes of an NPY v1.0 file holding `data` (C order) with `shape`, dtype `descr`.
-fn npy_bytes(descr: &str, shape: &[usize], payload: &[u8]) -> Vec<u8> {
+/// The NPY (version 1.0) header of a C-order array: magic, version, length and the
+/// dictionary padded with spaces and a newline to a multiple of 64 bytes.
+fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
     let shape_txt = match shape.len() {
         1 => format!("({},)", shape[0]),
         _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
@@ -16,15 +18,31 @@ fn npy_bytes(descr: &str, shape: &[usize], payload: &[u8]) -> Vec<u8> {
     let total = 10 + header.len() + 1;
     header.push_str(&" ".repeat((64 - total % 64) % 64));
     header.push('\n');
-    let mut out = Vec::with_capacity(10 + header.len() + payload.len());
+    let mut out = Vec::with_capacity(10 + header.len());
     out.extend_from_slice(b"\x93NUMPY\x01\x00");
     out.extend_from_slice(&(header.len() as u16).to_le_bytes());
     out.extend_from_slice(header.as_bytes());
+    out
+}
+
+fn npy_bytes(descr: &str, shape: &[usize], payload: &[u8]) -> Vec<u8> {
+    let mut out = npy_header(descr, shape);
     out.extend_from_slice(payload);
     out
 }
 
+/// Stream a float64 array as NPY into `out` (no copy of the data in memory).
+pub fn write_f64(mut out: impl std::io::Write, shape: &[usize], data: &[f64]) -> std::io::Result<()> {
+    debug_assert_eq!(shape.iter().product::<usize>(), data.len());
+    out.write_all(&npy_header("<f8", shape))?;
+    for x in data {
+        out.write_all(&x.to_le_bytes())?;
+    }
+    out.flush()
+}
+
 /// NPY bytes of a float64 array.
+#[cfg(test)]
 pub fn f64_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
     debug_assert_eq!(shape.iter().product::<usize>(), data.len());
     let mut payload = Vec::with_capacity(8 * data.len());

@@ -18,13 +18,22 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// [`atomic_write`], with `durable` also syncing the data to disk before the rename (for
 /// checkpoints: they survive a power loss too, not only a killed process).
 pub fn atomic_write_with(path: &Path, bytes: &[u8], durable: bool) -> std::io::Result<()> {
+    atomic_write_stream(path, durable, |f| f.write_all(bytes))
+}
+
+/// [`atomic_write_with`] of what `write` streams into the temporary file.
+pub fn atomic_write_stream(
+    path: &Path,
+    durable: bool,
+    write: impl FnOnce(&mut File) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
     let tmp = dir.join(format!(".{name}.tmp{}-{n}", std::process::id()));
     let result = (|| {
         let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
+        write(&mut f)?;
         if durable {
             f.sync_data()?;
         }
@@ -57,6 +66,13 @@ pub fn write_err(path: &Path, e: std::io::Error) -> CliError {
 /// [`atomic_write`] with the program's error.
 pub fn write_file(path: &Path, bytes: &[u8]) -> CliResult<()> {
     atomic_write(path, bytes).map_err(|e| write_err(path, e))
+}
+
+/// Write a float64 NPY file atomically, streamed (particle arrays of a million particles
+/// are not copied into a byte buffer first).
+pub fn write_npy(path: &Path, shape: &[usize], data: &[f64]) -> CliResult<()> {
+    atomic_write_stream(path, false, |f| super::npy::write_f64(std::io::BufWriter::new(f), shape, data))
+        .map_err(|e| write_err(path, e))
 }
 
 /// Remove stale temporary files (left by a killed run) from `dir`.

@@ -9,12 +9,12 @@ use vpm::diagnostics::{self, DiagnosticsError};
 use vpm::prelude::*;
 use vpm::{FluidLagrangian, GuessHistory, SolveInfo};
 
-use crate::checkpoint::{self, Checkpoint};
+use crate::checkpoint::{self, CheckpointRef};
 use crate::diag::Loop;
 use crate::error::{CliError, CliResult};
 use crate::model::{RunLog, View};
 use crate::npy;
-use crate::output::{self, step_tag, write_file, CsvLog};
+use crate::output::{self, step_tag, write_file, write_npy, CsvLog};
 use crate::scene::Resolved;
 use crate::vtk;
 
@@ -52,7 +52,6 @@ pub struct Outputs<const D: usize> {
     pub u_out: Vec<f64>,
     pub loop_q: Vec<f64>,
     pub loop_dx: Vec<f64>,
-    pub ckpt_buf: Vec<u8>,
     pub vtk_steps: Vec<(u64, f64)>,
 }
 
@@ -269,16 +268,16 @@ impl<const D: usize> Outputs<D> {
         let [q, p, j, m] = which;
         let n = state.len();
         if q {
-            write_file(&dir.join(format!("q{tag}.npy")), &npy::f64_bytes(&[n, D], &state.q))?;
+            write_npy(&dir.join(format!("q{tag}.npy")), &[n, D], &state.q)?;
         }
         if p {
-            write_file(&dir.join(format!("p{tag}.npy")), &npy::f64_bytes(&[n, D], &state.p))?;
+            write_npy(&dir.join(format!("p{tag}.npy")), &[n, D], &state.p)?;
         }
         if let (true, Some(jj)) = (j, &state.j) {
-            write_file(&dir.join(format!("j{tag}.npy")), &npy::f64_bytes(&[n, D, D], jj))?;
+            write_npy(&dir.join(format!("j{tag}.npy")), &[n, D, D], jj)?;
         }
         if let (true, Some(mm)) = (m, &state.m) {
-            write_file(&dir.join(format!("m{tag}.npy")), &npy::f64_bytes(&[n], mm))?;
+            write_npy(&dir.join(format!("m{tag}.npy")), &[n], mm)?;
         }
         Ok(())
     }
@@ -300,11 +299,11 @@ impl<const D: usize> Outputs<D> {
 
     pub fn write_u(&mut self, path: &Path) -> CliResult<()> {
         let shape = self.u_array();
-        write_file(path, &npy::f64_bytes(&shape, &self.u_out))
+        write_npy(path, &shape, &self.u_out)
     }
 
     pub fn write_rho(&self, path: &Path) -> CliResult<()> {
-        write_file(path, &npy::f64_bytes(&self.grid.cells(), &self.rho_array()))
+        write_npy(path, &self.grid.cells(), &self.rho_array())
     }
 
     pub fn loop_snapshot(&mut self, state: &ParticleState<D>) -> CliResult<()> {
@@ -321,8 +320,8 @@ impl<const D: usize> Outputs<D> {
             self.loop_dx.extend(lp.path.line_elements(state).map_err(diag_err)?.iter().flatten());
             let m = lp.path.len();
             let tag = step_tag(state.step);
-            write_file(&dir.join(format!("loop{k}_q_{tag}.npy")), &npy::f64_bytes(&[m, D], &self.loop_q))?;
-            write_file(&dir.join(format!("loop{k}_dx_{tag}.npy")), &npy::f64_bytes(&[m, D], &self.loop_dx))?;
+            write_npy(&dir.join(format!("loop{k}_q_{tag}.npy")), &[m, D], &self.loop_q)?;
+            write_npy(&dir.join(format!("loop{k}_dx_{tag}.npy")), &[m, D], &self.loop_dx)?;
         }
         Ok(())
     }
@@ -375,20 +374,20 @@ impl<const D: usize> Outputs<D> {
         let mut logs = vec![self.diag.len(), self.pj.as_ref().map_or(0, |l| l.len())];
         logs.extend(self.model_logs.iter().map(|l| l.log.len()));
         logs.push(self.energy.as_ref().map_or(0, |l| l.len()));
-        let c = Checkpoint {
+        let c = CheckpointRef {
             scene_hash: hash,
             dim: D,
             step: state.step,
             t: state.t,
-            idx: self.idx.iter().map(|&i| i as u64).collect(),
-            q: state.q.clone(),
-            p: state.p.clone(),
-            j: state.j.clone(),
-            logs,
+            idx: &self.idx,
+            q: &state.q,
+            p: &state.p,
+            j: state.j.as_deref(),
+            logs: &logs,
             wall_s,
-            guess: guess.clone(),
-            images: state.images.clone(),
+            guess,
+            images: state.images.as_deref(),
         };
-        checkpoint::save(&self.dir, &c, &mut self.ckpt_buf)
+        checkpoint::save(&self.dir, &c)
     }
 }

@@ -185,15 +185,19 @@ fn start_state<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Star
 /// collision of particles.
 const COLLISION_GROWTH: f64 = 1e3;
 
+/// The largest |x|.
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
 /// Why a stage may have become unsolvable: when max |P| has grown by more than
 /// [`COLLISION_GROWTH`], particles are colliding. P·J is conserved per particle, so where
 /// two fronts of opposite momentum meet (a peakon–antipeakon collision; in 2D often a
 /// filament meeting its own periodic image) J → 0 and |P| diverges while u stays bounded;
 /// the grid momentum is then a cancellation of particle momenta many orders larger than
 /// itself, and no fixed step solves the stage to the tolerance.
-fn collision_hint(p0: &[f64], p: &[f64]) -> String {
-    let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let (m0, m) = (max(p0), max(p));
+fn collision_hint(m0: f64, p: &[f64]) -> String {
+    let m = max_abs(p);
     if m0 > 0.0 && m > COLLISION_GROWTH * m0 {
         format!(
             " (max |P| has grown {:.1e}x since t = 0, to {:.1e}: particles are colliding; the momenta of colliding fronts diverge while u stays bounded, so the stage cannot be solved to the tolerance; in a periodic domain a larger domain.length delays a front meeting its own image)",
@@ -288,7 +292,7 @@ fn resume_into<const D: usize>(
     let state = &mut start.state;
     let ok = c.dim == D
         && c.idx.len() == start.idx.len()
-        && c.idx.iter().zip(&start.idx).all(|(&a, &b)| a == b as u64)
+        && c.idx == start.idx
         && c.j.is_some() == state.j.is_some();
     if !ok {
         return Err(CliError::input(format!(
@@ -388,7 +392,9 @@ where
 {
     let sc = &res.scene;
     let (grid, mut integ, mut start) = setup::<D, K>(res).map_err(|e| res.in_scene(e))?;
-    let p0 = start.state.p.clone();
+    // P₀ is kept only for the P·J drift (J₀ = I); the collision hint needs its largest entry.
+    let p0 = if res.diag.pj { start.state.p.clone() } else { Vec::new() };
+    let p0_max = max_abs(&start.state.p);
     let nodes = grid.nodes();
     let dir = opts.out.clone();
     let hash = scene_hash(res);
@@ -447,7 +453,6 @@ where
         u_out: Vec::new(),
         loop_q: Vec::new(),
         loop_dx: Vec::new(),
-        ckpt_buf: Vec::new(),
         vtk_steps: Vec::new(),
     };
     if sc.output.vtk {
@@ -484,7 +489,7 @@ where
                 info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
                 return Err(CliError::run(format!(
                     "solver failure at {e}{}; diagnostics are flushed and a checkpoint of step {} is in {}",
-                    collision_hint(&out.p0, &state.p),
+                    collision_hint(p0_max, &state.p),
                     state.step,
                     dir.join("checkpoints").display()
                 )));

@@ -21,6 +21,8 @@ pub fn coadjoint_covector<const D: usize, L: GridLagrangian<D>, X: VpmDistributi
     let mut v = vec![0.0; n * D];
     let mut a = vec![0.0; n * D * D];
     let dist = &mut integ.distribution;
+    // `grid_fields` locates only the momentum carriers.
+    dist.locate(&state.q);
     dist.gather(&u, Some(&mut v), Some(&mut a));
     let mut pa = vec![0.0; n * D];
     for b in 0..n {

@@ -20,6 +20,9 @@ use crate::grid::GridField;
 use crate::linalg::small::{mat, store_mat, Mat};
 use crate::solver::{MapError, SolveError};
 
+/// Tracers moved per interpolation pass of an explicit (Euler-A) tracer update.
+const TRACER_CHUNK: usize = 1 << 18;
+
 /// The split of a state into active and passive particles, with compact copies of the active
 /// ones. Buffers are kept between steps (no allocation once sized).
 #[derive(Debug, Default)]
@@ -106,29 +109,34 @@ impl<const D: usize> TracerSplit<D> {
         p_next: &mut [f64],
         j: Option<&mut [f64]>,
     ) {
-        let m = self.passive.len();
-        self.tq.clear();
-        for &beta in &self.passive {
-            self.tq.extend_from_slice(&q[beta * D..beta * D + D]);
-        }
-        self.tv.resize(m * D, 0.0);
         let dd = D * D;
-        if let Some(j) = j {
-            self.ta.resize(m * dd, 0.0);
-            dist.interpolate(u, &self.tq, &mut self.tv, Some(&mut self.ta));
-            for (i, &beta) in self.passive.iter().enumerate() {
-                let step = Mat::<D>::identity() + mat::<D>(&self.ta[i * dd..]) * tau;
-                let jm = step * mat::<D>(&j[beta * dd..]);
-                store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
+        let mut j = j;
+        // In chunks, so that the tracer buffers stay bounded (a million tracers would
+        // otherwise hold 32 bytes each here).
+        for chunk in self.passive.chunks(TRACER_CHUNK) {
+            let m = chunk.len();
+            self.tq.clear();
+            for &beta in chunk {
+                self.tq.extend_from_slice(&q[beta * D..beta * D + D]);
             }
-        } else {
-            dist.interpolate(u, &self.tq, &mut self.tv, None);
-        }
-        for (i, &beta) in self.passive.iter().enumerate() {
-            for a in 0..D {
-                q_next[beta * D + a] = q[beta * D + a] + tau * self.tv[i * D + a];
+            self.tv.resize(m * D, 0.0);
+            if let Some(j) = j.as_deref_mut() {
+                self.ta.resize(m * dd, 0.0);
+                dist.interpolate(u, &self.tq, &mut self.tv, Some(&mut self.ta));
+                for (i, &beta) in chunk.iter().enumerate() {
+                    let step = Mat::<D>::identity() + mat::<D>(&self.ta[i * dd..]) * tau;
+                    let jm = step * mat::<D>(&j[beta * dd..]);
+                    store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
+                }
+            } else {
+                dist.interpolate(u, &self.tq, &mut self.tv, None);
             }
-            p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
+            for (i, &beta) in chunk.iter().enumerate() {
+                for a in 0..D {
+                    q_next[beta * D + a] = q[beta * D + a] + tau * self.tv[i * D + a];
+                }
+                p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
+            }
         }
     }
 }
