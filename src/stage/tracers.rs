@@ -15,6 +15,8 @@
 //! added (their chunking and summation order depend on the active set alone), and the cost
 //! of the implicit iterations scales with the active particles (the Fig 8 top hat: 1/8).
 
+use rayon::prelude::*;
+
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::linalg::small::{mat, store_mat, Mat};
@@ -22,6 +24,8 @@ use crate::solver::{MapError, SolveError};
 
 /// Tracers moved per interpolation pass of an explicit (Euler-A) tracer update.
 const TRACER_CHUNK: usize = 1 << 18;
+/// Particles per parallel task of the tracer copies.
+const PAR: usize = 4096;
 
 /// The split of a state into active and passive particles, with compact copies of the active
 /// ones. Buffers are kept between steps (no allocation once sized).
@@ -115,10 +119,12 @@ impl<const D: usize> TracerSplit<D> {
         // otherwise hold 32 bytes each here).
         for chunk in self.passive.chunks(TRACER_CHUNK) {
             let m = chunk.len();
-            self.tq.clear();
-            for &beta in chunk {
-                self.tq.extend_from_slice(&q[beta * D..beta * D + D]);
-            }
+            self.tq.resize(m * D, 0.0);
+            self.tq.par_chunks_mut(D * PAR).zip(chunk.par_chunks(PAR)).for_each(|(tq, idx)| {
+                for (t, &beta) in tq.chunks_exact_mut(D).zip(idx) {
+                    t.copy_from_slice(&q[beta * D..beta * D + D]);
+                }
+            });
             self.tv.resize(m * D, 0.0);
             if let Some(j) = j.as_deref_mut() {
                 self.ta.resize(m * dd, 0.0);
@@ -131,12 +137,7 @@ impl<const D: usize> TracerSplit<D> {
             } else {
                 dist.interpolate(u, &self.tq, &mut self.tv, None);
             }
-            for (i, &beta) in chunk.iter().enumerate() {
-                for a in 0..D {
-                    q_next[beta * D + a] = q[beta * D + a] + tau * self.tv[i * D + a];
-                }
-                p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
-            }
+            move_tracers::<D>(chunk, &self.tv, tau, q, p, q_next, p_next);
         }
     }
 }
@@ -256,6 +257,32 @@ impl<const D: usize> TracerSplit<D> {
         }
         Ok(sweeps)
     }
+}
+
+/// $Q'_\beta = Q_\beta + \tau v_i$, $P'_\beta = P_\beta$ for the tracers `idx` (ascending,
+/// `v` in their order), in parallel over disjoint ranges of particles.
+fn move_tracers<const D: usize>(
+    idx: &[usize],
+    v: &[f64],
+    tau: f64,
+    q: &[f64],
+    p: &[f64],
+    q_next: &mut [f64],
+    p_next: &mut [f64],
+) {
+    q_next.par_chunks_mut(D * PAR).zip(p_next.par_chunks_mut(D * PAR)).enumerate().for_each(
+        |(c, (qn, pn))| {
+            let (lo, hi) = (c * PAR, c * PAR + qn.len() / D);
+            let (from, to) = (idx.partition_point(|&b| b < lo), idx.partition_point(|&b| b < hi));
+            for (k, &beta) in idx[from..to].iter().enumerate() {
+                let (i, l) = (from + k, beta - lo);
+                for a in 0..D {
+                    qn[l * D + a] = q[beta * D + a] + tau * v[i * D + a];
+                }
+                pn[l * D..l * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
+            }
+        },
+    );
 }
 
 /// An error of the compact solve over the particles `active`, with the particle indices
