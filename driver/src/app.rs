@@ -1,4 +1,4 @@
-//! The `vpm` command line: `run`, `check`, `list`, `resume`, `plot`, `sweep`, and a demo
+//! The `vpm` command line: `run`, `match`, `check`, `list`, `resume`, `plot`, `sweep`, and a demo
 //! when called without arguments.
 
 use std::path::{Path, PathBuf};
@@ -46,6 +46,21 @@ enum Command {
         /// Print one line per output step.
         #[arg(long, short)]
         verbose: bool,
+    },
+    /// Match a template to a target by geodesic shooting: the scene's [matching] section
+    /// (template_file, target_file, kind, sigma, max_iter, gtol, initial_p_file).
+    Match {
+        /// Scene file (TOML) with a [matching] section.
+        scene: PathBuf,
+        /// Output folder (default: output.dir, else runs/<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene key: --set matching.sigma=0.05 (TOML value syntax; repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// No summary.
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Validate a scene and print it resolved, with a cost estimate.
     Check {
@@ -115,8 +130,25 @@ fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
         None => demo(models),
         Some(Command::Run { scene, out, set, quiet, verbose }) => {
             let res = scene::load(&scene, &set, models)?;
+            if res.scene.matching.is_some() && !scene::has_initial(&res.scene.initial) {
+                return Err(CliError::input(format!(
+                    "scene file {}: a matching scene ([matching], no [initial]): run it with `vpm match`",
+                    scene.display()
+                )));
+            }
             let out = out.unwrap_or_else(|| default_out(&res, &scene));
             run_resolved(&res, out, quiet, verbose, false, models)
+        }
+        Some(Command::Match { scene, out, set, quiet }) => {
+            let res = scene::load(&scene, &set, models)?;
+            if res.scene.matching.is_none() {
+                return Err(CliError::input(format!(
+                    "scene file {}: no [matching] section; vpm match needs matching.template_file, matching.target_file and matching.sigma",
+                    scene.display()
+                )));
+            }
+            let out = out.unwrap_or_else(|| default_out(&res, &scene));
+            crate::matching::match_resolved(&res, out, quiet).map(|_| ())
         }
         Some(Command::Check { scene, set }) => crate::list::check(&scene, &set, models),
         Some(Command::List) => {
@@ -132,6 +164,12 @@ fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
                 )));
             }
             let res = scene::load(&sp, &[], models)?;
+            if dir.join("matching.csv").exists() && res.scene.matching.is_some() {
+                return Err(CliError::input(format!(
+                    "{}: a vpm match folder; a match has no checkpoints to resume (run vpm match again)",
+                    dir.display()
+                )));
+            }
             run_resolved(&res, dir, quiet, verbose, true, models)
         }
         Some(Command::Plot { dir }) => {

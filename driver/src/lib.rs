@@ -22,6 +22,7 @@ mod init;
 mod limits;
 mod list;
 mod lock;
+pub mod matching;
 pub mod model;
 mod npy;
 mod output;
@@ -35,6 +36,7 @@ mod vtk;
 
 pub use app::{main, run_resolved, run_resolved_with};
 pub use error::{CliError, CliResult, EXIT_INPUT, EXIT_RUN};
+pub use matching::{match_resolved, MatchSummary};
 pub use model::{Configured, DynLagrangian, KeyDoc, Model, Models, NameDoc, RunLog, View};
 pub use outputs::num;
 pub use plot::Csv;

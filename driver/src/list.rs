@@ -23,6 +23,9 @@ fn human_bytes(b: f64) -> String {
 pub fn check(path: &Path, set: &[String], models: Models) -> CliResult<()> {
     let res = scene::load(path, set, models)?;
     driver::check_grid(&res).map_err(|e| res.in_scene(e))?;
+    if res.scene.matching.is_some() && !scene::has_initial(&res.scene.initial) {
+        return check_matching(&res);
+    }
     let d = res.dim;
     let (n_all, active) = match d {
         1 => driver::particle_counts::<1>(&res),
@@ -58,6 +61,23 @@ pub fn check(path: &Path, set: &[String], models: Models) -> CliResult<()> {
     println!("# memory          ~{}", human_bytes(mem));
     println!("# snapshot disk   ~{}", human_bytes(snap_bytes));
     println!("# particle-steps  {:.3e}", active as f64 * res.steps as f64);
+    Ok(())
+}
+
+/// `vpm check` of a matching scene (for `vpm match`).
+fn check_matching(res: &scene::Resolved) -> CliResult<()> {
+    let (n, m) = crate::matching::check(res).map_err(|e| res.in_scene(e))?;
+    let nodes: usize = res.scene.domain.cells.iter().map(|&c| c as usize).product();
+    let kind = res.scene.matching.as_ref().map_or("", |m| m.kind.as_str());
+    print!("{}", res.scene.to_toml());
+    println!();
+    println!("# matching (vpm match)");
+    println!("# dimension       {}", res.dim);
+    println!("# kind            {kind}");
+    println!("# template points {n}");
+    println!("# target points   {m}");
+    println!("# grid nodes      {nodes}");
+    println!("# steps           {} (t_end = {})", res.steps, res.t_end());
     Ok(())
 }
 

@@ -123,7 +123,7 @@ pub fn integrated_set<const D: usize>(
     (0..n).filter(|&b| keep[b]).collect()
 }
 
-fn solver_params(res: &Resolved) -> CliResult<SolverParams> {
+pub(crate) fn solver_params(res: &Resolved) -> CliResult<SolverParams> {
     let s = &res.scene.solver;
     let kind = SolverKind::from_name(&s.kind).expect("validated");
     let params = SolverParams {

@@ -18,6 +18,7 @@ mod axes;
 mod canvas;
 mod lines;
 mod maps;
+mod matching;
 mod series;
 mod shapes;
 mod ticks;
@@ -74,6 +75,9 @@ pub fn render(dir: &Path, models: Models) -> CliResult<Vec<PathBuf>> {
         return Err(CliError::input(format!("{}: not a vpm run folder (no scene.toml)", dir.display())));
     }
     let res = scene::load(&scene_path, &[], models)?;
+    if res.scene.matching.is_some() && dir.join("matching.csv").exists() {
+        return matching::render(dir, &res);
+    }
     let plots_dir = dir.join("plots");
     std::fs::create_dir_all(&plots_dir)
         .map_err(|e| CliError::input(format!("cannot create {}: {e}", plots_dir.display())))?;
@@ -96,6 +100,11 @@ pub fn render(dir: &Path, models: Models) -> CliResult<Vec<PathBuf>> {
         written.push(path.with_extension("svg"));
     }
     Ok(written)
+}
+
+/// The plots of a `vpm match` run folder (the shapes in 2D, the convergence).
+pub fn matching_plots(dir: &Path, res: &Resolved) -> CliResult<Vec<PathBuf>> {
+    matching::render(dir, res)
 }
 
 /// A snapshot of the run folder; with `len`, it must hold that many values (a damaged or

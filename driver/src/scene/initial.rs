@@ -51,7 +51,7 @@ fn check_shape(
 }
 
 /// Make a relative path absolute against the scene file's folder `base`.
-pub(super) fn absolute(base: &Path, f: &mut String) {
+pub(crate) fn absolute(base: &Path, f: &mut String) {
     let p = PathBuf::from(&*f);
     if p.is_relative() {
         *f = base.join(p).to_string_lossy().into_owned();
@@ -67,6 +67,7 @@ pub(super) fn resolve_initial(
     name: &str,
     model: &dyn Configured,
 ) -> CliResult<()> {
+    let matching = sc.matching.is_some();
     let ini = &mut sc.initial;
     match (&ini.q_file, &ini.p_file) {
         (Some(_), None) => {
@@ -111,12 +112,17 @@ pub(super) fn resolve_initial(
             _ => return Err(CliError::input(format!("{k}: give exactly one of momentum or height"))),
         }
     }
-    if ini.q_file.is_none() && ini.momentum.is_empty() && ini.peakons.is_empty() && ini.density.is_empty() {
+    if !matching && !has_initial(ini) {
         return Err(CliError::input(
             "no initial condition: give initial.q_file and initial.p_file, [[initial.momentum]] profiles, [[initial.density]] profiles or [[initial.peakons]]",
         ));
     }
     Ok(())
+}
+
+/// Whether `[initial]` gives any initial condition (a matching scene needs none).
+pub fn has_initial(ini: &Initial) -> bool {
+    ini.q_file.is_some() || !ini.momentum.is_empty() || !ini.peakons.is_empty() || !ini.density.is_empty()
 }
 
 fn check_density(ini: &Initial, dim: usize) -> CliResult<()> {

@@ -14,8 +14,11 @@ use crate::limits::MAX_KEY_DEPTH;
 use crate::model::Models;
 
 mod initial;
+mod matching;
 mod resolve;
 
+pub(crate) use initial::absolute;
+pub use initial::has_initial;
 pub use resolve::{Diags, Fields, Resolved};
 
 /// The model of a scene without `model.name`.
@@ -57,6 +60,40 @@ pub struct Scene {
     /// `vpm sweep`: runs of this scene over values of some keys ([`crate::sweep`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<Sweep>,
+    /// `vpm match`: the template shot to the target ([`crate::matching`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matching: Option<Matching>,
+}
+
+/// Matching kinds (`matching.kind`).
+pub const MATCH_KINDS: [&str; 2] = ["landmarks", "curves"];
+
+/// A `[matching]` section: find the initial momenta $P_0$ on the template points whose
+/// geodesic carries them to the target at $T$ = `time.t_end`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Matching {
+    /// Template points, NPY float64 (n, d): the shot particles.
+    pub template_file: String,
+    /// Target points, NPY float64 (m, d).
+    pub target_file: String,
+    /// `landmarks` (m = n, point to point) or `curves` (closed polylines through currents).
+    #[serde(default = "default_match_kind")]
+    pub kind: String,
+    /// Data-term width σ ≥ 0; 0: exact shooting (landmarks only).
+    pub sigma: f64,
+    /// Most optimiser (or Gauss–Newton) iterations; 0 evaluates J and its gradient only.
+    #[serde(default = "default_match_iter")]
+    pub max_iter: i64,
+    /// Stop when |∇J|₂ ≤ gtol (exact shooting: when max |Q(T) − Y| ≤ gtol).
+    #[serde(default = "default_gtol")]
+    pub gtol: f64,
+    /// Initial guess of P₀, NPY float64 (n, d) (default zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_p_file: Option<String>,
+    /// Curves: whether template and target are closed polylines.
+    #[serde(default = "yes")]
+    pub closed: bool,
 }
 
 /// A `[sweep]` section.
@@ -346,6 +383,18 @@ fn default_peakons_max() -> i64 {
 }
 fn default_loop_points() -> i64 {
     64
+}
+fn default_match_kind() -> String {
+    "landmarks".into()
+}
+fn default_match_iter() -> i64 {
+    200
+}
+fn default_gtol() -> f64 {
+    1e-6
+}
+fn yes() -> bool {
+    true
 }
 fn one_u() -> u64 {
     1

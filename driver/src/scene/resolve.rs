@@ -152,7 +152,12 @@ impl Scene {
         let (kind, model) = configure_model(&mut self.model, models)?;
         let (dim, degree) = resolve_domain(&self)?;
         check_particles(&self, dim)?;
+        super::matching::resolve_matching(&mut self, base, dim, kind.name(), model.as_ref())?;
         resolve_initial(&mut self, base, dim, kind.name(), model.as_ref())?;
+        if self.matching.is_some() && self.time.steps.is_none() && self.time.t_end.is_none() {
+            // Matching: T = time.t_end, default 1.
+            self.time.t_end = Some(1.0);
+        }
         let steps = resolve_steps(&self)?;
         check_solver(&self)?;
         let out = resolve_output(&mut self, base, dim, steps, kind, model.as_ref())?;

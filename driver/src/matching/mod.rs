@@ -1,0 +1,309 @@
+//! `vpm match`: diffeomorphic matching by geodesic shooting ([`vpm_matching`]) from a scene
+//! with a `[matching]` section. The template's points are the shot particles; the scene's
+//! `model` (without density), `domain`, `discretization`, `time` (T = `time.t_end`) and
+//! `solver` give the shooting map exactly as `vpm run` integrates it.
+//!
+//! The run folder follows `vpm run`'s rules (lock, `run.json` marker first, only vpm's own
+//! files replaced) and holds `scene.toml` (resolved), `matching.csv` (one row per
+//! iteration), `final/p0.npy`, `final/q.npy` (the template at T), `final/gradient.npy`
+//! (∇J at P₀, not for exact shooting), `final/grid_lines.npy` (2D: the grid lines carried
+//! by the flow), `run.json` and `plots/` (shapes and convergence).
+
+mod solve;
+
+use std::path::{Path, PathBuf};
+use std::time::{Instant, SystemTime};
+
+use vpm::{BSpline1, BSpline2, BSpline3, BSpline4};
+
+use crate::error::{CliError, CliResult};
+use crate::lock::FolderLock;
+use crate::npy;
+use crate::output::{self, write_file};
+use crate::scene::{Matching, Resolved};
+
+pub use solve::Outcome;
+
+/// The `[matching]` inputs read from their files and checked against the domain.
+pub struct Spec {
+    /// Template and target points (flat, `n d` and `m d`).
+    pub template: Vec<f64>,
+    pub target: Vec<f64>,
+    /// Initial guess of P₀ (`n d`).
+    pub p_init: Vec<f64>,
+    pub sigma: f64,
+    pub max_iter: u64,
+    pub gtol: f64,
+    pub curves: bool,
+    pub closed: bool,
+}
+
+fn section(res: &Resolved) -> CliResult<&Matching> {
+    res.scene.matching.as_ref().ok_or_else(|| {
+        CliError::input(
+            "no [matching] section: vpm match needs matching.template_file, matching.target_file and matching.sigma",
+        )
+    })
+}
+
+/// Points of `key = path`: shape (n, d), finite, inside the periodic box [0, L).
+fn points(key: &str, path: &str, res: &Resolved) -> CliResult<Vec<f64>> {
+    let d = res.dim;
+    let v = npy::read_particles(Path::new(path), key, d)?;
+    if v.is_empty() {
+        return Err(CliError::input(format!("{key} = {path}: holds no points")));
+    }
+    let l = &res.scene.domain.length;
+    if let Some(i) = v.iter().enumerate().position(|(i, x)| !(*x >= 0.0 && *x < l[i % d])) {
+        return Err(CliError::input(format!(
+            "{key} = {path}: point {} has coordinate {} = {} outside the box [0, {}) of domain.length; the points must lie inside the domain",
+            i / d,
+            i % d,
+            v[i],
+            l[i % d]
+        )));
+    }
+    Ok(v)
+}
+
+/// Read and check the files of the scene's `[matching]` section.
+pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
+    let m = section(res)?;
+    let d = res.dim;
+    let template = points("matching.template_file", &m.template_file, res)?;
+    let target = points("matching.target_file", &m.target_file, res)?;
+    let (n, nt) = (template.len() / d, target.len() / d);
+    let curves = m.kind == "curves";
+    if !curves && n != nt {
+        return Err(CliError::input(format!(
+            "matching.target_file = {} has {nt} points but matching.template_file = {} has {n}: landmarks need one target point per template point (kind = \"curves\" matches curves of any sampling)",
+            m.target_file, m.template_file
+        )));
+    }
+    let least = if m.closed { 3 } else { 2 };
+    if curves && (n < least || nt < least) {
+        return Err(CliError::input(format!(
+            "matching: template ({n} points) and target ({nt} points) need at least {least} points each as {} polylines",
+            if m.closed { "closed" } else { "open" }
+        )));
+    }
+    let p_init = match &m.initial_p_file {
+        Some(f) => {
+            let p = npy::read_particles(Path::new(f), "matching.initial_p_file", d)?;
+            if p.len() != template.len() {
+                return Err(CliError::input(format!(
+                    "matching.initial_p_file = {f} has {} momenta but matching.template_file has {n} points: give one per point",
+                    p.len() / d
+                )));
+            }
+            p
+        }
+        None => vec![0.0; template.len()],
+    };
+    Ok(Spec {
+        template,
+        target,
+        p_init,
+        sigma: m.sigma,
+        max_iter: m.max_iter as u64,
+        gtol: m.gtol,
+        curves,
+        closed: m.closed,
+    })
+}
+
+/// `vpm check` of a matching scene: the files read and checked, the model built on the
+/// grid; returns (template points, target points).
+pub fn check(res: &Resolved) -> CliResult<(usize, usize)> {
+    let spec = load_spec(res)?;
+    crate::run::check_grid(res)?;
+    match res.dim {
+        1 => drop(crate::run::make_grid::<1>(res).and_then(|g| res.model.lagrangian_1d(&g))?),
+        _ => drop(crate::run::make_grid::<2>(res).and_then(|g| res.model.lagrangian_2d(&g))?),
+    }
+    Ok((spec.template.len() / res.dim, spec.target.len() / res.dim))
+}
+
+fn dispatch(res: &Resolved, spec: &Spec, csv: &Path) -> CliResult<Outcome> {
+    use solve::run_typed as r;
+    match (res.dim, res.degree) {
+        (1, 1) => r::<1, BSpline1>(res, spec, csv),
+        (1, 2) => r::<1, BSpline2>(res, spec, csv),
+        (1, 3) => r::<1, BSpline3>(res, spec, csv),
+        (1, 4) => r::<1, BSpline4>(res, spec, csv),
+        (2, 1) => r::<2, BSpline1>(res, spec, csv),
+        (2, 2) => r::<2, BSpline2>(res, spec, csv),
+        (2, 3) => r::<2, BSpline3>(res, spec, csv),
+        (2, 4) => r::<2, BSpline4>(res, spec, csv),
+        (d, k) => Err(CliError::input(format!("unsupported dimension {d} / basis degree {k}"))),
+    }
+}
+
+/// What `run.json` says besides the outcome.
+struct Info<'a> {
+    res: &'a Resolved,
+    spec: &'a Spec,
+    start: SystemTime,
+}
+
+impl Info<'_> {
+    fn write(
+        &self,
+        dir: &Path,
+        status: &str,
+        wall_s: f64,
+        o: Option<&Outcome>,
+        error: Option<&str>,
+    ) -> CliResult<()> {
+        let (res, spec) = (self.res, self.spec);
+        let m = section(res)?;
+        let finite = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+        let mut v = serde_json::json!({
+            "program": "vpm",
+            "command": "match",
+            "version": env!("CARGO_PKG_VERSION"),
+            "git": output::git_hash(),
+            "command_line": std::env::args().collect::<Vec<_>>(),
+            "threads": rayon::current_num_threads(),
+            "status": status,
+            "start_time": output::rfc3339(self.start),
+            "end_time": if status == "running" { serde_json::Value::Null } else { output::rfc3339(SystemTime::now()).into() },
+            "wall_time_s": wall_s,
+            "kind": m.kind,
+            "sigma": m.sigma,
+            "gtol": m.gtol,
+            "max_iter": m.max_iter,
+            "steps": res.steps,
+            "dt": res.scene.time.dt,
+            "t_end": res.t_end(),
+            "template_points": spec.template.len() / res.dim,
+            "target_points": spec.target.len() / res.dim,
+            "grid_nodes": res.scene.domain.cells.iter().product::<i64>(),
+        });
+        if let Some(o) = o {
+            let extra = serde_json::json!({
+                "termination_reason": o.reason,
+                "converged": o.converged,
+                "iterations": o.iterations,
+                "evaluations": o.evaluations,
+                "objective": finite(o.objective),
+                "energy": finite(o.energy),
+                "data": finite(o.data),
+                "grad_norm": finite(o.grad_norm),
+                "residual": o.residuals.last().copied().map_or(serde_json::Value::Null, finite),
+            });
+            v.as_object_mut().expect("object").extend(extra.as_object().expect("object").clone());
+        }
+        if let Some(e) = error {
+            v["error"] = e.into();
+        }
+        let text = serde_json::to_string_pretty(&v).expect("json") + "\n";
+        write_file(&dir.join("run.json"), text.as_bytes())
+    }
+}
+
+/// The summary of a finished match.
+#[derive(Clone, Debug)]
+pub struct MatchSummary {
+    pub iterations: u64,
+    pub converged: bool,
+    pub reason: String,
+    pub wall_s: f64,
+}
+
+/// Run the matching problem of a resolved scene into `out`: the files of the module docs.
+pub fn match_resolved(res: &Resolved, out: PathBuf, quiet: bool) -> CliResult<MatchSummary> {
+    let spec = load_spec(res).map_err(|e| res.in_scene(e))?;
+    if out.exists() && !out.is_dir() {
+        return Err(CliError::input(format!("output folder {}: exists and is not a folder", out.display())));
+    }
+    std::fs::create_dir_all(&out)
+        .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", out.display())))?;
+    let _lock = FolderLock::acquire(&out, "match")?;
+    output::prepare_dir(&out, true, &["matching.csv"])?;
+    write_file(&out.join("scene.toml"), res.scene.to_toml().as_bytes())?;
+    let info = Info { res, spec: &spec, start: SystemTime::now() };
+    info.write(&out, "running", 0.0, None, None)?;
+    let t0 = Instant::now();
+    let outcome = match dispatch(res, &spec, &out.join("matching.csv")).map_err(|e| res.in_scene(e)) {
+        Ok(o) => o,
+        Err(e) => {
+            info.write(&out, "failed", t0.elapsed().as_secs_f64(), None, Some(&e.msg))?;
+            return Err(e);
+        }
+    };
+    let wall_s = t0.elapsed().as_secs_f64();
+    write_outputs(&out, res.dim, &outcome)?;
+    info.write(&out, "finished", wall_s, Some(&outcome), None)?;
+    crate::plot::matching_plots(&out, res)?;
+    for sub in ["snapshots", "checkpoints"] {
+        let _ = std::fs::remove_dir(out.join(sub)); // only if empty
+    }
+    if !quiet {
+        print_summary(&outcome, wall_s, &out);
+    }
+    Ok(MatchSummary {
+        iterations: outcome.iterations,
+        converged: outcome.converged,
+        reason: outcome.reason,
+        wall_s,
+    })
+}
+
+fn print_summary(o: &Outcome, wall_s: f64, out: &Path) {
+    let state = if o.converged { "converged" } else { "NOT converged" };
+    if o.residuals.is_empty() {
+        println!(
+            "{} iterations ({} evaluations) in {wall_s:.2} s, {state} ({}): J = {:e} (energy {:e}, data {:e}), |grad J| = {:e}; results in {}",
+            o.iterations,
+            o.evaluations,
+            o.reason,
+            o.objective,
+            o.energy,
+            o.data,
+            o.grad_norm,
+            out.display()
+        );
+    } else {
+        println!(
+            "exact shooting: {} Gauss-Newton iterations in {wall_s:.2} s, {state}: max |Q(T) - Y| = {:e}, energy {:e}; results in {}",
+            o.iterations,
+            o.residuals.last().copied().unwrap_or(f64::NAN),
+            o.energy,
+            out.display()
+        );
+    }
+}
+
+/// `final/*.npy` and, where the optimiser did not write it, `matching.csv`.
+fn write_outputs(out: &Path, d: usize, o: &Outcome) -> CliResult<()> {
+    let fin = out.join("final");
+    let n = o.p0.len() / d;
+    write_file(&fin.join("p0.npy"), &npy::f64_bytes(&[n, d], &o.p0))?;
+    write_file(&fin.join("q.npy"), &npy::f64_bytes(&[n, d], &o.q))?;
+    if !o.gradient.is_empty() {
+        write_file(&fin.join("gradient.npy"), &npy::f64_bytes(&[n, d], &o.gradient))?;
+    }
+    if let Some((lines, per, pts)) = &o.grid_lines {
+        write_file(&fin.join("grid_lines.npy"), &npy::f64_bytes(&[*lines, *per, d], pts))?;
+    }
+    if o.csv_written {
+        return Ok(());
+    }
+    let mut csv = String::new();
+    if o.residuals.is_empty() {
+        csv.push_str("iteration,objective,energy,data,grad_norm,wall_s\n");
+        for r in &o.rows {
+            csv.push_str(&format!(
+                "{},{:e},{:e},{:e},{:e},{:.6}\n",
+                r.iteration, r.objective, r.energy, r.data, r.grad_norm, r.wall_s
+            ));
+        }
+    } else {
+        csv.push_str("iteration,residual\n");
+        for (k, r) in o.residuals.iter().enumerate() {
+            csv.push_str(&format!("{k},{r:e}\n"));
+        }
+    }
+    write_file(&out.join("matching.csv"), csv.as_bytes())
+}
