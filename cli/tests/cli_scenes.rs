@@ -24,6 +24,19 @@ fn every_scene_checks_and_runs_shrunk() {
         let s = sp.to_str().unwrap();
         ok(&vpm(&["check", s]));
         let text = std::fs::read_to_string(&sp).unwrap();
+        let name = sp.file_stem().unwrap().to_string_lossy().into_owned();
+        if text.contains("\n[matching]") {
+            // A matching scene: a few iterations on a coarser grid.
+            let out = t.path(&name);
+            let sets = ["--set", "matching.max_iter=3", "--set", "domain.cells=[24, 24]"];
+            let mut args = vec!["match", s, "--out", out.to_str().unwrap(), "--quiet"];
+            args.extend(sets);
+            ok(&vpm(&args));
+            for p in ["matching", "convergence"] {
+                assert!(out.join(format!("plots/{p}.png")).exists(), "{name}: plot {p} missing");
+            }
+            continue;
+        }
         let two_d = text.contains("cells = [128, 128]");
         let mut sets: Vec<&str> = vec!["time.t_end=0.04", "output.every=2"];
         if two_d {
@@ -31,7 +44,6 @@ fn every_scene_checks_and_runs_shrunk() {
         } else {
             sets.extend(["time.dt=0.01"]);
         }
-        let name = sp.file_stem().unwrap().to_string_lossy().into_owned();
         let out = t.path(&name);
         let mut args = vec!["run", s, "--out", out.to_str().unwrap(), "--quiet"];
         for x in &sets {

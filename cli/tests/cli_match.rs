@@ -1,0 +1,278 @@
+//! `vpm match`: landmark matching converges to gtol; J and its gradient agree with central
+//! differences of J computed independently from `vpm run` shots of the template (the energy
+//! from `diagnostics.csv` at t = 0, Q(T) from `final/q.npy`); exact shooting recovers a P0
+//! whose shot made the target; the run folder; bad input exits 2 naming the key or file.
+
+mod cli_support;
+use cli_support::*;
+
+use std::path::{Path, PathBuf};
+
+const N: usize = 6;
+const SIGMA: f64 = 0.1;
+
+/// Model, domain, time and solver shared by the match and the run scenes.
+const COMMON: &str = r#"
+[model]
+name = "epdiff-h1"
+alpha = 0.15
+
+[domain]
+length = [1.0, 1.0]
+cells = [16, 16]
+
+[time]
+dt = 0.1
+t_end = 0.5
+
+[solver]
+kind = "newton"
+tol = 1e-13
+"#;
+
+fn circle(r: f64, wobble: f64) -> Vec<f64> {
+    (0..N)
+        .flat_map(|i| {
+            let th = std::f64::consts::TAU * i as f64 / N as f64;
+            let rr = r * (1.0 + wobble * (2.0 * th).cos());
+            [0.5 + rr * th.cos(), 0.5 + rr * th.sin()]
+        })
+        .collect()
+}
+
+/// Deterministic pseudo-random numbers in [-1, 1).
+fn noise(seed: u64, n: usize) -> Vec<f64> {
+    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// A folder with the template and target files and a landmark matching scene.
+fn setup(t: &Tmp, target: &[f64], matching: &str) -> PathBuf {
+    write_npy_f64(&t.path("template.npy"), &[N, 2], &circle(0.2, 0.0));
+    write_npy_f64(&t.path("target.npy"), &[N, 2], target);
+    let scene = format!(
+        "{COMMON}\n[matching]\ntemplate_file = \"template.npy\"\ntarget_file = \"target.npy\"\nkind = \"landmarks\"\n{matching}\n"
+    );
+    t.write("match.toml", &scene)
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn vpm_match(scene: &Path, out: &Path, sets: &[&str]) -> std::process::Output {
+    let mut args = vec!["match", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    vpm(&args)
+}
+
+/// (E(P0), Q(T)) from a `vpm run` shot of the template with momenta `p` (NPY).
+fn run_shot(t: &Tmp, p: &[f64], tag: &str) -> (f64, Vec<f64>) {
+    let pf = t.path(&format!("p_{tag}.npy"));
+    write_npy_f64(&pf, &[N, 2], p);
+    let scene = format!(
+        "{COMMON}\n[initial]\nq_file = \"template.npy\"\np_file = \"{}\"\n[output]\nevery = 5\nfields = [\"q\"]\n",
+        pf.display()
+    );
+    let sp = t.write(&format!("run_{tag}.toml"), &scene);
+    let out = t.path(&format!("run_{tag}"));
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    let row0 = diag.lines().nth(1).unwrap();
+    let energy: f64 = row0.split(',').nth(2).unwrap().parse().unwrap();
+    (energy, npy_f64(&out.join("final/q.npy")))
+}
+
+/// J(P0) = E(P0) + |Q(T) − Y|² / (2σ²) through a `vpm run` shot.
+fn j_by_run(t: &Tmp, p: &[f64], target: &[f64], tag: &str) -> f64 {
+    let (e, q) = run_shot(t, p, tag);
+    let d2: f64 = q.iter().zip(target).map(|(a, b)| (a - b) * (a - b)).sum();
+    e + d2 / (2.0 * SIGMA * SIGMA)
+}
+
+#[test]
+fn gradient_agrees_with_central_differences_of_vpm_run_shots() {
+    let t = Tmp::new("match-fd");
+    let target = circle(0.2, 0.3);
+    let p: Vec<f64> = noise(7, 2 * N).iter().map(|v| 0.02 * v).collect();
+    write_npy_f64(&t.path("p_init.npy"), &[N, 2], &p);
+    let sp = setup(&t, &target, &format!("sigma = {SIGMA}\nmax_iter = 0\ninitial_p_file = \"p_init.npy\""));
+    let out = t.path("eval");
+    ok(&vpm_match(&sp, &out, &[]));
+    let info = json(&out.join("run.json"));
+    let grad = npy_f64(&out.join("final/gradient.npy"));
+    assert_eq!(npy_f64(&out.join("final/p0.npy")), p);
+    // The objective itself, through a run shot.
+    let j0 = j_by_run(&t, &p, &target, "0");
+    let jm = info["objective"].as_f64().unwrap();
+    assert!((j0 - jm).abs() <= 1e-12 * jm.abs(), "J: run {j0} match {jm}");
+    let eps = 1e-5;
+    let mut worst = 0.0f64;
+    for k in 0..3 {
+        let d = noise(100 + k, 2 * N);
+        let dn = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let d: Vec<f64> = d.iter().map(|v| v / dn).collect();
+        let shift = |s: f64| p.iter().zip(&d).map(|(a, b)| a + s * eps * b).collect::<Vec<_>>();
+        let jp = j_by_run(&t, &shift(1.0), &target, &format!("p{k}"));
+        let jn = j_by_run(&t, &shift(-1.0), &target, &format!("m{k}"));
+        let fd = (jp - jn) / (2.0 * eps);
+        let an: f64 = grad.iter().zip(&d).map(|(a, b)| a * b).sum();
+        let rel = (fd - an).abs() / an.abs().max(1e-3 * grad.iter().map(|g| g * g).sum::<f64>().sqrt());
+        eprintln!("direction {k}: central difference {fd:.12e}, adjoint {an:.12e}, relative {rel:.2e}");
+        worst = worst.max(rel);
+    }
+    assert!(worst <= 1e-6, "worst relative disagreement {worst:e}");
+}
+
+#[test]
+fn landmark_matching_converges_to_gtol() {
+    let t = Tmp::new("match-conv");
+    let target = circle(0.2, 0.3);
+    let sp = setup(&t, &target, "sigma = 0.05\ngtol = 1e-6\nmax_iter = 300");
+    let out = t.path("out");
+    ok(&vpm_match(&sp, &out, &[]));
+    let info = json(&out.join("run.json"));
+    assert_eq!(info["program"], "vpm");
+    assert_eq!(info["status"], "finished");
+    assert_eq!(info["converged"], true, "{info}");
+    assert!(info["grad_norm"].as_f64().unwrap() <= 1e-6, "{info}");
+    let csv = std::fs::read_to_string(out.join("matching.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next().unwrap(), "iteration,objective,energy,data,grad_norm,wall_s");
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len() as u64, info["iterations"].as_u64().unwrap());
+    assert!(rows.last().unwrap()[4] <= 1e-6 && rows[0][1] > rows.last().unwrap()[1]);
+    let files = files_under(&out);
+    for f in ["scene.toml", "run.json", "matching.csv", "final/p0.npy", "final/q.npy", "final/gradient.npy"] {
+        assert!(files.contains(&f.to_string()), "missing {f}: {files:?}");
+    }
+    for f in ["plots/matching.png", "plots/matching.svg", "plots/convergence.png", "plots/convergence.svg"] {
+        assert!(files.contains(&f.to_string()), "missing {f}: {files:?}");
+    }
+    assert!(!files.iter().any(|f| f.contains(".tmp") || f.contains(".vpm.lock")), "{files:?}");
+    assert_eq!(npy_header(&out.join("final/grid_lines.npy")).1, vec![30, 120, 2]);
+    // The matched shot agrees with a `vpm run` shot of the final P0, and J with run.json.
+    let p0 = npy_f64(&out.join("final/p0.npy"));
+    let (_, q_run) = run_shot(&t, &p0, "final");
+    let q = npy_f64(&out.join("final/q.npy"));
+    assert!(q.iter().zip(&q_run).all(|(a, b)| (a - b).abs() < 1e-12), "{q:?} vs {q_run:?}");
+    // A rerun into the same folder keeps the user's files; a foreign folder is refused.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    ok(&vpm_match(&sp, &out, &["matching.max_iter=2"]));
+    assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
+    let foreign = t.path("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("data.txt"), "x").unwrap();
+    let o = vpm_match(&sp, &foreign, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a vpm run folder"), "{}", stderr(&o));
+    // vpm plot re-renders a match folder.
+    ok(&vpm(&["plot", out.to_str().unwrap()]));
+}
+
+#[test]
+fn exact_shooting_recovers_the_momenta_that_made_the_target() {
+    let t = Tmp::new("match-exact");
+    write_npy_f64(&t.path("template.npy"), &[N, 2], &circle(0.2, 0.0));
+    let p_true: Vec<f64> = noise(3, 2 * N).iter().map(|v| 0.02 * v).collect();
+    let (_, target) = run_shot(&t, &p_true, "true");
+    let sp = setup(&t, &target, "sigma = 0\ngtol = 1e-12\nmax_iter = 30");
+    let out = t.path("out");
+    ok(&vpm_match(&sp, &out, &[]));
+    let info = json(&out.join("run.json"));
+    assert_eq!(info["converged"], true, "{info}");
+    let p0 = npy_f64(&out.join("final/p0.npy"));
+    let err = p0.iter().zip(&p_true).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    let norm = p_true.iter().map(|v| v * v).sum::<f64>().sqrt();
+    eprintln!("exact shooting: {} iterations, relative error {:.2e}", info["iterations"], err / norm);
+    assert!(err <= 1e-8 * norm, "relative error {:e}", err / norm);
+    let csv = std::fs::read_to_string(out.join("matching.csv")).unwrap();
+    assert!(csv.starts_with("iteration,residual\n"), "{csv}");
+    assert!(out.join("plots/convergence.png").exists() && out.join("plots/matching.png").exists());
+}
+
+/// `vpm match` (and `check`) with `sets` exits 2 naming `needle`.
+fn refused(t: &Tmp, sp: &Path, sets: &[&str], needle: &str) {
+    let o = vpm_match(sp, &t.path("bad"), sets);
+    assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", stderr(&o));
+    assert!(stderr(&o).contains(needle), "{sets:?}: expected {needle:?} in {}", stderr(&o));
+    let mut args = vec!["check", sp.to_str().unwrap()];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = vpm(&args);
+    assert_eq!(o.status.code(), Some(2), "check {sets:?}: {}", stderr(&o));
+    assert!(stderr(&o).contains(needle), "check {sets:?}: expected {needle:?} in {}", stderr(&o));
+}
+
+#[test]
+fn bad_matching_input_exits_2_naming_the_key_or_file() {
+    let t = Tmp::new("match-bad");
+    let sp = setup(&t, &circle(0.2, 0.3), "sigma = 0.05");
+    ok(&vpm(&["check", sp.to_str().unwrap()]));
+    std::fs::write(t.path("garbled.npy"), "not an npy file").unwrap();
+    write_npy_f64(&t.path("three.npy"), &[N, 3], &vec![0.5; 3 * N]);
+    let mut nan = circle(0.2, 0.3);
+    nan[3] = f64::NAN;
+    write_npy_f64(&t.path("nan.npy"), &[N, 2], &nan);
+    let mut outside = circle(0.2, 0.3);
+    outside[4] = 1.5;
+    write_npy_f64(&t.path("outside.npy"), &[N, 2], &outside);
+    write_npy_f64(&t.path("five.npy"), &[N - 1, 2], &circle(0.2, 0.3)[..2 * N - 2]);
+    let cases: &[(&[&str], &str)] = &[
+        (&["matching.template_file=missing.npy"], "matching.template_file"),
+        (&["matching.target_file=garbled.npy"], "matching.target_file"),
+        (&["matching.template_file=three.npy"], "matching.template_file"),
+        (&["matching.target_file=nan.npy"], "matching.target_file"),
+        (&["matching.target_file=outside.npy"], "outside the box"),
+        (&["matching.target_file=five.npy"], "matching.target_file"),
+        (&["matching.initial_p_file=five.npy"], "matching.initial_p_file"),
+        (&["matching.sigma=-1"], "matching.sigma"),
+        (&["matching.gtol=0"], "matching.gtol"),
+        (&["matching.max_iter=-3"], "matching.max_iter"),
+        (&["matching.kind=\"curvs\""], "did you mean \"curves\""),
+        (&["matching.sigmaa=1"], "did you mean \"matching.sigma\""),
+        (&["matching.kind=\"curves\"", "matching.sigma=0"], "matching.sigma"),
+        (&["model.name=\"epdiff-h1-potential\"", "model.g=1.0"], "model.name"),
+    ];
+    for (sets, needle) in cases {
+        refused(&t, &sp, sets, needle);
+    }
+    let text = std::fs::read_to_string(&sp).unwrap();
+    let swe = t.write(
+        "swe.toml",
+        &text.replace("name = \"epdiff-h1\"\nalpha = 0.15", "name = \"shallow-water\"\ng = 1.0"),
+    );
+    refused(&t, &swe, &[], "model.name = \"shallow-water\"");
+    // A scene without [matching], and `vpm run` of a matching scene.
+    let plain = t.write(
+        "plain.toml",
+        &format!("{COMMON}\n[[initial.peakons]]\nposition = [0.5, 0.5]\nmomentum = [0.1, 0.0]\n"),
+    );
+    let o = vpm_match(&plain, &t.path("plain"), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no [matching] section"), "{}", stderr(&o));
+    let o = vpm(&["run", sp.to_str().unwrap(), "--out", t.path("run").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("vpm match"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_solver_failure_exits_3() {
+    let t = Tmp::new("match-fail");
+    let big: Vec<f64> = noise(5, 2 * N).iter().map(|v| 5.0 * v).collect();
+    write_npy_f64(&t.path("big.npy"), &[N, 2], &big);
+    let sp = setup(&t, &circle(0.2, 0.3), "sigma = 0.05\ninitial_p_file = \"big.npy\"");
+    let out = t.path("out");
+    let o = vpm_match(&sp, &out, &["solver.kind=\"fixed-point\"", "solver.max_iter=2"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains("matching failed"), "{}", stderr(&o));
+    assert_eq!(json(&out.join("run.json"))["status"], "failed");
+}
