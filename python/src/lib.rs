@@ -7,6 +7,7 @@
 //! - [`integ::Integrator`]: a scheme and a solver stepping NumPy particles with a model or a
 //!   Lagrangian written in Python ([`pylag`]);
 //! - [`scene::run_scene_into`]: a scene run by the driver's own code path (`vpm run`);
+//! - [`scene::match_scene_into`]: a scene's `[matching]` run as `vpm match` runs it;
 //! - `names()`: the scene names of models, bases, schemes, solvers and predictors.
 //!
 //! Errors are the classes of `vpm/_errors.py` ([`errors`]).
@@ -175,5 +176,6 @@ fn _vpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<integ::Integrator>()?;
     m.add_function(wrap_pyfunction!(names, m)?)?;
     m.add_function(wrap_pyfunction!(scene::run_scene_into, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::match_scene_into, m)?)?;
     Ok(())
 }

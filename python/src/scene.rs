@@ -173,6 +173,30 @@ pub fn run_scene_into(
     Ok(out)
 }
 
+/// Run the `[matching]` section of a scene (a path or a dict) into the folder `out`, exactly
+/// as `vpm match SCENE --out OUT --set ... --quiet` does (in the rayon pool, without the GIL).
+/// Returns `out`.
+#[pyfunction]
+#[pyo3(signature = (scene, out, set=None))]
+pub fn match_scene_into(
+    py: Python<'_>,
+    scene: &Bound<'_, PyAny>,
+    out: PathBuf,
+    set: Option<&Bound<'_, PyDict>>,
+) -> PyResult<PathBuf> {
+    let res = resolve(py, scene, &overrides(set)?)?;
+    if res.scene.matching.is_none() {
+        return Err(errors::scene(
+            "no [matching] section: vpm.match needs matching.template_file, matching.target_file and matching.sigma",
+        ));
+    }
+    let dir = out.clone();
+    let result =
+        py.allow_threads(|| crate::integ::pool_install(|| vpm_driver::match_resolved(&res, dir, true)));
+    result.map_err(|e| errors::cli(py, e))?;
+    Ok(out)
+}
+
 /// The resolved scene: a file with `--set` overrides, or a dict.
 fn resolve(py: Python<'_>, scene: &Bound<'_, PyAny>, sets: &[String]) -> PyResult<Resolved> {
     if let Ok(d) = scene.downcast::<PyDict>() {

@@ -11,11 +11,13 @@ plugins), built into the native module ``vpm._vpm``.
   ``run(dt, steps, every=..., callback=...)``; state ``q``, ``p`` (n, d), ``j`` (n, d, d),
   ``m`` (n,); grid velocity ``u`` (*cells, d);
 - :func:`run_scene` -- a scene run exactly as ``vpm run`` runs it;
+- :func:`match` -- a scene's ``[matching]`` section run exactly as ``vpm match`` runs it;
 - :func:`names` -- the scene names of models, bases, schemes, solvers and predictors;
 - the exceptions of :mod:`vpm._errors` (``SceneError``, ``SolverError``, ...).
 """
 
 import csv
+import json
 import os
 import shutil
 import tempfile
@@ -31,7 +33,7 @@ Model = _vpm.Model
 names = _vpm.names
 
 __all__ = [
-    "Grid", "Model", "Integrator", "Trajectory", "SceneResult", "run_scene", "names",
+    "Grid", "Model", "Integrator", "Trajectory", "SceneResult", "run_scene", "MatchResult", "match", "names",
     "VpmError", "SceneError", "StateError", "RunError", "SolverError", "LagrangianError",
 ]
 
@@ -186,5 +188,60 @@ def run_scene(scene, out=None, set=None, verbose=False, progress=None):
     finally:
         if bar is not None:
             bar.close()
+        if not keep:
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+class MatchResult:
+    """A finished ``vpm match``: ``p0`` (n, d) the initial momenta found, ``q`` (n, d) the
+    template shot with them to T, ``gradient`` (n, d) the gradient of J at ``p0`` (``None``
+    for exact shooting), ``grid_lines`` (lines, points, 2) the grid lines carried by the flow
+    (2D; else ``None``); ``rows``: the columns of ``matching.csv`` as 1-D float arrays
+    (``iteration``, ``objective``, ``energy``, ``data``, ``grad_norm``, ``wall_s``; exact
+    shooting: ``iteration``, ``residual``); ``info``: ``run.json`` as a dict, with
+    ``reason`` (why the optimiser stopped), ``iterations``, ``converged``, ``objective``,
+    ``energy``, ``data``, ``grad_norm`` as attributes; ``out``: the folder (``None`` when
+    it was temporary and has been removed)."""
+
+    def __init__(self, folder, keep):
+        final = os.path.join(folder, "final")
+        for name in ("p0", "q", "gradient", "grid_lines"):
+            path = os.path.join(final, name + ".npy")
+            setattr(self, name, np.load(path) if os.path.exists(path) else None)
+        self.rows = _read_csv(os.path.join(folder, "matching.csv"))
+        with open(os.path.join(folder, "run.json")) as f:
+            self.info = json.load(f)
+        self.reason = self.info.get("termination_reason")
+        self.iterations = self.info.get("iterations")
+        self.converged = self.info.get("converged")
+        for name in ("objective", "energy", "data", "grad_norm"):
+            v = self.info.get(name)
+            setattr(self, name, float("nan") if v is None else float(v))
+        self.out = folder if keep else None
+
+    def __repr__(self):
+        return (f"MatchResult(n={self.p0.shape[0]}, iterations={self.iterations}, "
+                f"converged={self.converged}, objective={self.objective:.6g}, out={self.out!r})")
+
+
+def match(scene, out=None, set=None):
+    """Match a template to a target exactly as ``vpm match SCENE [--out OUT] [--set k=v ...]
+    --quiet`` does: the scene's ``[matching]`` section (``template_file``, ``target_file``,
+    ``kind``, ``sigma``, ``max_iter``, ``gtol``, ``initial_p_file``).
+
+    ``scene`` is a path to a TOML scene file or a dict of its tables (relative paths in a
+    dict resolve against the current folder); ``set`` a dict of overrides by dotted key,
+    e.g. ``{"matching.sigma": 0.05}``. With ``out`` the run folder is written there (the
+    files of ``vpm match``); without it a temporary folder is used and removed. Returns a
+    :class:`MatchResult`. Raises :class:`SceneError` for invalid input (the message names
+    the key or file), :class:`SolverError` / :class:`RunError` for a shot or an optimiser
+    that failed. The GIL is released while matching.
+    """
+    keep = out is not None
+    folder = os.fspath(out) if keep else tempfile.mkdtemp(prefix="vpm-match-")
+    try:
+        _vpm.match_scene_into(scene, folder, set=set)
+        return MatchResult(folder, keep)
+    finally:
         if not keep:
             shutil.rmtree(folder, ignore_errors=True)

@@ -179,4 +179,29 @@ def run_scene(
     verbose: bool = False,
     progress: Any = None,
 ) -> SceneResult: ...
+class MatchResult:
+    """p0, q (n, d); gradient (n, d) or None (exact shooting); grid_lines (lines, points, 2)
+    or None (1D); rows: the columns of matching.csv; info: run.json; reason, iterations,
+    converged, objective, energy, data, grad_norm; out: the folder or None."""
+
+    p0: FloatArray
+    q: FloatArray
+    gradient: Optional[FloatArray]
+    grid_lines: Optional[FloatArray]
+    rows: dict[str, FloatArray]
+    info: dict[str, Any]
+    reason: Optional[str]
+    iterations: Optional[int]
+    converged: Optional[bool]
+    objective: float
+    energy: float
+    data: float
+    grad_norm: float
+    out: Optional[str]
+
+def match(
+    scene: Union[str, os.PathLike[str], Mapping[str, Any]],
+    out: Optional[Union[str, os.PathLike[str]]] = None,
+    set: Optional[Mapping[str, Any]] = None,
+) -> MatchResult: ...
 def names() -> dict[str, list[str]]: ...

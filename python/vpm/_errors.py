@@ -11,7 +11,7 @@ import re
 
 __all__ = ["VpmError", "SceneError", "StateError", "RunError", "SolverError", "LagrangianError"]
 
-_KEY = re.compile(r'(?:key "|\b)((?:title|model|domain|discretization|particles|initial|time|solver|output|sweep)(?:\.[A-Za-z_][A-Za-z0-9_]*|\[\d+\])*)')
+_KEY = re.compile(r'(?:key "|\b)((?:title|model|domain|discretization|particles|initial|time|solver|output|sweep|matching)(?:\.[A-Za-z_][A-Za-z0-9_]*|\[\d+\])*)')
 
 
 class VpmError(Exception):
