@@ -218,7 +218,7 @@ fn bad_matching_input_exits_2_naming_the_key_or_file() {
     let sp = setup(&t, &circle(0.2, 0.3), "sigma = 0.05");
     ok(&vpm(&["check", sp.to_str().unwrap()]));
     std::fs::write(t.path("garbled.npy"), "not an npy file").unwrap();
-    write_npy_f64(&t.path("three.npy"), &[N, 3], &vec![0.5; 3 * N]);
+    write_npy_f64(&t.path("three.npy"), &[N, 3], &[0.5; 3 * N]);
     let mut nan = circle(0.2, 0.3);
     nan[3] = f64::NAN;
     write_npy_f64(&t.path("nan.npy"), &[N, 2], &nan);
