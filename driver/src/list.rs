@@ -161,6 +161,12 @@ pub fn list(models: Models) {
     println!("  {:<22} the advected loop at output.plot_times (Fig 11)", "loop");
     println!("  {:<22} initial and final line elements J dx0 (Fig 12)", "line-elements");
     println!("  {:<22} relative energy error against t", "energy");
+    println!("matching kinds ([matching] kind = ..., vpm match):");
+    println!(
+        "  {:<22} m = n target points; J = E(P0) + |Q(T) - Y|^2 / (2 sigma^2); sigma = 0: exact shooting",
+        "landmarks"
+    );
+    println!("  {:<22} 2D polylines of any sampling compared as currents on the grid (sigma > 0)", "curves");
     println!("sweep results ([sweep] result = ..., vpm sweep):");
     for (name, doc) in crate::sweep::GENERIC_RESULTS {
         println!("  {name:<22} {doc}");

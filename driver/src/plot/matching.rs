@@ -246,6 +246,7 @@ fn convergence(dir: &Path, path: &Path, gtol: f64) -> CliResult<Vec<PathBuf>> {
     let log_panel = |title: &str, ylabel: &str, lines: Vec<Line>| {
         let mut p = Panel::new(title, "iteration", ylabel, lines);
         p.log = (false, true);
+        p.x_tight = false;
         p
     };
     let panels = if let Some(r) = t.col("residual") {

@@ -49,3 +49,43 @@ pub(super) fn resolve_matching(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::{apply_override, from_table};
+    use std::path::Path;
+
+    const SCENE: &str = "[model]\nalpha = 1.0\n[domain]\nlength = [1.0, 1.0]\ncells = [16, 16]\n\
+        [time]\ndt = 0.1\n[matching]\ntemplate_file = \"t.npy\"\ntarget_file = \"/data/y.npy\"\nsigma = 0.1\n";
+
+    fn resolve(sets: &[&str]) -> crate::CliResult<crate::Resolved> {
+        let mut t: toml::Table = SCENE.parse().unwrap();
+        for s in sets {
+            apply_override(&mut t, s)?;
+        }
+        from_table(t, "test")?.resolve(Path::new("/base"), crate::model::tests::MODELS)
+    }
+
+    #[test]
+    fn defaults_paths_and_checks() {
+        let r = resolve(&[]).unwrap();
+        let m = r.scene.matching.as_ref().unwrap();
+        assert_eq!((m.kind.as_str(), m.max_iter, m.gtol, m.closed), ("landmarks", 200, 1e-6, true));
+        assert_eq!(m.template_file, "/base/t.npy");
+        assert_eq!(m.target_file, "/data/y.npy");
+        assert_eq!((r.steps, r.scene.time.t_end), (10, Some(1.0)), "T defaults to 1");
+        assert_eq!(resolve(&["time.steps=4"]).unwrap().steps, 4);
+        for (set, key) in [
+            ("matching.sigma=-0.5", "matching.sigma"),
+            ("matching.gtol=0", "matching.gtol"),
+            ("matching.max_iter=-1", "matching.max_iter"),
+            ("matching.kind=\"curve\"", "matching.kind"),
+            ("matching.tol=1", "did you mean \"matching.gtol\""),
+        ] {
+            let e = resolve(&[set]).unwrap_err();
+            assert!(e.msg.contains(key), "{set}: {}", e.msg);
+        }
+        let e = resolve(&["matching.kind=\"curves\"", "matching.sigma=0"]).unwrap_err();
+        assert!(e.msg.contains("matching.sigma = 0"), "{}", e.msg);
+    }
+}
