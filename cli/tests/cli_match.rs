@@ -147,7 +147,9 @@ fn landmark_matching_converges_to_gtol() {
     let mut lines = csv.lines();
     assert_eq!(lines.next().unwrap(), "iteration,objective,energy,data,grad_norm,wall_s");
     let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
-    assert_eq!(rows.len() as u64, info["iterations"].as_u64().unwrap());
+    // Row 0 is the initial guess (P0 = 0: no energy), then one row per iteration.
+    assert_eq!(rows.len() as u64, info["iterations"].as_u64().unwrap() + 1);
+    assert_eq!((rows[0][0], rows[0][2]), (0.0, 0.0));
     assert!(rows.last().unwrap()[4] <= 1e-6 && rows[0][1] > rows.last().unwrap()[1]);
     let files = files_under(&out);
     for f in ["scene.toml", "run.json", "matching.csv", "final/p0.npy", "final/q.npy", "final/gradient.npy"] {

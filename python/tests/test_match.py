@@ -38,7 +38,7 @@ def test_landmarks_converge_and_match_the_program(tmp_path):
     assert r.p0.shape == (6, 2) and r.q.shape == (6, 2) and r.gradient.shape == (6, 2)
     assert r.grid_lines.shape == (30, 120, 2)
     assert r.grad_norm <= 1e-6 and np.linalg.norm(r.gradient) <= 1e-6
-    assert isinstance(r.reason, str) and r.iterations == len(r.rows["iteration"])
+    assert isinstance(r.reason, str) and r.iterations + 1 == len(r.rows["iteration"])
     assert set(r.rows) == {"iteration", "objective", "energy", "data", "grad_norm", "wall_s"}
     assert r.rows["grad_norm"][-1] <= 1e-6 and r.rows["objective"][-1] < r.rows["objective"][0]
     assert np.max(np.abs(r.q - np.load(tmp_path / "target.npy"))) < 0.02

@@ -2,7 +2,7 @@
 //!
 //! argmin asks for the cost and the gradient separately; both come from one forward and one
 //! reverse sweep ([`MatchingProblem::evaluate`]), cached by parameter vector. The observer writes
-//! one row per iteration: iteration, objective, energy, data term, gradient norm
+//! one row at the initial guess (iteration 0) and one after each iteration k: iteration, objective, energy, data term, gradient norm
 //! ($\lvert\nabla J\rvert_2$, the quantity L-BFGS stops on) and wall time.
 
 use std::cell::RefCell;
@@ -99,7 +99,7 @@ pub struct MatchResult {
     pub converged: bool,
     /// Wall time in seconds.
     pub wall_s: f64,
-    /// One row per iteration.
+    /// One row per iteration, after the row of the initial guess (iteration 0).
     pub history: Vec<IterRow>,
 }
 
@@ -168,14 +168,13 @@ type St = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
 
 struct Observer<P>(Rc<RefCell<Shared<P>>>);
 
-impl<P: MatchingProblem> Observe<St> for Observer<P> {
-    fn observe_iter(&mut self, state: &St, _kv: &KV) -> Result<(), Error> {
-        // A failed line search hands back a state without parameters: nothing to log.
-        let Some(p) = state.get_param() else { return Ok(()) };
+impl<P: MatchingProblem> Observer<P> {
+    /// The row of iteration `iteration` at the scaled parameters `x`.
+    fn log(&mut self, iteration: u64, x: &[f64]) -> Result<(), Error> {
         let mut sh = self.0.borrow_mut();
-        let e = sh.eval_x(p)?;
+        let e = sh.eval_x(x)?;
         let row = IterRow {
-            iteration: state.get_iter(),
+            iteration,
             objective: e.objective,
             energy: e.energy,
             data: e.data,
@@ -194,6 +193,23 @@ impl<P: MatchingProblem> Observe<St> for Observer<P> {
         }
         sh.history.push(row);
         Ok(())
+    }
+}
+
+impl<P: MatchingProblem> Observe<St> for Observer<P> {
+    /// Row 0: the initial guess.
+    fn observe_init(&mut self, _name: &str, state: &St, _kv: &KV) -> Result<(), Error> {
+        match state.get_param() {
+            Some(p) => self.log(0, p),
+            None => Ok(()),
+        }
+    }
+
+    /// Row k: after iteration k.
+    fn observe_iter(&mut self, state: &St, _kv: &KV) -> Result<(), Error> {
+        // A failed line search hands back a state without parameters: nothing to log.
+        let Some(p) = state.get_param() else { return Ok(()) };
+        self.log(state.get_iter() + 1, p)
     }
 }
 
@@ -280,7 +296,7 @@ pub fn minimize<P: MatchingProblem + 'static>(
     let result = MatchResult {
         p0,
         best,
-        iterations: sh.history.last().map_or(0, |r| r.iteration + 1),
+        iterations: sh.history.last().map_or(0, |r| r.iteration),
         evaluations: sh.evaluations,
         converged,
         reason: reason.text().to_string(),
