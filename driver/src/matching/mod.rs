@@ -19,7 +19,7 @@ use vpm::{BSpline1, BSpline2, BSpline3, BSpline4};
 use crate::error::{CliError, CliResult};
 use crate::lock::FolderLock;
 use crate::npy;
-use crate::output::{self, write_file};
+use crate::output::{self, write_file, write_npy};
 use crate::scene::{Matching, Resolved};
 
 pub use solve::Outcome;
@@ -279,13 +279,13 @@ fn print_summary(o: &Outcome, wall_s: f64, out: &Path) {
 fn write_outputs(out: &Path, d: usize, o: &Outcome) -> CliResult<()> {
     let fin = out.join("final");
     let n = o.p0.len() / d;
-    write_file(&fin.join("p0.npy"), &npy::f64_bytes(&[n, d], &o.p0))?;
-    write_file(&fin.join("q.npy"), &npy::f64_bytes(&[n, d], &o.q))?;
+    write_npy(&fin.join("p0.npy"), &[n, d], &o.p0)?;
+    write_npy(&fin.join("q.npy"), &[n, d], &o.q)?;
     if !o.gradient.is_empty() {
-        write_file(&fin.join("gradient.npy"), &npy::f64_bytes(&[n, d], &o.gradient))?;
+        write_npy(&fin.join("gradient.npy"), &[n, d], &o.gradient)?;
     }
     if let Some((lines, per, pts)) = &o.grid_lines {
-        write_file(&fin.join("grid_lines.npy"), &npy::f64_bytes(&[*lines, *per, d], pts))?;
+        write_npy(&fin.join("grid_lines.npy"), &[*lines, *per, d], pts)?;
     }
     if o.csv_written {
         return Ok(());
