@@ -468,33 +468,32 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let strides = self.padded.strides;
         let (st, padded) = (&self.st, &self.padded);
         let pu = &self.gathered;
-        // One particle: velocity and gradient, user update, scatter of the new vector.
-        let one = |buf: &mut [f64], beta: usize, cb: &mut [f64], eb: &mut [f64]| {
-            let s = st.stencil(beta, K::WIDTH, D);
-            let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, K::WIDTH, &strides);
-            let mut flat = [0.0; 9];
-            for i in 0..D {
-                flat[i * D..i * D + D].copy_from_slice(&aa[i]);
+        let es = extra_stride;
+        // One chunk: per particle the velocity and gradient, the user's update, and the
+        // scatter of the new vector.
+        let chunk = |t: usize, buf: &mut [f64], cc: &mut [f64], ec: &mut [f64]| {
+            padded.zero_band(buf, st.bands[t]);
+            let lo = t * clen;
+            for i in 0..cc.len() / D {
+                let s = st.stencil(lo + i, K::WIDTH, D);
+                let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, K::WIDTH, &strides);
+                let mut flat = [0.0; 9];
+                for r in 0..D {
+                    flat[r * D..r * D + D].copy_from_slice(&aa[r]);
+                }
+                let cb = &mut cc[i * D..i * D + D];
+                f(lo + i, &vv, &flat[..D * D], cb, &mut ec[i * es..i * es + es]);
+                let cv: [f64; D] = std::array::from_fn(|r| cb[r]);
+                scatter::<D>(buf, len, &s, K::WIDTH, &strides, &cv);
             }
-            f(beta, &vv, &flat[..D * D], cb, eb);
-            let cv: [f64; D] = std::array::from_fn(|i| cb[i]);
-            scatter::<D>(buf, len, &s, K::WIDTH, &strides, &cv);
         };
         let chunks = self.chunks[..nchunks].par_iter_mut().zip(c.par_chunks_mut(clen * D)).enumerate();
-        if extra_stride == 0 {
-            chunks.for_each(|(t, (buf, cchunk))| {
-                padded.zero_band(buf, st.bands[t]);
-                for (off, cb) in cchunk.chunks_mut(D).enumerate() {
-                    one(buf, t * clen + off, cb, &mut []);
-                }
-            });
+        if es == 0 {
+            chunks.for_each(|(t, (buf, cc))| chunk(t, buf, cc, &mut []));
         } else {
-            chunks.zip(extra.par_chunks_mut(clen * extra_stride)).for_each(|((t, (buf, cchunk)), echunk)| {
-                padded.zero_band(buf, st.bands[t]);
-                for (off, (cb, eb)) in cchunk.chunks_mut(D).zip(echunk.chunks_mut(extra_stride)).enumerate() {
-                    one(buf, t * clen + off, cb, eb);
-                }
-            });
+            chunks
+                .zip(extra.par_chunks_mut(clen * es))
+                .for_each(|((t, (buf, cc)), ec)| chunk(t, buf, cc, ec));
         }
         self.reduce_into(nchunks, b);
     }

@@ -102,9 +102,11 @@ pub(crate) fn gather4<const V: bool, const A: bool>(
     let (w0, d0) = (load4(w, 0), load4(dw, 0));
     let zero = f64x4::splat(0.0);
     let (mut r0w, mut r0d, mut r1w, mut r1d) = (zero, zero, zero, zero);
+    // The stencil's box, sliced once (one bounds check instead of one per row).
+    let (b0, b1) = (&u0[first..first + 3 * stride + 4], &u1[first..first + 3 * stride + 4]);
     for j1 in 0..4 {
-        let row = first + j1 * stride;
-        let (x0, x1) = (load4(u0, row), load4(u1, row));
+        let row = j1 * stride;
+        let (x0, x1) = (load4(b0, row), load4(b1, row));
         let a = f64x4::splat(w[4 + j1]);
         r0w += a * x0;
         r1w += a * x1;
@@ -134,8 +136,9 @@ pub(crate) fn gather4<const V: bool, const A: bool>(
 #[inline(always)]
 pub(crate) fn scatter4(b0: &mut [f64], b1: &mut [f64], first: usize, stride: usize, w: &[f64], c: [f64; 2]) {
     let w0 = load4(w, 0);
+    let (b0, b1) = (&mut b0[first..first + 3 * stride + 4], &mut b1[first..first + 3 * stride + 4]);
     for j1 in 0..4 {
-        let row = first + j1 * stride;
+        let row = j1 * stride;
         let (c0, c1) = (w[4 + j1] * c[0], w[4 + j1] * c[1]);
         let r0 = load4(b0, row) + w0 * f64x4::splat(c0);
         b0[row..row + 4].copy_from_slice(r0.as_array());
