@@ -57,15 +57,15 @@ impl<const D: usize> Padded<D> {
     /// component), row by row.
     pub fn fill(&self, u: &GridField<D>, out: &mut [f64]) {
         let Padded { len, row_len, n0, ref row_start, .. } = *self;
-        for c in 0..D {
+        // The components in parallel (as `fold`).
+        out[..D * len].par_chunks_mut(len).enumerate().for_each(|(c, dst)| {
             let src = u.component(c);
-            let dst = &mut out[c * len..(c + 1) * len];
             for (row, &start) in dst.chunks_exact_mut(row_len).zip(row_start) {
                 let from = &src[start as usize..start as usize + n0];
                 row[..n0].copy_from_slice(from);
                 row[n0..].copy_from_slice(&from[..row_len - n0]);
             }
-        }
+        });
     }
 
     /// Fold padded scatter buffers onto the periodic grid `b`, buffer after buffer in a fixed
@@ -75,8 +75,8 @@ impl<const D: usize> Padded<D> {
     /// order as node by node).
     pub fn fold(&self, bufs: &[Vec<f64>], bands: &[(usize, usize)], b: &mut GridField<D>) {
         let Padded { len, row_len, n0, ref row_start, .. } = *self;
-        b.fill_zero();
         b.components_mut().into_par_iter().enumerate().for_each(|(c, dst)| {
+            dst.fill(0.0);
             for (buf, &(lo, hi)) in bufs.iter().zip(bands) {
                 let src = &buf[c * len + lo..c * len + hi];
                 let starts = &row_start[lo / row_len..hi / row_len];

@@ -53,6 +53,11 @@ impl<const D: usize> TracerSplit<D> {
     /// Classify the particles by momentum; true when the split pays, i.e. some particles
     /// are passive and some are active (with none active there is nothing to solve for).
     pub fn select(&mut self, p: &[f64]) -> bool {
+        // Momenta that are zero stay zero and non-zero ones stay non-zero, so the split of
+        // the last step almost always holds: check it in parallel instead of rebuilding it.
+        if self.active.len() + self.passive.len() == p.len() / D && self.holds(p) {
+            return !self.active.is_empty() && !self.passive.is_empty();
+        }
         self.active.clear();
         self.passive.clear();
         for (beta, pb) in p.chunks_exact(D).enumerate() {
@@ -63,6 +68,14 @@ impl<const D: usize> TracerSplit<D> {
             }
         }
         !self.active.is_empty() && !self.passive.is_empty()
+    }
+
+    /// Whether the current split (a partition of the same particle count) classifies `p`
+    /// as [`select`](Self::select) would.
+    fn holds(&self, p: &[f64]) -> bool {
+        let moving = |b: &usize| p[b * D..b * D + D].iter().any(|&x| x != 0.0);
+        self.active.par_iter().with_min_len(4096).all(moving)
+            && self.passive.par_iter().with_min_len(4096).all(|b| !moving(b))
     }
 
     /// Copy the active particles into the compact buffers.
@@ -297,5 +310,28 @@ pub(crate) fn original_indices(active: &[usize], e: SolveError) -> SolveError {
             }
         }
         other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::TracerSplit;
+
+    #[test]
+    fn a_kept_split_is_rebuilt_when_the_momenta_change_pattern() {
+        let mut split = TracerSplit::<2>::default();
+        let p1 = [1.0, 0.0, 0.0, 0.0, 0.0, -2.0];
+        assert!(split.select(&p1));
+        assert_eq!((split.active.clone(), split.passive.clone()), (vec![0, 2], vec![1]));
+        // Same pattern, other values: the split holds.
+        assert!(split.select(&[3.0, 0.0, 0.0, 0.0, 5.0, 0.0]));
+        assert_eq!((split.active.clone(), split.passive.clone()), (vec![0, 2], vec![1]));
+        // A tracer gains momentum and a carrier loses it: rebuilt.
+        assert!(split.select(&[0.0, 0.0, 0.0, 1e-300, 5.0, 0.0]));
+        assert_eq!((split.active.clone(), split.passive.clone()), (vec![1, 2], vec![0]));
+        // Every particle active: no split; then a different count.
+        assert!(!split.select(&[1.0, 1.0, 1.0, 1.0, 1.0, 1.0]));
+        assert!(split.select(&[0.0, 0.0, 1.0, 0.0]));
+        assert_eq!((split.active.clone(), split.passive.clone()), (vec![1], vec![0]));
     }
 }
