@@ -36,7 +36,7 @@ mod vtk;
 
 pub use app::{main, run_resolved, run_resolved_with};
 pub use error::{CliError, CliResult, EXIT_INPUT, EXIT_RUN};
-pub use matching::{match_resolved, MatchSummary};
+pub use matching::{match_resolved, match_resolved_with, MatchSummary};
 pub use model::{Configured, DynLagrangian, KeyDoc, Model, Models, NameDoc, RunLog, View};
 pub use outputs::num;
 pub use plot::Csv;

@@ -7,7 +7,8 @@ use std::time::{Instant, SystemTime};
 use crate::error::CliResult;
 use crate::output::{self, write_file};
 
-/// Progress bar on a terminal, nothing otherwise.
+/// Progress bar on a terminal, nothing otherwise (clones show the same bar).
+#[derive(Clone)]
 pub struct Progress {
     bar: Option<indicatif::ProgressBar>,
     last: Instant,
@@ -29,11 +30,15 @@ impl Progress {
         Self { bar, last: Instant::now() }
     }
     pub fn update(&mut self, step: u64, t: f64, iters: usize, force: bool) {
+        self.show(step, || format!("t={t:.4} it={iters}"), force);
+    }
+    /// Position and message, at most every 0.1 s unless `force`.
+    pub fn show(&mut self, pos: u64, msg: impl FnOnce() -> String, force: bool) {
         if let Some(b) = &self.bar {
             if force || self.last.elapsed().as_millis() >= 100 {
                 self.last = Instant::now();
-                b.set_position(step);
-                b.set_message(format!("t={t:.4} it={iters}"));
+                b.set_position(pos);
+                b.set_message(msg());
             }
         }
     }

@@ -118,6 +118,50 @@ pub fn run_scene_into(
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PathBuf> {
     let res = resolve(py, scene, &overrides(set)?)?;
+    let dir = out.clone();
+    let result = in_background(py, progress, move |hook| {
+        vpm_driver::run_resolved_with(&res, dir, (true, verbose, false), models(), Some(hook))
+    })?;
+    result.map_err(|e| errors::cli(py, e))?;
+    Ok(out)
+}
+
+/// Run the `[matching]` section of a scene (a path or a dict) into the folder `out`, exactly
+/// as `vpm match SCENE --out OUT --set ... --quiet` does, on a thread of its own as
+/// [`run_scene_into`]: Ctrl-C stops the optimiser after its current iteration
+/// (KeyboardInterrupt; `matching.csv` keeps its rows) and `progress.update(n)` gets the
+/// iterations done since the last call. Returns `out`.
+#[pyfunction]
+#[pyo3(signature = (scene, out, set=None, progress=None))]
+pub fn match_scene_into(
+    py: Python<'_>,
+    scene: &Bound<'_, PyAny>,
+    out: PathBuf,
+    set: Option<&Bound<'_, PyDict>>,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PathBuf> {
+    let res = resolve(py, scene, &overrides(set)?)?;
+    if res.scene.matching.is_none() {
+        return Err(errors::scene(
+            "no [matching] section: vpm.match needs matching.template_file, matching.target_file and matching.sigma",
+        ));
+    }
+    let dir = out.clone();
+    let result = in_background(py, progress, move |hook| {
+        vpm_driver::match_resolved_with(&res, dir, true, Some(hook)).map(|_| ())
+    })?;
+    result.map_err(|e| errors::cli(py, e))?;
+    Ok(out)
+}
+
+/// `job(hook)` on a thread of its own (in the rayon pool) while this thread, without the
+/// GIL between checks, handles signals every 0.1 s — after Ctrl-C the hook returns false, and
+/// when the job then fails the KeyboardInterrupt is raised — and calls `progress.update(n)`
+/// with the count the hook was last given less the count reported so far.
+fn in_background<F>(py: Python<'_>, progress: Option<&Bound<'_, PyAny>>, job: F) -> PyResult<CliResult<()>>
+where
+    F: FnOnce(StepHook) -> CliResult<()> + Send,
+{
     let stop = Arc::new(AtomicBool::new(false));
     let done = Arc::new(AtomicU64::new(0));
     let hook: StepHook = {
@@ -128,12 +172,9 @@ pub fn run_scene_into(
         })
     };
     let (tx, mut rx) = mpsc::channel();
-    let dir = out.clone();
-    let result = std::thread::scope(|s| -> PyResult<CliResult<()>> {
+    std::thread::scope(|s| -> PyResult<CliResult<()>> {
         s.spawn(move || {
-            let r = crate::integ::pool_install(|| {
-                vpm_driver::run_resolved_with(&res, dir, (true, verbose, false), models(), Some(hook))
-            });
+            let r = crate::integ::pool_install(|| job(hook));
             let _ = tx.send(r);
         });
         let mut reported = 0;
@@ -168,33 +209,7 @@ pub fn run_scene_into(
                 }
             }
         }
-    })?;
-    result.map_err(|e| errors::cli(py, e))?;
-    Ok(out)
-}
-
-/// Run the `[matching]` section of a scene (a path or a dict) into the folder `out`, exactly
-/// as `vpm match SCENE --out OUT --set ... --quiet` does (in the rayon pool, without the GIL).
-/// Returns `out`.
-#[pyfunction]
-#[pyo3(signature = (scene, out, set=None))]
-pub fn match_scene_into(
-    py: Python<'_>,
-    scene: &Bound<'_, PyAny>,
-    out: PathBuf,
-    set: Option<&Bound<'_, PyDict>>,
-) -> PyResult<PathBuf> {
-    let res = resolve(py, scene, &overrides(set)?)?;
-    if res.scene.matching.is_none() {
-        return Err(errors::scene(
-            "no [matching] section: vpm.match needs matching.template_file, matching.target_file and matching.sigma",
-        ));
-    }
-    let dir = out.clone();
-    let result =
-        py.allow_threads(|| crate::integ::pool_install(|| vpm_driver::match_resolved(&res, dir, true)));
-    result.map_err(|e| errors::cli(py, e))?;
-    Ok(out)
+    })
 }
 
 /// The resolved scene: a file with `--set` overrides, or a dict.

@@ -1,7 +1,10 @@
 """vpm.match: a scene's [matching] run as `vpm match` runs it, with typed errors."""
 
 import json
+import os
+import signal
 import subprocess
+import threading
 
 import numpy as np
 import pytest
@@ -99,3 +102,31 @@ def test_a_failed_shot_raises_run_error(tmp_path):
     with pytest.raises(vpm.RunError) as e:
         vpm.match(scene)
     assert "matching failed" in str(e.value)
+
+
+def test_progress_counts_iterations_and_ctrl_c_stops_the_optimiser(tmp_path):
+    class Bar:
+        n, closed = 0, False
+
+        def update(self, k):
+            self.n += k
+
+        def close(self):
+            self.closed = True
+
+    bar = Bar()
+    r = vpm.match(landmark_scene(tmp_path), progress=bar)
+    assert bar.n == r.iterations > 0 and bar.closed
+    # The circle-to-lobes curve match takes hundreds of iterations (seconds): stop it.
+    out = tmp_path / "curves"
+    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            vpm.match(SCENES / "match_circle.toml", out=out, set={"matching.max_iter": 100000})
+    finally:
+        timer.cancel()
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted"
+    rows = (out / "matching.csv").read_text().splitlines()
+    assert rows[0].startswith("iteration,") and len(rows) >= 2

@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 
-def _progress_bar(progress, total):
+def _progress_bar(progress, total, unit="step"):
     """A tqdm bar when asked for (True) and tqdm is installed, a given object, or None."""
     if progress is None or progress is False:
         return None
@@ -47,7 +47,7 @@ def _progress_bar(progress, total):
             from tqdm.auto import tqdm
         except ImportError:
             return None
-        return tqdm(total=total, unit="step")
+        return tqdm(total=total, unit=unit)
     return progress
 
 
@@ -224,7 +224,7 @@ class MatchResult:
                 f"converged={self.converged}, objective={self.objective:.6g}, out={self.out!r})")
 
 
-def match(scene, out=None, set=None):
+def match(scene, out=None, set=None, progress=None):
     """Match a template to a target exactly as ``vpm match SCENE [--out OUT] [--set k=v ...]
     --quiet`` does: the scene's ``[matching]`` section (``template_file``, ``target_file``,
     ``kind``, ``sigma``, ``max_iter``, ``gtol``, ``initial_p_file``).
@@ -235,13 +235,20 @@ def match(scene, out=None, set=None):
     files of ``vpm match``); without it a temporary folder is used and removed. Returns a
     :class:`MatchResult`. Raises :class:`SceneError` for invalid input (the message names
     the key or file), :class:`SolverError` / :class:`RunError` for a shot or an optimiser
-    that failed. The GIL is released while matching.
+    that failed. The GIL is released while matching. Ctrl-C stops the optimiser after its
+    current iteration and raises ``KeyboardInterrupt`` (with ``out``, ``matching.csv`` keeps
+    the rows so far and ``run.json`` says ``"interrupted"``). ``progress=True`` draws a tqdm
+    bar of L-BFGS iterations when tqdm is installed; any object with ``update(n)`` and
+    ``close()`` may be given instead.
     """
     keep = out is not None
     folder = os.fspath(out) if keep else tempfile.mkdtemp(prefix="vpm-match-")
+    bar = _progress_bar(progress, None, unit="it")
     try:
-        _vpm.match_scene_into(scene, folder, set=set)
+        _vpm.match_scene_into(scene, folder, set=set, progress=bar)
         return MatchResult(folder, keep)
     finally:
+        if bar is not None:
+            bar.close()
         if not keep:
             shutil.rmtree(folder, ignore_errors=True)

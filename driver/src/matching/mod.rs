@@ -12,14 +12,19 @@
 mod solve;
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
 use vpm::{BSpline1, BSpline2, BSpline3, BSpline4};
+use vpm_matching::IterHook;
 
 use crate::error::{CliError, CliResult};
 use crate::lock::FolderLock;
 use crate::npy;
 use crate::output::{self, write_file, write_npy};
+use crate::progress::Progress;
+use crate::run::StepHook;
 use crate::scene::{Matching, Resolved};
 
 pub use solve::Outcome;
@@ -124,17 +129,17 @@ pub fn check(res: &Resolved) -> CliResult<(usize, usize)> {
     Ok((spec.template.len() / res.dim, spec.target.len() / res.dim))
 }
 
-fn dispatch(res: &Resolved, spec: &Spec, csv: &Path) -> CliResult<Outcome> {
+fn dispatch(res: &Resolved, spec: &Spec, log: solve::Log) -> CliResult<Outcome> {
     use solve::run_typed as r;
     match (res.dim, res.degree) {
-        (1, 1) => r::<1, BSpline1>(res, spec, csv),
-        (1, 2) => r::<1, BSpline2>(res, spec, csv),
-        (1, 3) => r::<1, BSpline3>(res, spec, csv),
-        (1, 4) => r::<1, BSpline4>(res, spec, csv),
-        (2, 1) => r::<2, BSpline1>(res, spec, csv),
-        (2, 2) => r::<2, BSpline2>(res, spec, csv),
-        (2, 3) => r::<2, BSpline3>(res, spec, csv),
-        (2, 4) => r::<2, BSpline4>(res, spec, csv),
+        (1, 1) => r::<1, BSpline1>(res, spec, log),
+        (1, 2) => r::<1, BSpline2>(res, spec, log),
+        (1, 3) => r::<1, BSpline3>(res, spec, log),
+        (1, 4) => r::<1, BSpline4>(res, spec, log),
+        (2, 1) => r::<2, BSpline1>(res, spec, log),
+        (2, 2) => r::<2, BSpline2>(res, spec, log),
+        (2, 3) => r::<2, BSpline3>(res, spec, log),
+        (2, 4) => r::<2, BSpline4>(res, spec, log),
         (d, k) => Err(CliError::input(format!("unsupported dimension {d} / basis degree {k}"))),
     }
 }
@@ -213,6 +218,19 @@ pub struct MatchSummary {
 
 /// Run the matching problem of a resolved scene into `out`: the files of the module docs.
 pub fn match_resolved(res: &Resolved, out: PathBuf, quiet: bool) -> CliResult<MatchSummary> {
+    match_resolved_with(res, out, quiet, None)
+}
+
+/// [`match_resolved`], with `on_iter(iteration, max_iter)` called after each L-BFGS
+/// iteration (and at the initial guess); `false` stops the run with an error naming the
+/// iteration, after `matching.csv` has its rows and `run.json` says "interrupted". A
+/// progress bar shows on a terminal unless `quiet`.
+pub fn match_resolved_with(
+    res: &Resolved,
+    out: PathBuf,
+    quiet: bool,
+    on_iter: Option<StepHook>,
+) -> CliResult<MatchSummary> {
     let spec = load_spec(res).map_err(|e| res.in_scene(e))?;
     if out.exists() && !out.is_dir() {
         return Err(CliError::input(format!("output folder {}: exists and is not a folder", out.display())));
@@ -225,10 +243,29 @@ pub fn match_resolved(res: &Resolved, out: PathBuf, quiet: bool) -> CliResult<Ma
     let info = Info { res, spec: &spec, start: SystemTime::now() };
     info.write(&out, "running", 0.0, None, None)?;
     let t0 = Instant::now();
-    let outcome = match dispatch(res, &spec, &out.join("matching.csv")).map_err(|e| res.in_scene(e)) {
+    let bar = Progress::new(spec.max_iter, 0, quiet || spec.sigma == 0.0);
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let hook: IterHook = {
+        let (mut bar, interrupted, max_iter) = (bar.clone(), interrupted.clone(), spec.max_iter);
+        Box::new(move |row| {
+            let msg = || format!("J={:.4e} |grad J|={:.2e}", row.objective, row.grad_norm);
+            bar.show(row.iteration, msg, false);
+            let go_on = match &on_iter {
+                Some(h) => h(row.iteration, max_iter),
+                None => true,
+            };
+            interrupted.store(!go_on, Ordering::Relaxed);
+            go_on
+        })
+    };
+    let csv = out.join("matching.csv");
+    let result = dispatch(res, &spec, solve::Log { csv: &csv, hook: Some(hook) });
+    bar.finish();
+    let outcome = match result.map_err(|e| res.in_scene(e)) {
         Ok(o) => o,
         Err(e) => {
-            info.write(&out, "failed", t0.elapsed().as_secs_f64(), None, Some(&e.msg))?;
+            let status = if interrupted.load(Ordering::Relaxed) { "interrupted" } else { "failed" };
+            info.write(&out, status, t0.elapsed().as_secs_f64(), None, Some(&e.msg))?;
             return Err(e);
         }
     };

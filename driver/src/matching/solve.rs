@@ -8,8 +8,8 @@ use std::path::Path;
 use vpm::adjoint::{AdjointParams, Shooting};
 use vpm::prelude::*;
 use vpm_matching::{
-    minimize, Curves, Evaluation, ExactParams, IterRow, Landmarks, MatchError, MatchParams, MatchResult,
-    MatchingProblem, Polyline,
+    minimize_observed, Curves, Evaluation, ExactParams, IterHook, IterRow, Landmarks, MatchError,
+    MatchParams, MatchResult, MatchingProblem, Polyline,
 };
 
 use super::Spec;
@@ -103,8 +103,15 @@ fn from_result(r: MatchResult) -> Outcome {
     o
 }
 
+/// Where the optimiser's rows go: `matching.csv`, and the hook (progress bar, Ctrl-C).
+pub struct Log<'a> {
+    pub csv: &'a Path,
+    pub hook: Option<IterHook>,
+}
+
 /// Minimise J from the spec's initial guess, or evaluate it only (`max_iter = 0`).
-fn optimise<P: MatchingProblem + 'static>(problem: P, spec: &Spec, csv: &Path) -> CliResult<(Outcome, P)> {
+fn optimise<P: MatchingProblem + 'static>(problem: P, spec: &Spec, log: Log) -> CliResult<(Outcome, P)> {
+    let Log { csv, mut hook } = log;
     let mut problem = problem;
     if spec.max_iter == 0 {
         let e = problem.evaluate(&spec.p_init).map_err(match_err)?;
@@ -116,6 +123,11 @@ fn optimise<P: MatchingProblem + 'static>(problem: P, spec: &Spec, csv: &Path) -
             grad_norm: norm(&e.gradient),
             wall_s: 0.0,
         };
+        if let Some(h) = hook.as_mut() {
+            if !h(&row) {
+                return Err(match_err(MatchError::Interrupted { iteration: 0 }));
+            }
+        }
         let mut o =
             from_evaluation(e, spec.p_init.clone(), vec![row], "max_iter = 0: evaluation only".into());
         o.converged = o.grad_norm <= spec.gtol;
@@ -127,7 +139,7 @@ fn optimise<P: MatchingProblem + 'static>(problem: P, spec: &Spec, csv: &Path) -
         csv: Some(csv.to_path_buf()),
         ..Default::default()
     };
-    let (r, problem) = minimize(problem, &spec.p_init, &params).map_err(match_err)?;
+    let (r, problem) = minimize_observed(problem, &spec.p_init, &params, hook).map_err(match_err)?;
     Ok((from_result(r), problem))
 }
 
@@ -171,8 +183,8 @@ fn exact<const D: usize, K: Basis1d>(
     })
 }
 
-/// The whole matching run for one dimension and basis; `csv` is `matching.csv`.
-pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, spec: &Spec, csv: &Path) -> CliResult<Outcome>
+/// The whole matching run for one dimension and basis.
+pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, spec: &Spec, log: Log) -> CliResult<Outcome>
 where
     Dims: ForDim<D>,
 {
@@ -187,7 +199,7 @@ where
         let template = Polyline { points: spec.template.clone(), closed: spec.closed };
         let target = Polyline { points: spec.target.clone(), closed: spec.closed };
         let cv = Curves::new(sh, metric, template, &target, spec.sigma, t_end, steps).map_err(match_err)?;
-        let (mut o, mut cv) = optimise(cv, spec, csv)?;
+        let (mut o, mut cv) = optimise(cv, spec, log)?;
         o.grid_lines = carried_grid(cv.shooting_mut(), spec, &o.p0, (dt, steps), &grid.length())?;
         return Ok(o);
     }
@@ -197,7 +209,7 @@ where
     let mut o = if spec.sigma == 0.0 {
         exact(&mut lm, spec)?
     } else {
-        let (o, l) = optimise(lm, spec, csv)?;
+        let (o, l) = optimise(lm, spec, log)?;
         lm = l;
         o
     };

@@ -21,6 +21,9 @@ pub enum MatchError {
     NotConverged { iterations: usize, residual: f64 },
     /// The CSV log could not be written.
     Io { reason: String },
+    /// The caller's iteration hook asked to stop after this iteration (the CSV holds its
+    /// rows up to it).
+    Interrupted { iteration: u64 },
 }
 
 impl fmt::Display for MatchError {
@@ -36,6 +39,7 @@ impl fmt::Display for MatchError {
                 write!(f, "exact shooting stopped after {iterations} iterations at residual {residual:e}")
             }
             MatchError::Io { reason } => write!(f, "matching log: {reason}"),
+            MatchError::Interrupted { iteration } => write!(f, "interrupted after iteration {iteration}"),
         }
     }
 }

@@ -3,7 +3,8 @@
 //! argmin asks for the cost and the gradient separately; both come from one forward and one
 //! reverse sweep ([`MatchingProblem::evaluate`]), cached by parameter vector. The observer writes
 //! one row at the initial guess (iteration 0) and one after each iteration k: iteration, objective, energy, data term, gradient norm
-//! ($\lvert\nabla J\rvert_2$, the quantity L-BFGS stops on) and wall time.
+//! ($\lvert\nabla J\rvert_2$, the quantity L-BFGS stops on) and wall time, and hands each row
+//! to the caller's [`IterHook`] (a progress bar, a Ctrl-C check), which may stop the run.
 
 use std::cell::RefCell;
 use std::io::Write;
@@ -70,6 +71,10 @@ impl Default for MatchParams {
     }
 }
 
+/// Called with each row as it is logged (row 0 included); `false` stops the optimiser with
+/// [`MatchError::Interrupted`].
+pub type IterHook = Box<dyn FnMut(&IterRow) -> bool + Send>;
+
 /// One iteration as the observer saw it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IterRow {
@@ -112,6 +117,7 @@ struct Shared<P> {
     /// $c$ in $P_0 = c\,x$.
     scale: f64,
     csv: Option<std::io::BufWriter<std::fs::File>>,
+    hook: Option<IterHook>,
     start: Instant,
 }
 
@@ -191,7 +197,15 @@ impl<P: MatchingProblem> Observer<P> {
                 return Err(Error::msg(err.to_string()));
             }
         }
+        let go_on = match sh.hook.as_mut() {
+            Some(h) => h(&row),
+            None => true,
+        };
         sh.history.push(row);
+        if !go_on {
+            sh.error = Some(MatchError::Interrupted { iteration });
+            return Err(Error::msg("interrupted"));
+        }
         Ok(())
     }
 }
@@ -235,6 +249,16 @@ pub fn minimize<P: MatchingProblem + 'static>(
     p_init: &[f64],
     params: &MatchParams,
 ) -> Result<(MatchResult, P), MatchError> {
+    minimize_observed(problem, p_init, params, None)
+}
+
+/// [`minimize`], with `hook` called on every logged row.
+pub fn minimize_observed<P: MatchingProblem + 'static>(
+    problem: P,
+    p_init: &[f64],
+    params: &MatchParams,
+    hook: Option<IterHook>,
+) -> Result<(MatchResult, P), MatchError> {
     problem.check(p_init)?;
     if !(params.gtol.is_finite() && params.gtol > 0.0) || params.memory == 0 {
         return Err(MatchError::BadInput { reason: "gtol must be > 0 and memory >= 1".into() });
@@ -261,6 +285,7 @@ pub fn minimize<P: MatchingProblem + 'static>(
         history: Vec::new(),
         scale,
         csv,
+        hook,
         start,
     }));
     let opt = |e: Error| MatchError::Optimizer { reason: e.to_string() };

@@ -28,4 +28,7 @@ mod lbfgs;
 pub use curves::{Curves, Polyline};
 pub use exact::{ExactInfo, ExactParams};
 pub use landmarks::{Evaluation, Landmarks, MatchError};
-pub use lbfgs::{match_landmarks, minimize, IterRow, MatchParams, MatchResult, MatchingProblem};
+pub use lbfgs::{
+    match_landmarks, minimize, minimize_observed, IterHook, IterRow, MatchParams, MatchResult,
+    MatchingProblem,
+};

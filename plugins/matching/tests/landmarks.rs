@@ -3,9 +3,13 @@
 //!
 //! `cargo test --release -p vpm-matching -- --nocapture` prints iterations and times.
 
+use std::sync::{Arc, Mutex};
 use vpm::adjoint::{AdjointParams, Shooting};
 use vpm::prelude::*;
-use vpm_matching::{match_landmarks, ExactParams, Landmarks, MatchParams};
+
+use vpm_matching::{
+    match_landmarks, minimize, minimize_observed, ExactParams, Landmarks, MatchError, MatchParams,
+};
 
 type Lm<const D: usize> = Landmarks<D, CirculantLagrangian<D>, BSplineDistribution<D, BSpline3>>;
 
@@ -163,4 +167,34 @@ fn lbfgs_matching_converges_1d() {
 #[test]
 fn lbfgs_matching_converges_2d() {
     lbfgs::<2>([16, 16], 6, 0.05);
+}
+
+/// The iteration hook sees every logged row, in order; one that always goes on changes
+/// nothing; one that says stop ends the run after that row with `Interrupted`.
+#[test]
+fn the_iteration_hook_observes_and_can_stop_the_optimiser() {
+    let params = MatchParams { gtol: 1e-7, max_iter: 500, ..Default::default() };
+    let (lm, p_true) = landmarks::<1>([32], "stormer-verlet", 6, 0.05);
+    let start = vec![0.0; p_true.len()];
+    let (plain, lm) = minimize(lm, &start, &params).unwrap();
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let hook = {
+        let seen = seen.clone();
+        Box::new(move |r: &vpm_matching::IterRow| {
+            seen.lock().unwrap().push((r.iteration, r.objective));
+            true
+        })
+    };
+    let (watched, lm) = minimize_observed(lm, &start, &params, Some(hook)).unwrap();
+    assert_eq!(watched.p0, plain.p0);
+    assert_eq!(watched.iterations, plain.iterations);
+    let rows: Vec<(u64, f64)> = plain.history.iter().map(|r| (r.iteration, r.objective)).collect();
+    assert_eq!(*seen.lock().unwrap(), rows);
+    assert!(plain.iterations > 3, "too few iterations to test stopping: {}", plain.iterations);
+    let stop = Box::new(|r: &vpm_matching::IterRow| r.iteration < 2);
+    match minimize_observed(lm, &start, &params, Some(stop)) {
+        Err(MatchError::Interrupted { iteration: 2 }) => {}
+        Err(e) => panic!("expected an interruption after iteration 2, got: {e}"),
+        Ok((r, _)) => panic!("expected an interruption, the run finished after {} iterations", r.iterations),
+    }
 }
