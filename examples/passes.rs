@@ -1,7 +1,9 @@
 //! One particle–grid pass of the Fig 8 scene repeated, for profilers (callgrind, perf):
-//! `cargo run --release --example passes -- PASS [REPS] [all|active]` with PASS one of
-//! `locate`, `spread`, `gather`, `fused`, `interpolate`, `solve`, or `step` (one Euler-A
-//! step of the whole integrator). Prints the median ms.
+//! `cargo run --release --example passes -- PASS [REPS] [all|active] [SCALE]` with PASS one
+//! of `locate`, `spread`, `gather`, `fused`, `interpolate`, `solve`, or `step` (one Euler-A
+//! step of the whole integrator; with `all` the zero-momentum particles are its tracers).
+//! SCALE multiplies the grid (128²) and the lattice (256²) per axis: 4 gives the million
+//! particles on 512² of BENCHMARKS §2. Prints the median ms.
 
 use std::time::Instant;
 
@@ -12,11 +14,13 @@ fn main() {
     let pass = args.get(1).map(String::as_str).unwrap_or("fused").to_string();
     let reps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(50);
     let active = args.get(3).map(String::as_str) == Some("active");
-    let grid = Grid::new([128, 128], [1.0, 1.0]).unwrap();
+    let scale: usize = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1).clamp(1, 16);
+    let grid = Grid::new([128 * scale, 128 * scale], [1.0, 1.0]).unwrap();
     let h = grid.spacing();
     let (mut q, mut p) = (Vec::new(), Vec::new());
-    for j in 0..256 {
-        for i in 0..256 {
+    let side = 256 * scale;
+    for j in 0..side {
+        for i in 0..side {
             let x = (i as f64 + 0.5) * h[0] / 2.0;
             let y = (j as f64 + 0.5) * h[1] / 2.0;
             let inside = x > 0.25 && x < 0.5 && y > 0.25 && y < 0.75;
@@ -24,7 +28,7 @@ fn main() {
                 continue;
             }
             q.extend([x, y]);
-            p.extend([if inside { 1.0 / 65536.0 } else { 0.0 }, 0.0]);
+            p.extend([if inside { 1.0 / (side * side) as f64 } else { 0.0 }, 0.0]);
         }
     }
     let mut terms = vpm::linalg::fe::mass(&grid, 1.0);

@@ -214,3 +214,84 @@ fn fast_weight_path_matches_de_boor() {
     fast_path_matches::<BSpline3>();
     fast_path_matches::<BSpline4>();
 }
+
+/// A distribution that forwards every required method and keeps the trait's default
+/// `advect_points` (copy, interpolate, move).
+struct Plain<X>(X);
+
+impl<const D: usize, X: VpmDistribution<D>> VpmDistribution<D> for Plain<X> {
+    fn grid(&self) -> &Grid<D> {
+        self.0.grid()
+    }
+    fn particles(&self) -> usize {
+        self.0.particles()
+    }
+    fn locate(&mut self, q: &[f64]) {
+        self.0.locate(q)
+    }
+    fn spread(&mut self, c: &[f64], b: &mut GridField<D>) {
+        self.0.spread(c, b)
+    }
+    fn spread_position_derivative(&mut self, c: &[f64], dq: &[f64], b: &mut GridField<D>) {
+        self.0.spread_position_derivative(c, dq, b)
+    }
+    fn gather(&mut self, u: &GridField<D>, v: Option<&mut [f64]>, a: Option<&mut [f64]>) {
+        self.0.gather(u, v, a)
+    }
+    fn interpolate(&mut self, u: &GridField<D>, q: &[f64], v: &mut [f64], a: Option<&mut [f64]>) {
+        self.0.interpolate(u, q, v, a)
+    }
+    fn gradient_position_derivative(&mut self, u: &GridField<D>, dq: &[f64], da: &mut [f64]) {
+        self.0.gradient_position_derivative(u, dq, da)
+    }
+    fn gradient_map_spread<F>(
+        &mut self,
+        u: &GridField<D>,
+        f: F,
+        c: &mut [f64],
+        extra: &mut [f64],
+        extra_stride: usize,
+        b: &mut GridField<D>,
+    ) where
+        F: Fn(usize, &[f64], &[f64], &mut [f64], &mut [f64]) + Sync,
+    {
+        self.0.gradient_map_spread(u, f, c, extra, extra_stride, b)
+    }
+}
+
+/// The one-pass `advect_points` of the B-spline distribution gives the default's bits, moves
+/// only the listed points, and leaves the located particles alone.
+fn advect_points_matches<const D: usize, K: Basis1d>(cells: [usize; D]) {
+    let grid = Grid::new(cells, [1.0; D]).unwrap();
+    let n = 9000; // more than one parallel task of 4096
+    let st = random_state::<D>(&grid, n, 1.0, 7);
+    let mut rng = Rng(11);
+    let nodes = grid.nodes();
+    let u = GridField::<D>::from_vec(nodes, (0..D * nodes).map(|_| rng.next() - 0.5).collect());
+    let idx: Vec<usize> = (0..n).filter(|b| b % 3 != 1 && b % 7 != 0).collect();
+    let mut fast = BSplineDistribution::<D, K>::new(grid.clone());
+    let mut plain = Plain(BSplineDistribution::<D, K>::new(grid.clone()));
+    let located: Vec<f64> = st.q.iter().map(|x| (x + 0.123) % 1.0).collect();
+    fast.locate(&located);
+    plain.locate(&located);
+    let mut before = vec![0.0; n * D];
+    fast.gather(&u, Some(&mut before), None);
+    let (mut a, mut b) = (vec![-7.0; n * D], vec![-7.0; n * D]);
+    fast.advect_points(&u, 1e-2, &idx, &st.q, &mut a);
+    plain.advect_points(&u, 1e-2, &idx, &st.q, &mut b);
+    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{D}D {}: not bit for bit", K::NAME);
+    let moved = (0..n).filter(|beta| a[beta * D] != -7.0).count();
+    assert_eq!(moved, idx.len(), "{D}D {}: only the listed points move", K::NAME);
+    assert!(idx.iter().any(|&beta| (a[beta * D] - st.q[beta * D]).abs() > 1e-6));
+    let mut after = vec![0.0; n * D];
+    fast.gather(&u, Some(&mut after), None);
+    assert_eq!(before, after, "{D}D {}: the located particles changed", K::NAME);
+}
+
+#[test]
+fn one_pass_advect_points_matches_the_default() {
+    advect_points_matches::<1, BSpline2>([40]);
+    advect_points_matches::<2, BSpline3>([24, 16]);
+    advect_points_matches::<2, BSpline1>([16, 16]);
+    advect_points_matches::<3, BSpline3>([8, 8, 8]);
+}

@@ -194,7 +194,7 @@ impl Stencils {
 /// Velocity and gradient of padded field `pu` at one particle: 1D inline, 2D by the
 /// fixed-width row-factored kernels of [`kernels2d`], other dimensions by the odometer visit.
 #[inline(always)]
-fn gather_one<const D: usize, const V: bool, const A: bool>(
+pub(super) fn gather_one<const D: usize, const V: bool, const A: bool>(
     pu: &[f64],
     len: usize,
     s: &Stencil<'_>,
@@ -327,6 +327,12 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
                 })
             }),
         }
+    }
+
+    fn advect_points(&mut self, u: &GridField<D>, tau: f64, idx: &[usize], q: &[f64], q_next: &mut [f64]) {
+        self.fill_gathered(u);
+        let padded = (self.gathered.as_slice(), self.padded.len, &self.padded.strides);
+        super::passive::advect_points::<D, K>(&self.geo, padded, tau, idx, q, q_next);
     }
 
     fn spread(&mut self, c: &[f64], b: &mut GridField<D>) {

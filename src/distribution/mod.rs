@@ -15,6 +15,7 @@ mod kernels;
 mod kernels2d;
 mod locate;
 mod padded;
+mod passive;
 
 pub use bspline::BSplineDistribution;
 
@@ -45,6 +46,24 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     fn interpolate(&mut self, u: &GridField<D>, q: &[f64], v: &mut [f64], a: Option<&mut [f64]>) {
         self.locate(q);
         self.gather(u, Some(v), a);
+    }
+    /// Passive points moved by the frozen velocity `u`: $Q'_\beta = Q_\beta + \tau\,\[u\]^P(Q_\beta)$
+    /// for the particles `idx` (ascending) of `q` into `q_next` (both `n D`; the other
+    /// entries of `q_next` are not touched), without changing the located particles. The
+    /// default copies the points and [`interpolate`](Self::interpolate)s them; distributions
+    /// override it with one pass that reads `q` and writes `q_next` (bit for bit the same).
+    fn advect_points(&mut self, u: &GridField<D>, tau: f64, idx: &[usize], q: &[f64], q_next: &mut [f64]) {
+        let mut pts = Vec::with_capacity(idx.len() * D);
+        for &b in idx {
+            pts.extend_from_slice(&q[b * D..b * D + D]);
+        }
+        let mut v = vec![0.0; pts.len()];
+        self.interpolate(u, &pts, &mut v, None);
+        for (vb, &b) in v.chunks_exact(D).zip(idx) {
+            for a in 0..D {
+                q_next[b * D + a] = q[b * D + a] + tau * vb[a];
+            }
+        }
     }
     /// $\delta A_\beta = \sum_k u_k \otimes (\nabla\nabla\psi_k(Q_\beta)\, \delta q_\beta)$: the
     /// derivative of the velocity gradient with respect to the positions.

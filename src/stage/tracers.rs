@@ -126,8 +126,13 @@ impl<const D: usize> TracerSplit<D> {
         p_next: &mut [f64],
         j: Option<&mut [f64]>,
     ) {
+        let Some(j) = j else {
+            // One pass over the tracers' positions, and their (zero) momenta copied.
+            dist.advect_points(u, tau, &self.passive, q, q_next);
+            copy_rows::<D>(&self.passive, p, p_next);
+            return;
+        };
         let dd = D * D;
-        let mut j = j;
         // In chunks, so that the tracer buffers stay bounded (a million tracers would
         // otherwise hold 32 bytes each here).
         for chunk in self.passive.chunks(TRACER_CHUNK) {
@@ -139,16 +144,12 @@ impl<const D: usize> TracerSplit<D> {
                 }
             });
             self.tv.resize(m * D, 0.0);
-            if let Some(j) = j.as_deref_mut() {
-                self.ta.resize(m * dd, 0.0);
-                dist.interpolate(u, &self.tq, &mut self.tv, Some(&mut self.ta));
-                for (i, &beta) in chunk.iter().enumerate() {
-                    let step = Mat::<D>::identity() + mat::<D>(&self.ta[i * dd..]) * tau;
-                    let jm = step * mat::<D>(&j[beta * dd..]);
-                    store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
-                }
-            } else {
-                dist.interpolate(u, &self.tq, &mut self.tv, None);
+            self.ta.resize(m * dd, 0.0);
+            dist.interpolate(u, &self.tq, &mut self.tv, Some(&mut self.ta));
+            for (i, &beta) in chunk.iter().enumerate() {
+                let step = Mat::<D>::identity() + mat::<D>(&self.ta[i * dd..]) * tau;
+                let jm = step * mat::<D>(&j[beta * dd..]);
+                store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
             }
             move_tracers::<D>(chunk, &self.tv, tau, q, p, q_next, p_next);
         }
@@ -270,6 +271,19 @@ impl<const D: usize> TracerSplit<D> {
         }
         Ok(sweeps)
     }
+}
+
+/// `dst[β] = src[β]` (rows of `D`) for the particles `idx` (ascending), in parallel over
+/// disjoint ranges of particles.
+fn copy_rows<const D: usize>(idx: &[usize], src: &[f64], dst: &mut [f64]) {
+    dst.par_chunks_mut(D * PAR).enumerate().for_each(|(c, out)| {
+        let (lo, hi) = (c * PAR, c * PAR + out.len() / D);
+        let (from, to) = (idx.partition_point(|&b| b < lo), idx.partition_point(|&b| b < hi));
+        for &beta in &idx[from..to] {
+            let l = beta - lo;
+            out[l * D..l * D + D].copy_from_slice(&src[beta * D..beta * D + D]);
+        }
+    });
 }
 
 /// $Q'_\beta = Q_\beta + \tau v_i$, $P'_\beta = P_\beta$ for the tracers `idx` (ascending,
