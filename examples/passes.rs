@@ -54,18 +54,20 @@ fn main() {
         for _ in 0..5 {
             integ.step(&mut state, 1e-3).unwrap();
         }
+        let mut evals = 0;
         let mut t: Vec<f64> = (0..reps)
             .map(|_| {
                 let t0 = Instant::now();
-                integ.step(&mut state, 1e-3).unwrap();
+                evals += integ.step(&mut state, 1e-3).unwrap().map_evals;
                 t0.elapsed().as_secs_f64() * 1e3
             })
             .collect();
         t.sort_by(|x, y| x.partial_cmp(y).unwrap());
         println!(
-            "step: {} particles, median {:.4} ms over {reps}, threads {}",
+            "step: {} particles, median {:.4} ms over {reps}, {:.1} evaluations of G per step, threads {}",
             q.len() / 2,
             t[reps / 2],
+            evals as f64 / reps as f64,
             rayon::current_num_threads()
         );
         return;
