@@ -25,6 +25,19 @@ def tophat_state(per_axis=32, lower=(0.3, 0.3), upper=(0.5, 0.7), amp=(1.0, 0.0)
     return q, p
 
 
+class CountingBar:
+    """A progress object: counts what ``update`` is given, remembers ``close``."""
+
+    def __init__(self):
+        self.n, self.closed = 0, False
+
+    def update(self, k):
+        self.n += k
+
+    def close(self):
+        self.closed = True
+
+
 def vpm_binary():
     """The `vpm` program built by cargo: $VPM_BIN, else target/release/vpm under
     $CARGO_TARGET_DIR or the workspace."""

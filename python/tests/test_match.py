@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import vpm
-from conftest import SCENES, vpm_binary
+from conftest import SCENES, CountingBar, vpm_binary
 
 
 def circle(n, r=0.2, wobble=0.0):
@@ -105,16 +105,7 @@ def test_a_failed_shot_raises_run_error(tmp_path):
 
 
 def test_progress_counts_iterations_and_ctrl_c_stops_the_optimiser(tmp_path):
-    class Bar:
-        n, closed = 0, False
-
-        def update(self, k):
-            self.n += k
-
-        def close(self):
-            self.closed = True
-
-    bar = Bar()
+    bar = CountingBar()
     r = vpm.match(landmark_scene(tmp_path), progress=bar)
     assert bar.n == r.iterations > 0 and bar.closed
     # The circle-to-lobes curve match takes hundreds of iterations (seconds): stop it.

@@ -11,7 +11,7 @@ import pytest
 
 import vpm
 import vpm.lagrangians
-from conftest import SCENES, tophat_state
+from conftest import SCENES, CountingBar, tophat_state
 
 
 def _sigint_after(seconds):
@@ -83,21 +83,12 @@ def test_busy_integrator_is_an_error_not_a_deadlock():
 
 
 def test_progress_object_is_updated():
-    class Bar:
-        n, closed = 0, False
-
-        def update(self, k):
-            self.n += k
-
-        def close(self):
-            self.closed = True
-
     grid = vpm.Grid([16, 16])
     q, p = tophat_state(32)
-    bar = Bar()
+    bar = CountingBar()
     vpm.Integrator(grid, "epdiff-h1", q, p).run(1e-3, 7, record=(), progress=bar)
     assert bar.n == 7 and bar.closed
-    bar = Bar()
+    bar = CountingBar()
     vpm.run_scene(SCENES / "demo.toml", set={"time.t_end": 20.0, "output.plots": [], "output.plot_times": [0.0]},
                   progress=bar)
     assert bar.n == 200 and bar.closed
