@@ -53,15 +53,18 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
     /// default copies the points and [`interpolate`](Self::interpolate)s them; distributions
     /// override it with one pass that reads `q` and writes `q_next` (bit for bit the same).
     fn advect_points(&mut self, u: &GridField<D>, tau: f64, idx: &[usize], q: &[f64], q_next: &mut [f64]) {
-        let mut pts = Vec::with_capacity(idx.len() * D);
-        for &b in idx {
-            pts.extend_from_slice(&q[b * D..b * D + D]);
-        }
-        let mut v = vec![0.0; pts.len()];
-        self.interpolate(u, &pts, &mut v, None);
-        for (vb, &b) in v.chunks_exact(D).zip(idx) {
-            for a in 0..D {
-                q_next[b * D + a] = q[b * D + a] + tau * vb[a];
+        // In chunks, so that the copies stay bounded.
+        for chunk in idx.chunks(1 << 16) {
+            let mut pts = Vec::with_capacity(chunk.len() * D);
+            for &b in chunk {
+                pts.extend_from_slice(&q[b * D..b * D + D]);
+            }
+            let mut v = vec![0.0; pts.len()];
+            self.interpolate(u, &pts, &mut v, None);
+            for (vb, &b) in v.chunks_exact(D).zip(chunk) {
+                for a in 0..D {
+                    q_next[b * D + a] = q[b * D + a] + tau * vb[a];
+                }
             }
         }
     }
