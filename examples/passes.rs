@@ -33,7 +33,7 @@ fn main() {
     }
     let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
     terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
-    let mut lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
+    let mut lag = CirculantLagrangian::new(grid.clone(), terms.clone()).unwrap();
     let mut dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
     let nodes = grid.nodes();
     let (mut b, mut u) = (GridField::<2>::zeros(nodes), GridField::<2>::zeros(nodes));
@@ -42,12 +42,7 @@ fn main() {
     lag.velocity(&b, &mut u).unwrap();
     if pass == "step" {
         let mut state = ParticleState::new(q.clone(), p.clone());
-        let lag = CirculantLagrangian::new(grid.clone(), {
-            let mut t = vpm::linalg::fe::mass(&grid, 1.0);
-            t.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
-            t
-        })
-        .unwrap();
+        let lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
         let dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
         let mut integ =
             Integrator::new(lag, dist, Scheme::symplectic_euler_a(), SolverParams::default()).unwrap();
@@ -55,18 +50,10 @@ fn main() {
             integ.step(&mut state, 1e-3).unwrap();
         }
         let mut evals = 0;
-        let mut t: Vec<f64> = (0..reps)
-            .map(|_| {
-                let t0 = Instant::now();
-                evals += integ.step(&mut state, 1e-3).unwrap().map_evals;
-                t0.elapsed().as_secs_f64() * 1e3
-            })
-            .collect();
-        t.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        let ms = median_ms(reps, || evals += integ.step(&mut state, 1e-3).unwrap().map_evals);
         println!(
-            "step: {} particles, median {:.4} ms over {reps}, {:.1} evaluations of G per step, threads {}",
+            "step: {} particles, median {ms:.4} ms over {reps}, {:.1} evaluations of G per step, threads {}",
             q.len() / 2,
-            t[reps / 2],
             evals as f64 / reps as f64,
             rayon::current_num_threads()
         );
@@ -75,7 +62,7 @@ fn main() {
     let mut c = p.clone();
     let mut v = vec![0.0; p.len()];
     let mut a = vec![0.0; 2 * p.len()];
-    let mut run = || match pass.as_str() {
+    let run = || match pass.as_str() {
         "locate" => dist.locate(&q),
         "spread" => dist.spread(&p, &mut b),
         "gather" => dist.gather(&u, Some(&mut v), Some(&mut a)),
@@ -93,18 +80,23 @@ fn main() {
             &mut b,
         ),
     };
-    let mut t: Vec<f64> = (0..reps)
+    let ms = median_ms(reps, run);
+    println!(
+        "{pass}: {} particles, median {ms:.4} ms over {reps}, threads {}",
+        q.len() / 2,
+        rayon::current_num_threads()
+    );
+}
+
+/// Median milliseconds of `f` over `reps` calls.
+fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut t: Vec<f64> = (0..reps.max(1))
         .map(|_| {
             let t0 = Instant::now();
-            run();
+            f();
             t0.elapsed().as_secs_f64() * 1e3
         })
         .collect();
-    t.sort_by(|x, y| x.partial_cmp(y).unwrap());
-    println!(
-        "{pass}: {} particles, median {:.4} ms over {reps}, threads {}",
-        q.len() / 2,
-        t[reps / 2],
-        rayon::current_num_threads()
-    );
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
 }

@@ -58,7 +58,7 @@ enum Command {
         /// Override a scene key: --set matching.sigma=0.05 (TOML value syntax; repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// No summary.
+        /// No progress bar and no summary.
         #[arg(long, short)]
         quiet: bool,
     },
