@@ -1,9 +1,11 @@
 //! One particle–grid pass of the Fig 8 scene repeated, for profilers (callgrind, perf):
-//! `cargo run --release --example passes -- PASS [REPS] [all|active] [SCALE]` with PASS one
+//! `cargo run --release --example passes -- PASS [REPS] [all|active] [SCALE] [shuffled]` with PASS one
 //! of `locate`, `spread`, `gather`, `fused`, `interpolate`, `solve`, or `step` (one Euler-A
 //! step of the whole integrator; with `all` the zero-momentum particles are its tracers).
 //! SCALE multiplies the grid (128²) and the lattice (256²) per axis: 4 gives the million
-//! particles on 512² of BENCHMARKS §2. Prints the median ms.
+//! particles on 512² of BENCHMARKS §2. `shuffled` stores the same particles in a random
+//! order (what sorting by cell would undo once the flow has scrambled the storage order).
+//! Prints the median ms.
 
 use std::time::Instant;
 
@@ -15,6 +17,7 @@ fn main() {
     let reps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(50);
     let active = args.get(3).map(String::as_str) == Some("active");
     let scale: usize = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1).clamp(1, 16);
+    let shuffled = args.get(5).map(String::as_str) == Some("shuffled");
     let grid = Grid::new([128 * scale, 128 * scale], [1.0, 1.0]).unwrap();
     let h = grid.spacing();
     let (mut q, mut p) = (Vec::new(), Vec::new());
@@ -30,6 +33,9 @@ fn main() {
             q.extend([x, y]);
             p.extend([if inside { 1.0 / (side * side) as f64 } else { 0.0 }, 0.0]);
         }
+    }
+    if shuffled {
+        shuffle_pairs(&mut q, &mut p);
     }
     let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
     terms.extend(vpm::linalg::fe::stiffness(&grid, 0.04));
@@ -52,8 +58,9 @@ fn main() {
         let mut evals = 0;
         let ms = median_ms(reps, || evals += integ.step(&mut state, 1e-3).unwrap().map_evals);
         println!(
-            "step: {} particles, median {ms:.4} ms over {reps}, {:.1} evaluations of G per step, threads {}",
+            "step: {} particles{}, median {ms:.4} ms over {reps}, {:.1} evaluations of G per step, threads {}",
             q.len() / 2,
+            if shuffled { " (shuffled)" } else { "" },
             evals as f64 / reps as f64,
             rayon::current_num_threads()
         );
@@ -82,10 +89,23 @@ fn main() {
     };
     let ms = median_ms(reps, run);
     println!(
-        "{pass}: {} particles, median {ms:.4} ms over {reps}, threads {}",
+        "{pass}: {} particles{}, median {ms:.4} ms over {reps}, threads {}",
         q.len() / 2,
+        if shuffled { " (shuffled)" } else { "" },
         rayon::current_num_threads()
     );
+}
+
+/// Fisher–Yates over the particles (pairs of `q` and `p` move together), fixed seed.
+fn shuffle_pairs(q: &mut [f64], p: &mut [f64]) {
+    let mut rng = vpm::init::SplitMix64::new(7);
+    for i in (1..q.len() / 2).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        for k in 0..2 {
+            q.swap(2 * i + k, 2 * j + k);
+            p.swap(2 * i + k, 2 * j + k);
+        }
+    }
 }
 
 /// Median milliseconds of `f` over `reps` calls.

@@ -1,12 +1,12 @@
 //! The discrete adjoint against central finite differences and the tangent-linear model
 //! (dot-product test), for every scheme in 1D and 2D; checkpointing plans and errors.
 //!
-//! `cargo test --release -p vpm --test adjoint -- --nocapture` prints the table of errors.
+//! `cargo test --release -p vpm --test integration -- adjoint:: --nocapture` prints the table of errors.
 //! The central differences use ε = 1e-6 (`FD_EPS=1e-5` in the environment overrides it);
 //! their error is the truncation error, O(ε²): 1e-4 → 7.5e-6, 1e-5 → 7.5e-8, 1e-6 → 8e-10 in
 //! 1D, where the particles move 1.6 cells.
 
-mod common;
+use crate::common;
 
 use common::{h1, Rng};
 use vpm::adjoint::{AdjointError, AdjointParams, Checkpointing, Shooting};

@@ -1,7 +1,7 @@
 //! Measured convergence orders of every scheme against a fine reference, on a smooth
 //! problem (particles stay inside their cells, so the B-spline pieces never change) and on a
 //! problem where particles cross cell faces (reported, not asserted).
-mod common;
+use crate::common;
 
 use common::*;
 use vpm::prelude::*;

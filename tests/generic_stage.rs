@@ -1,6 +1,6 @@
 //! The generic discrete-action stage against the hand-derived fast stages, its derivative
 //! against finite differences (through Newton), and the discrete-action check.
-mod common;
+use crate::common;
 
 use common::*;
 use vpm::prelude::*;

@@ -1,6 +1,6 @@
 //! Unit checks of the building blocks: bases, FFT solve, adjointness, derivatives.
 #![allow(clippy::needless_range_loop)]
-mod common;
+use crate::common;
 
 use common::*;
 use vpm::basis::LANES;

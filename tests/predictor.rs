@@ -2,7 +2,7 @@
 //! where the iteration starts, not what it converges to: every scheme and solver gives the
 //! same trajectory with and without it, in fewer iterations with it, and a state that does
 //! not continue the last step (or a changed step size) starts afresh.
-mod common;
+use crate::common;
 
 use common::*;
 use vpm::prelude::*;

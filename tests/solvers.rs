@@ -127,10 +127,9 @@ fn fixed_point_stops_at_the_measured_round_off_floor_and_not_above() {
 /// bad parameters (issue #14) or a distribution on another grid.
 #[test]
 fn integrator_constructors_return_typed_errors_on_bad_parameters() {
+    use crate::common;
     use vpm::integrator::IntegratorError;
     use vpm::prelude::*;
-    #[path = "common/mod.rs"]
-    mod common;
     let grid = Grid::new([16], [1.0]).unwrap();
     let other = Grid::new([8], [1.0]).unwrap();
     let dist = || BSplineDistribution::<1, BSpline3>::new(grid.clone());

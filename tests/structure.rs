@@ -1,7 +1,7 @@
 //! Structure tests of every scheme × solver: P·J conservation, symplecticity,
 //! reversibility, bounded energy, solver agreement and typed failures.
 #![allow(clippy::needless_range_loop)]
-mod common;
+use crate::common;
 
 use common::*;
 use vpm::prelude::*;

@@ -2,7 +2,7 @@
 //! only (every built-in stage) and moves the tracers with the converged velocity. These tests
 //! check that the active trajectory is bit for bit the one without tracers (so results do not
 //! depend on which outputs ask for tracers), and that the tracers move as in a joint solve.
-mod common;
+use crate::common;
 
 use common::*;
 use vpm::prelude::*;

@@ -274,14 +274,17 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             .zip(st.w.par_chunks_mut(task * block).zip(st.dw.par_chunks_mut(task * block)))
             .zip(q.par_chunks(task * D))
             .for_each(|((first, (w, dw)), qc)| {
+                // Constants spelled inside the closure: a captured `block` is a load from the
+                // closure's environment, so its copies became libc memcpy calls.
+                let block = D * K::WIDTH;
                 let mut blk = Block::new();
                 for (i, quad) in qc.chunks(LANES * D).enumerate() {
                     geo.block::<K>(quad, &mut blk);
                     for l in 0..quad.len() / D {
                         let (beta, s) = (i * LANES + l, blk.stencil(l, block));
                         first[beta] = s.first;
-                        w[beta * block..(beta + 1) * block].copy_from_slice(s.w);
-                        dw[beta * block..(beta + 1) * block].copy_from_slice(s.dw);
+                        w[beta * block..][..block].copy_from_slice(&s.w[..block]);
+                        dw[beta * block..][..block].copy_from_slice(&s.dw[..block]);
                     }
                 }
             });
@@ -305,24 +308,24 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         self.fill_gathered(u);
         let (geo, pu, len) = (&self.geo, &self.gathered, self.padded.len);
         let strides = self.padded.strides;
-        let (dd, w, task) = (D * D, K::WIDTH, LANES_TASK);
+        let (dd, task) = (D * D, LANES_TASK);
         let qs = q.par_chunks(D * task).zip(v.par_chunks_mut(D * task));
         match a {
             Some(a) => {
                 assert_eq!(a.len(), q.len() * D, "interpolate: wrong gradient length");
                 qs.zip(a.par_chunks_mut(dd * task)).for_each(|((qc, vc), ac)| {
                     for_stencils::<D, K>(geo, qc, 0, |i, s| {
-                        let (vv, aa) = gather_one::<D, true, true>(pu, len, s, w, &strides);
+                        let (vv, aa) = gather_one::<D, true, true>(pu, len, s, K::WIDTH, &strides);
                         vc[i * D..i * D + D].copy_from_slice(&vv);
                         for r in 0..D {
-                            ac[i * dd + r * D..][..D].copy_from_slice(&aa[r]);
+                            ac[i * D * D + r * D..][..D].copy_from_slice(&aa[r]);
                         }
                     })
                 });
             }
             None => qs.for_each(|(qc, vc)| {
                 for_stencils::<D, K>(geo, qc, 0, |i, s| {
-                    let (vv, _) = gather_one::<D, true, false>(pu, len, s, w, &strides);
+                    let (vv, _) = gather_one::<D, true, false>(pu, len, s, K::WIDTH, &strides);
                     vc[i * D..i * D + D].copy_from_slice(&vv);
                 })
             }),
@@ -420,20 +423,19 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         let strides = self.padded.strides;
         let st = &self.st;
         let pu = &self.gathered;
-        let width = K::WIDTH;
         let h = self.grid.spacing();
         da.par_chunks_mut(D * D).enumerate().with_min_len(MIN_TASK).for_each(|(beta, dab)| {
             let s = st.stencil(beta, K::WIDTH, D);
             let mut d2w = [0.0; 5 * 3];
             for a in 0..D {
                 let wa = K::weights(st.q[beta * D + a] / h[a]);
-                for j in 0..width {
-                    d2w[a * width + j] = wa.d2w[j] / (h[a] * h[a]);
+                for j in 0..K::WIDTH {
+                    d2w[a * K::WIDTH + j] = wa.d2w[j] / (h[a] * h[a]);
                 }
             }
             let db = &dq[beta * D..beta * D + D];
             let mut acc = [[0.0; D]; D];
-            visit_hessian::<D, _>(&s, &d2w, width, &strides, |k, hess| {
+            visit_hessian::<D, _>(&s, &d2w, K::WIDTH, &strides, |k, hess| {
                 for j in 0..D {
                     let mut hd = 0.0;
                     for l in 0..D {

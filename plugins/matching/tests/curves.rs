@@ -2,7 +2,7 @@
 //! against central differences, and a circle matched to a three-lobed shape with
 //! concavities (Cotter 2008's kind of example), sampled with a different number of points.
 //!
-//! `cargo test --release -p vpm-matching --test curves -- --nocapture` prints the run.
+//! `cargo test --release -p vpm-matching --test integration -- curves:: --nocapture` prints the run.
 
 use vpm::adjoint::{AdjointParams, Shooting};
 use vpm::prelude::*;
