@@ -1,87 +1,25 @@
 //! The integrator: a grid Lagrangian, a VPM distribution, a scheme and a solver, stepping a
 //! [`ParticleState`].
+//!
+//! One file per concern: the errors (`error.rs`), the hand-derived stages with the tracer
+//! split (`fast.rs`), and the grid fields and energy of a state (`fields.rs`).
 
-use std::fmt;
+mod error;
+mod fast;
+mod fields;
+
+pub use error::{IntegratorError, StepError};
 
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
-use crate::lagrangian::{FluidLagrangian, LagrangianError};
+use crate::lagrangian::FluidLagrangian;
 use crate::predictor::{GuessHistory, Predictor};
 use crate::scheme::{ConstraintSample, Scheme};
 use crate::solver::{
     self, FixedPointProblem, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace,
 };
-use crate::stage::{
-    original_indices, GenericBuffers, GenericStage, LeftStage, MidpointStage, RightStage, StageBuffers,
-    TracerSplit,
-};
+use crate::stage::{GenericBuffers, GenericStage, StageBuffers, TracerSplit};
 use crate::state::ParticleState;
-
-/// A failed time step: where and why. The state is left as it was before the step.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StepError {
-    /// Index of the step that failed (the state's step count before it).
-    pub step: u64,
-    /// Time at the start of the failed step.
-    pub t: f64,
-    /// Step size.
-    pub dt: f64,
-    /// Stage of the scheme that failed.
-    pub stage: usize,
-    /// The solver's error.
-    pub source: SolveError,
-}
-
-impl fmt::Display for StepError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        // Shortest round-trip form, in exponent notation when tiny or huge (never 100 digits).
-        let num = |x: f64| {
-            if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
-                format!("{x}")
-            } else {
-                format!("{x:e}")
-            }
-        };
-        write!(
-            f,
-            "step {} (t = {}, dt = {}) stage {}: {}",
-            self.step,
-            num(self.t),
-            num(self.dt),
-            self.stage,
-            self.source
-        )
-    }
-}
-
-impl std::error::Error for StepError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        Some(&self.source)
-    }
-}
-
-/// Why an integrator could not be built.
-#[derive(Clone, Debug, PartialEq)]
-#[non_exhaustive]
-pub enum IntegratorError {
-    /// The Lagrangian and the distribution live on different grids.
-    GridMismatch,
-    /// The solver parameters are invalid (the message names the field).
-    InvalidSolver { reason: String },
-}
-
-impl fmt::Display for IntegratorError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            IntegratorError::GridMismatch => {
-                write!(f, "the Lagrangian and the distribution use different grids")
-            }
-            IntegratorError::InvalidSolver { reason } => write!(f, "{reason}"),
-        }
-    }
-}
-
-impl std::error::Error for IntegratorError {}
 
 /// A successful step.
 pub type StepInfo = SolveInfo;
@@ -340,195 +278,6 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         let info = solve_predicted(&mut st, &self.solver, &mut self.ws, history, own, index, tau)?;
         st.finish(&self.ws.gx, &mut self.q_next, &mut self.p_next, j.as_deref_mut()).map_err(map_err)?;
         Ok(info)
-    }
-
-    /// A hand-derived stage (`Left`, `Right`, `Midpoint` without density).
-    fn fast_stage(
-        &mut self,
-        index: usize,
-        sample: &ConstraintSample,
-        tau: f64,
-        state: &mut ParticleState<D>,
-    ) -> Result<SolveInfo, SolveError> {
-        let ParticleState { q, p, j, .. } = state;
-        let n = q.len();
-        let kind = self.solver.kind;
-        let map_err = |error: MapError| SolveError::Map { solver: kind, iterations: 0, error };
-        let lag = &mut self.lagrangian;
-        let dist = &mut self.distribution;
-        let buf = &mut self.buf;
-        let ws = &mut self.ws;
-        let (qn, pn) = (&mut self.q_next, &mut self.p_next);
-        let params = &self.solver;
-        let (history, own) = (&mut self.history, &mut self.own_guess);
-        let info = match sample {
-            // Zero-momentum particles are passive tracers: solve for the others only.
-            ConstraintSample::Left if self.tracers.select(p) => {
-                let tr = &mut self.tracers;
-                tr.compact(q, p, j.as_deref());
-                ws.x.resize(tr.q.len(), 0.0);
-                let tracked = j.is_some();
-                let TracerSplit { active, q: qa, p: pa, q_next: qa_next, p_next: pa_next, j: ja, .. } =
-                    &mut *tr;
-                let mut st = LeftStage { lag, dist, q0: qa, p0: pa, tau, buf };
-                st.prepare(&mut ws.x);
-                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
-                    .map_err(|e| original_indices(active, e))?;
-                st.finish(&ws.gx, qa_next, pa_next, tracked.then_some(ja.as_mut_slice()));
-                tr.expand(qn, pn, j.as_deref_mut());
-                tr.advect(dist, &buf.u, tau, q, p, qn, pn, j.as_deref_mut());
-                info
-            }
-            ConstraintSample::Left => {
-                ws.x.resize(n, 0.0);
-                let mut st = LeftStage { lag, dist, q0: q, p0: p, tau, buf };
-                st.prepare(&mut ws.x);
-                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
-                st.finish(&ws.gx, qn, pn, j.as_deref_mut());
-                info
-            }
-            // Right and Midpoint: the same split; tracers then solve their own position update.
-            ConstraintSample::Right | ConstraintSample::Midpoint if self.tracers.select(p) => {
-                let midpoint = matches!(sample, ConstraintSample::Midpoint);
-                let tr = &mut self.tracers;
-                tr.compact(q, p, j.as_deref());
-                let na = tr.q.len();
-                ws.x.resize(if midpoint { 2 * na } else { na }, 0.0);
-                let tracked = j.is_some();
-                let TracerSplit { active, q: qa, p: pa, q_next: qa_next, p_next: pa_next, j: ja, .. } =
-                    &mut *tr;
-                let ja = tracked.then_some(ja.as_mut_slice());
-                let info = if midpoint {
-                    let mut st = MidpointStage { lag, dist, q0: qa, p0: pa, tau, buf };
-                    st.prepare(&mut ws.x);
-                    let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
-                        .map_err(|e| original_indices(active, e))?;
-                    st.finish(&ws.gx, qa_next, pa_next, ja).map_err(map_err)?;
-                    info
-                } else {
-                    let mut st = RightStage { lag, dist, q0: qa, p0: pa, tau, buf };
-                    st.prepare(&mut ws.x);
-                    let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
-                        .map_err(|e| original_indices(active, e))?;
-                    st.finish(&ws.gx, qa_next, pa_next, ja).map_err(map_err)?;
-                    info
-                };
-                if self.records.is_some() {
-                    self.last_pi.clear();
-                    self.last_pi.resize(n, 0.0);
-                    let pi_a = if midpoint { &ws.gx[na..] } else { &pa[..] };
-                    for (i, &beta) in active.iter().enumerate() {
-                        self.last_pi[beta * D..beta * D + D].copy_from_slice(&pi_a[i * D..i * D + D]);
-                    }
-                }
-                // The tracers first: their update may fail, and must then leave the state
-                // (J included) untouched; writing the solved active particles cannot fail.
-                let theta = if midpoint { 0.5 } else { 1.0 };
-                let h = dist.grid().min_spacing();
-                tr.advect_implicit(
-                    dist,
-                    &buf.u,
-                    tau,
-                    theta,
-                    (params.tol, params.max_iter, h),
-                    q,
-                    p,
-                    qn,
-                    pn,
-                    j.as_deref_mut(),
-                )
-                .map_err(|(iterations, residual)| SolveError::NotConverged {
-                    solver: kind,
-                    iterations,
-                    residual,
-                })?;
-                tr.expand(qn, pn, j.as_deref_mut());
-                info
-            }
-            ConstraintSample::Right => {
-                ws.x.resize(n, 0.0);
-                let mut st = RightStage { lag, dist, q0: q, p0: p, tau, buf };
-                st.prepare(&mut ws.x);
-                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
-                st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
-                info
-            }
-            ConstraintSample::Midpoint => {
-                ws.x.resize(2 * n, 0.0);
-                let mut st = MidpointStage { lag, dist, q0: q, p0: p, tau, buf };
-                st.prepare(&mut ws.x);
-                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
-                st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
-                info
-            }
-            ConstraintSample::Custom(_) => unreachable!("custom φ maps run the generic stage"),
-        };
-        Ok(info)
-    }
-
-    /// Grid momentum $b = \[P\]^G$ and velocity $u$ of a state (into internal buffers).
-    pub fn grid_fields(
-        &mut self,
-        state: &ParticleState<D>,
-    ) -> Result<(&GridField<D>, &GridField<D>), LagrangianError> {
-        let (b, u, _) = self.grid_state(state)?;
-        Ok((b, u))
-    }
-
-    /// $b$, $u$ and the grid density $\rho$ of a state (into internal buffers; $\rho$ is
-    /// empty when the Lagrangian does not use it or the state has no masses).
-    pub fn grid_state(
-        &mut self,
-        state: &ParticleState<D>,
-    ) -> Result<(&GridField<D>, &GridField<D>, &[f64]), LagrangianError> {
-        if self.lagrangian.uses_density() && state.has_mass() {
-            self.distribution.locate(&state.q);
-            self.locate_density(state);
-            self.distribution.spread(&state.p, &mut self.b);
-        } else {
-            // Zero-momentum particles add nothing to b: spread the others only (a tracer
-            // scene then stores the stencils of its carriers alone, as its steps do).
-            let (cq, cp) = &mut self.carriers;
-            cq.clear();
-            cp.clear();
-            for (qb, pb) in state.q.chunks_exact(D).zip(state.p.chunks_exact(D)) {
-                if pb.iter().any(|&x| x != 0.0) {
-                    cq.extend_from_slice(qb);
-                    cp.extend_from_slice(pb);
-                }
-            }
-            self.distribution.locate(cq);
-            self.rho.clear();
-            self.distribution.spread(cp, &mut self.b);
-        }
-        self.lagrangian.velocity(&self.b, &self.rho, &mut self.u)?;
-        Ok((&self.b, &self.u, &self.rho))
-    }
-
-    /// The grid density $\rho = \[m\]^G/V$ of a state (empty when the Lagrangian does not use
-    /// it or the state has no masses).
-    pub fn grid_density(&mut self, state: &ParticleState<D>) -> &[f64] {
-        self.distribution.locate(&state.q);
-        self.locate_density(state);
-        &self.rho
-    }
-
-    /// $\rho$ at the located positions of `state`, into `self.rho`.
-    fn locate_density(&mut self, state: &ParticleState<D>) {
-        self.rho.clear();
-        if self.lagrangian.uses_density() && state.has_mass() {
-            let m = state.m.as_deref().unwrap_or(&[]);
-            self.rho.resize(self.lagrangian.grid().nodes(), 0.0);
-            self.distribution.spread_scalar(m, &mut self.rho);
-            let vol = self.lagrangian.grid().cell_volume();
-            self.rho.iter_mut().for_each(|r| *r /= vol);
-        }
-    }
-
-    /// The Hamiltonian $H(Q, P) = \langle b, u \rangle - L(u, \rho)$ (eq 11).
-    pub fn energy(&mut self, state: &ParticleState<D>) -> Result<f64, LagrangianError> {
-        self.grid_fields(state)?;
-        Ok(self.lagrangian.energy(&self.b, &self.u, &self.rho))
     }
 }
 

@@ -1,22 +1,25 @@
 //! The run driver: one generic [`run_typed`] over dimension × basis × the model's
 //! Lagrangian, owning the loop, the outputs at their cadence ([`crate::outputs`]),
-//! checkpoints and resume, the progress bar and `run.json` ([`crate::progress`]).
+//! checkpoints and resume, the progress bar and `run.json` ([`crate::progress`]). This file
+//! builds a run (grid, integrator, the integrated particles, logs, resume); `live.rs` runs it.
+
+mod live;
+
+pub use live::run_typed;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::time::{Instant, SystemTime};
 
 use vpm::prelude::*;
-use vpm::{BSpline1, BSpline2, BSpline3, BSpline4, FluidLagrangian, SolveInfo, SolverKind};
+use vpm::{BSpline1, BSpline2, BSpline3, BSpline4, SolverKind};
 
 use crate::checkpoint::{self, Checkpoint};
 use crate::diag::{self, Loop};
 use crate::error::{CliError, CliResult};
 use crate::init;
 use crate::model::{Dims, DynLagrangian, ForDim, RunLog};
-use crate::output::{self, step_tag, write_file, CsvLog};
-use crate::outputs::{diag_header, ModelLog, Outputs};
-use crate::progress::{Progress, RunInfo};
+use crate::output::{self, CsvLog};
+use crate::outputs::{diag_header, ModelLog};
 use crate::scene::Resolved;
 
 /// Called after every step with (step, total steps); `false` stops the run there, with a
@@ -312,245 +315,4 @@ fn resume_into<const D: usize>(
     }
     output::ensure_subfolders(dir)?;
     Ok(c)
-}
-
-/// Steps at which the outputs of a run happen besides the regular cadence.
-struct Cadence {
-    u_plot: Vec<u64>,
-    loop_plot: Vec<u64>,
-}
-
-impl Cadence {
-    fn of(res: &Resolved) -> Self {
-        let grid_plots = res.needs_u_plot_snapshots() || res.has_plot("rho") || res.has_plot("density");
-        Self {
-            u_plot: if grid_plots { res.plot_steps(false) } else { Vec::new() },
-            loop_plot: if res.has_plot("loop") || res.has_plot("line-elements") {
-                res.plot_steps(true)
-            } else {
-                Vec::new()
-            },
-        }
-    }
-}
-
-/// Every output due at the state's step (after the step is taken, or at the start).
-fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
-    res: &Resolved,
-    cadence: &Cadence,
-    out: &mut Outputs<D>,
-    integ: &mut Integrator<D, L, X>,
-    state: &ParticleState<D>,
-    info: &SolveInfo,
-    (verbose, hash, elapsed): (bool, u64, f64),
-) -> CliResult<()> {
-    let s = state.step;
-    let is_out = s % res.every == 0 || s == res.steps;
-    out.energy_row(integ, state)?;
-    if is_out {
-        out.row(res, integ, state, info)?;
-        out.snapshot(res, state)?;
-        if res.scene.output.vtk {
-            out.vtk(state)?;
-        }
-        if verbose {
-            eprintln!("step {s} t={} iterations={} residual={:.3e}", state.t, info.iterations, info.residual);
-        }
-    }
-    let fields_current = is_out || out.energy.is_some();
-    if cadence.u_plot.binary_search(&s).is_ok() {
-        if !fields_current {
-            out.fields(integ, state)?;
-        }
-        let snap = out.dir.join("snapshots");
-        if res.needs_u_plot_snapshots() {
-            out.write_u(&snap.join(format!("u_{}.npy", step_tag(s))))?;
-        }
-        if res.has_plot("rho") || res.has_plot("density") {
-            out.write_rho(&snap.join(format!("rho_{}.npy", step_tag(s))))?;
-        }
-    }
-    if cadence.loop_plot.binary_search(&s).is_ok() {
-        out.loop_snapshot(state)?;
-    }
-    if s == res.steps {
-        if !fields_current {
-            out.fields(integ, state)?;
-        }
-        out.final_files(res, state)?;
-    }
-    if s % res.checkpoint_every == 0 || s == res.steps {
-        out.checkpoint(state, integ.guess_history(), hash, elapsed)?;
-    }
-    Ok(())
-}
-
-/// The whole run for one dimension and basis.
-pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> CliResult<Summary>
-where
-    Dims: ForDim<D>,
-{
-    let sc = &res.scene;
-    let (grid, mut integ, mut start) = setup::<D, K>(res).map_err(|e| res.in_scene(e))?;
-    // P₀ is kept only for the P·J drift (J₀ = I); the collision hint needs its largest entry.
-    let p0 = if res.diag.pj { start.state.p.clone() } else { Vec::new() };
-    let p0_max = max_abs(&start.state.p);
-    let nodes = grid.nodes();
-    let dir = opts.out.clone();
-    let hash = scene_hash(res);
-
-    let model_diags: Vec<Box<dyn RunLog<D>>> = res
-        .diag
-        .model
-        .iter()
-        .map(|name| <Dims as ForDim<D>>::log(res.model.as_ref(), name, res))
-        .collect::<CliResult<_>>()?;
-    // The initial energy, for the energy guard (before a resume replaces the state).
-    let e0 = integ
-        .energy(&start.state)
-        .map_err(|e| res.in_scene(CliError::input(format!("initial state: {e}"))))?;
-    let started = SystemTime::now();
-    let resumed = if opts.resume {
-        Some(resume_into(res, &dir, &mut start)?)
-    } else {
-        let logs: Vec<&str> = model_diags.iter().map(|d| d.file_name()).collect();
-        output::prepare_dir(&dir, true, &logs)?;
-        write_file(&dir.join("scene.toml"), res.scene.to_toml().as_bytes())?;
-        None
-    };
-    let logs = open_logs(res, &dir, &start, resumed.as_ref(), model_diags)?;
-    let wall_before = resumed.as_ref().map_or(0.0, |c| c.wall_s);
-    let info = RunInfo {
-        command_line: opts.command_line.clone(),
-        start: started,
-        resumed_from: resumed.as_ref().map(|c| c.step),
-        particles_total: start.n_all,
-        particles_integrated: start.idx.len(),
-        nodes,
-        steps: res.steps,
-    };
-    info.write(&dir, "running", 0, 0.0, wall_before)?;
-    write_loops(&dir, &start.loops)?;
-
-    let Start { mut state, n_all, idx, loops, pj_sample } = start;
-    let all_integrated = idx.len() == n_all;
-    let mut out = Outputs::<D> {
-        dir: dir.clone(),
-        grid,
-        diag: logs.diag,
-        pj: logs.pj,
-        model_logs: logs.model,
-        energy: logs.energy,
-        loops,
-        idx,
-        all_integrated,
-        p0,
-        e0,
-        pj_sample,
-        b: GridField::zeros(nodes),
-        u: GridField::zeros(nodes),
-        rho: Vec::new(),
-        u_out: Vec::new(),
-        loop_q: Vec::new(),
-        loop_dx: Vec::new(),
-        vtk_steps: Vec::new(),
-    };
-    if sc.output.vtk {
-        // Rebuild the time-series index up to the resume point.
-        let mut s = 0;
-        while s < state.step {
-            out.vtk_steps.push((s, s as f64 * sc.time.dt));
-            s += res.every;
-        }
-    }
-    let cadence = Cadence::of(res);
-    let t0 = Instant::now();
-    let first_step = state.step;
-    match resumed {
-        Some(c) => integ.set_guess_history(c.guess),
-        None => emit(
-            res,
-            &cadence,
-            &mut out,
-            &mut integ,
-            &state,
-            &SolveInfo::default(),
-            (opts.verbose, hash, 0.0),
-        )?,
-    }
-    let mut progress = Progress::new(res.steps, state.step, opts.quiet);
-    while state.step < res.steps {
-        let step_info = match integ.step(&mut state, sc.time.dt) {
-            Ok(i) => i,
-            Err(e) => {
-                progress.finish();
-                let wall = t0.elapsed().as_secs_f64();
-                out.checkpoint(&state, integ.guess_history(), hash, wall_before + wall)?;
-                info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
-                return Err(CliError::run(format!(
-                    "solver failure at {e}{}; diagnostics are flushed and a checkpoint of step {} is in {}",
-                    collision_hint(p0_max, &state.p),
-                    state.step,
-                    dir.join("checkpoints").display()
-                )));
-            }
-        };
-        // Keep positions in the box; a step that made the solution non-finite is a failure
-        // (the last checkpoint, of a finite state, is kept).
-        if let Err(e) = state.wrap(out.grid.length()) {
-            progress.finish();
-            let wall = t0.elapsed().as_secs_f64();
-            info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
-            return Err(CliError::run(format!(
-                "step {} (t = {}): {e}; diagnostics are flushed and the last checkpoint (of a finite state) is in {}",
-                state.step - 1,
-                crate::outputs::short(state.t - sc.time.dt),
-                dir.join("checkpoints").display()
-            )));
-        }
-        let elapsed = wall_before + t0.elapsed().as_secs_f64();
-        if let Err(e) =
-            emit(res, &cadence, &mut out, &mut integ, &state, &step_info, (opts.verbose, hash, elapsed))
-        {
-            progress.finish();
-            let wall = t0.elapsed().as_secs_f64();
-            info.write(&dir, "failed", state.step - first_step, wall, wall_before + wall)?;
-            return Err(e);
-        }
-        progress.update(state.step, state.t, step_info.iterations, false);
-        if opts.on_step.as_ref().is_some_and(|h| !h(state.step, res.steps)) {
-            progress.finish();
-            let wall = t0.elapsed().as_secs_f64();
-            out.checkpoint(&state, integ.guess_history(), hash, wall_before + wall)?;
-            info.write(&dir, "interrupted", state.step - first_step, wall, wall_before + wall)?;
-            return Err(CliError::run(format!(
-                "interrupted at step {} (t = {}); a checkpoint of step {} is in {} (vpm resume continues)",
-                state.step,
-                crate::outputs::short(state.t),
-                state.step,
-                dir.join("checkpoints").display()
-            )));
-        }
-    }
-    progress.update(state.step, state.t, 0, true);
-    progress.finish();
-    let wall = t0.elapsed().as_secs_f64();
-    info.write(&dir, "finished", state.step - first_step, wall, wall_before + wall)?;
-    Ok(Summary {
-        steps_done: state.step - first_step,
-        wall_s: wall,
-        particles_total: n_all,
-        particles_integrated: out.idx.len(),
-    })
-}
-
-fn write_loops<const D: usize>(dir: &std::path::Path, loops: &[Loop<D>]) -> CliResult<()> {
-    if loops.is_empty() {
-        return Ok(());
-    }
-    let lj: Vec<serde_json::Value> = loops
-        .iter()
-        .map(|l| serde_json::json!({ "particles": l.input, "dx0": l.path.dx0.concat() }))
-        .collect();
-    write_file(&dir.join("loops.json"), serde_json::to_string(&lj).expect("json").as_bytes())
 }

@@ -1,0 +1,306 @@
+//! The run itself: the outputs due at each step ([`emit`], at the scene's cadence), then
+//! the loop of steps from a fresh or resumed start to "finished", or to a failure or an
+//! interruption that writes `run.json` (and a checkpoint where the state is sound) first.
+
+use std::path::PathBuf;
+use std::time::{Instant, SystemTime};
+
+use vpm::prelude::*;
+use vpm::{FluidLagrangian, SolveInfo};
+
+use super::{collision_hint, max_abs, open_logs, resume_into, scene_hash, setup, RunOpts, Start, Summary};
+use crate::diag::Loop;
+use crate::error::{CliError, CliResult};
+use crate::model::{Dims, DynLagrangian, ForDim, RunLog};
+use crate::output::{self, step_tag, write_file};
+use crate::outputs::Outputs;
+use crate::progress::{Progress, RunInfo};
+use crate::scene::Resolved;
+
+/// Steps at which the outputs of a run happen besides the regular cadence.
+struct Cadence {
+    u_plot: Vec<u64>,
+    loop_plot: Vec<u64>,
+}
+
+impl Cadence {
+    fn of(res: &Resolved) -> Self {
+        let grid_plots = res.needs_u_plot_snapshots() || res.has_plot("rho") || res.has_plot("density");
+        Self {
+            u_plot: if grid_plots { res.plot_steps(false) } else { Vec::new() },
+            loop_plot: if res.has_plot("loop") || res.has_plot("line-elements") {
+                res.plot_steps(true)
+            } else {
+                Vec::new()
+            },
+        }
+    }
+}
+
+/// Every output due at the state's step (after the step is taken, or at the start).
+fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+    res: &Resolved,
+    cadence: &Cadence,
+    out: &mut Outputs<D>,
+    integ: &mut Integrator<D, L, X>,
+    state: &ParticleState<D>,
+    info: &SolveInfo,
+    (verbose, hash, elapsed): (bool, u64, f64),
+) -> CliResult<()> {
+    let s = state.step;
+    let is_out = s % res.every == 0 || s == res.steps;
+    out.energy_row(integ, state)?;
+    if is_out {
+        out.row(res, integ, state, info)?;
+        out.snapshot(res, state)?;
+        if res.scene.output.vtk {
+            out.vtk(state)?;
+        }
+        if verbose {
+            eprintln!("step {s} t={} iterations={} residual={:.3e}", state.t, info.iterations, info.residual);
+        }
+    }
+    let fields_current = is_out || out.energy.is_some();
+    if cadence.u_plot.binary_search(&s).is_ok() {
+        if !fields_current {
+            out.fields(integ, state)?;
+        }
+        let snap = out.dir.join("snapshots");
+        if res.needs_u_plot_snapshots() {
+            out.write_u(&snap.join(format!("u_{}.npy", step_tag(s))))?;
+        }
+        if res.has_plot("rho") || res.has_plot("density") {
+            out.write_rho(&snap.join(format!("rho_{}.npy", step_tag(s))))?;
+        }
+    }
+    if cadence.loop_plot.binary_search(&s).is_ok() {
+        out.loop_snapshot(state)?;
+    }
+    if s == res.steps {
+        if !fields_current {
+            out.fields(integ, state)?;
+        }
+        out.final_files(res, state)?;
+    }
+    if s % res.checkpoint_every == 0 || s == res.steps {
+        out.checkpoint(state, integ.guess_history(), hash, elapsed)?;
+    }
+    Ok(())
+}
+
+/// A run between its start and its end: what the stepping loop reads and writes.
+struct Live<const D: usize, K: Basis1d> {
+    integ: Integrator<D, DynLagrangian<D>, BSplineDistribution<D, K>>,
+    state: ParticleState<D>,
+    out: Outputs<D>,
+    info: RunInfo,
+    cadence: Cadence,
+    dir: PathBuf,
+    hash: u64,
+    /// Wall seconds of the runs this one resumes.
+    wall_before: f64,
+    first_step: u64,
+    /// The largest |P| at the start, for the collision hint.
+    p0_max: f64,
+    t0: Instant,
+    progress: Progress,
+}
+
+impl<const D: usize, K: Basis1d> Live<D, K> {
+    /// Wall seconds of this run and of all its runs.
+    fn walls(&self) -> (f64, f64) {
+        let wall = self.t0.elapsed().as_secs_f64();
+        (wall, self.wall_before + wall)
+    }
+
+    /// End the run with `status` in `run.json`, after a checkpoint of the current state if
+    /// `checkpoint`; the wall seconds of this run.
+    fn stop(&mut self, status: &str, checkpoint: bool) -> CliResult<f64> {
+        self.progress.finish();
+        let (wall, total) = self.walls();
+        if checkpoint {
+            self.out.checkpoint(&self.state, self.integ.guess_history(), self.hash, total)?;
+        }
+        self.info.write(&self.dir, status, self.state.step - self.first_step, wall, total)?;
+        Ok(wall)
+    }
+}
+
+/// The whole run for one dimension and basis.
+pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> CliResult<Summary>
+where
+    Dims: ForDim<D>,
+{
+    let mut live = begin::<D, K>(res, opts)?;
+    while live.state.step < res.steps {
+        step_once(res, opts, &mut live)?;
+    }
+    let Live { state, progress, .. } = &mut live;
+    progress.update(state.step, state.t, 0, true);
+    let wall = live.stop("finished", false)?;
+    Ok(Summary {
+        steps_done: live.state.step - live.first_step,
+        wall_s: wall,
+        particles_total: live.info.particles_total,
+        particles_integrated: live.out.idx.len(),
+    })
+}
+
+/// Build the run (fresh, or resumed from the newest checkpoint), write `run.json` as
+/// "running" and the outputs of the start.
+fn begin<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> CliResult<Live<D, K>>
+where
+    Dims: ForDim<D>,
+{
+    let (grid, mut integ, mut start) = setup::<D, K>(res).map_err(|e| res.in_scene(e))?;
+    // P₀ is kept only for the P·J drift (J₀ = I); the collision hint needs its largest entry.
+    let p0 = if res.diag.pj { start.state.p.clone() } else { Vec::new() };
+    let p0_max = max_abs(&start.state.p);
+    let nodes = grid.nodes();
+    let dir = opts.out.clone();
+    let hash = scene_hash(res);
+    let model_diags: Vec<Box<dyn RunLog<D>>> = res
+        .diag
+        .model
+        .iter()
+        .map(|name| <Dims as ForDim<D>>::log(res.model.as_ref(), name, res))
+        .collect::<CliResult<_>>()?;
+    // The initial energy, for the energy guard (before a resume replaces the state).
+    let e0 = integ
+        .energy(&start.state)
+        .map_err(|e| res.in_scene(CliError::input(format!("initial state: {e}"))))?;
+    let started = SystemTime::now();
+    let resumed = if opts.resume {
+        Some(resume_into(res, &dir, &mut start)?)
+    } else {
+        let logs: Vec<&str> = model_diags.iter().map(|d| d.file_name()).collect();
+        output::prepare_dir(&dir, true, &logs)?;
+        write_file(&dir.join("scene.toml"), res.scene.to_toml().as_bytes())?;
+        None
+    };
+    let logs = open_logs(res, &dir, &start, resumed.as_ref(), model_diags)?;
+    let wall_before = resumed.as_ref().map_or(0.0, |c| c.wall_s);
+    let info = RunInfo {
+        command_line: opts.command_line.clone(),
+        start: started,
+        resumed_from: resumed.as_ref().map(|c| c.step),
+        particles_total: start.n_all,
+        particles_integrated: start.idx.len(),
+        nodes,
+        steps: res.steps,
+    };
+    info.write(&dir, "running", 0, 0.0, wall_before)?;
+    write_loops(&dir, &start.loops)?;
+
+    let Start { state, n_all, idx, loops, pj_sample } = start;
+    let all_integrated = idx.len() == n_all;
+    let mut out = Outputs::<D> {
+        dir: dir.clone(),
+        grid,
+        diag: logs.diag,
+        pj: logs.pj,
+        model_logs: logs.model,
+        energy: logs.energy,
+        loops,
+        idx,
+        all_integrated,
+        p0,
+        e0,
+        pj_sample,
+        b: GridField::zeros(nodes),
+        u: GridField::zeros(nodes),
+        rho: Vec::new(),
+        u_out: Vec::new(),
+        loop_q: Vec::new(),
+        loop_dx: Vec::new(),
+        vtk_steps: Vec::new(),
+    };
+    if res.scene.output.vtk {
+        // Rebuild the time-series index up to the resume point.
+        let mut s = 0;
+        while s < state.step {
+            out.vtk_steps.push((s, s as f64 * res.scene.time.dt));
+            s += res.every;
+        }
+    }
+    let cadence = Cadence::of(res);
+    let t0 = Instant::now();
+    match resumed {
+        Some(c) => integ.set_guess_history(c.guess),
+        None => emit(
+            res,
+            &cadence,
+            &mut out,
+            &mut integ,
+            &state,
+            &SolveInfo::default(),
+            (opts.verbose, hash, 0.0),
+        )?,
+    }
+    let progress = Progress::new(res.steps, state.step, opts.quiet);
+    let first_step = state.step;
+    Ok(Live { integ, state, out, info, cadence, dir, hash, wall_before, first_step, p0_max, t0, progress })
+}
+
+/// One step and the outputs due after it. A failure (of the solver, of the state, of an
+/// output) or an interruption ends the run with `run.json` saying so and, where the state
+/// is sound, a checkpoint of it.
+fn step_once<const D: usize, K: Basis1d>(
+    res: &Resolved,
+    opts: &RunOpts,
+    live: &mut Live<D, K>,
+) -> CliResult<()> {
+    let dt = res.scene.time.dt;
+    let step_info = match live.integ.step(&mut live.state, dt) {
+        Ok(i) => i,
+        Err(e) => {
+            live.stop("failed", true)?;
+            return Err(CliError::run(format!(
+                "solver failure at {e}{}; diagnostics are flushed and a checkpoint of step {} is in {}",
+                collision_hint(live.p0_max, &live.state.p),
+                live.state.step,
+                live.dir.join("checkpoints").display()
+            )));
+        }
+    };
+    // Keep positions in the box; a step that made the solution non-finite is a failure
+    // (the last checkpoint, of a finite state, is kept).
+    if let Err(e) = live.state.wrap(live.out.grid.length()) {
+        live.stop("failed", false)?;
+        return Err(CliError::run(format!(
+            "step {} (t = {}): {e}; diagnostics are flushed and the last checkpoint (of a finite state) is in {}",
+            live.state.step - 1,
+            crate::outputs::short(live.state.t - dt),
+            live.dir.join("checkpoints").display()
+        )));
+    }
+    let elapsed = live.walls().1;
+    let Live { integ, state, out, cadence, hash, .. } = &mut *live;
+    if let Err(e) = emit(res, cadence, out, integ, state, &step_info, (opts.verbose, *hash, elapsed)) {
+        live.stop("failed", false)?;
+        return Err(e);
+    }
+    live.progress.update(live.state.step, live.state.t, step_info.iterations, false);
+    if opts.on_step.as_ref().is_some_and(|h| !h(live.state.step, res.steps)) {
+        live.stop("interrupted", true)?;
+        return Err(CliError::run(format!(
+            "interrupted at step {} (t = {}); a checkpoint of step {} is in {} (vpm resume continues)",
+            live.state.step,
+            crate::outputs::short(live.state.t),
+            live.state.step,
+            live.dir.join("checkpoints").display()
+        )));
+    }
+    Ok(())
+}
+
+fn write_loops<const D: usize>(dir: &std::path::Path, loops: &[Loop<D>]) -> CliResult<()> {
+    if loops.is_empty() {
+        return Ok(());
+    }
+    let lj: Vec<serde_json::Value> = loops
+        .iter()
+        .map(|l| serde_json::json!({ "particles": l.input, "dx0": l.path.dx0.concat() }))
+        .collect();
+    write_file(&dir.join("loops.json"), serde_json::to_string(&lj).expect("json").as_bytes())
+}
