@@ -4,11 +4,11 @@
 //! then move in the carriers' grid velocity (explicitly for `Left`, by their own small
 //! implicit position update for `Right` and `Midpoint`).
 
-use super::{solve_predicted, Integrator};
+use super::{Integrator, StageSolver};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::FluidLagrangian;
 use crate::scheme::ConstraintSample;
-use crate::solver::{MapError, SolveError, SolveInfo};
+use crate::solver::{SolveError, SolveInfo};
 use crate::stage::{original_indices, LeftStage, MidpointStage, RightStage, TracerSplit};
 use crate::state::ParticleState;
 
@@ -21,50 +21,33 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         tau: f64,
         state: &mut ParticleState<D>,
     ) -> Result<SolveInfo, SolveError> {
+        let midpoint = matches!(sample, ConstraintSample::Midpoint);
         if !matches!(sample, ConstraintSample::Custom(_)) && self.tracers.select(&state.p) {
             // Zero-momentum particles are passive tracers: solve for the others only.
             return match sample {
                 ConstraintSample::Left => self.left_with_tracers(index, tau, state),
-                _ => self.implicit_with_tracers(
-                    index,
-                    matches!(sample, ConstraintSample::Midpoint),
-                    tau,
-                    state,
-                ),
+                _ => self.implicit_with_tracers(index, midpoint, tau, state),
             };
         }
         let ParticleState { q, p, j, .. } = state;
-        let n = q.len();
-        let kind = self.solver.kind;
-        let map_err = |error: MapError| SolveError::Map { solver: kind, iterations: 0, error };
-        let (lag, dist, buf, ws) =
-            (&mut self.lagrangian, &mut self.distribution, &mut self.buf, &mut self.ws);
-        let (qn, pn) = (&mut self.q_next, &mut self.p_next);
-        let (params, history, own) = (&self.solver, &mut self.history, &mut self.own_guess);
+        let (lag, dist, buf) = (&mut self.lagrangian, &mut self.distribution, &mut self.buf);
+        let (qn, pn, j) = (&mut self.q_next, &mut self.p_next, j.as_deref_mut());
+        let mut solver = StageSolver {
+            params: &self.solver,
+            ws: &mut self.ws,
+            history: &mut self.history,
+            own: &mut self.own_guess,
+        };
+        let at = (index, tau);
         match sample {
             ConstraintSample::Left => {
-                ws.x.resize(n, 0.0);
-                let mut st = LeftStage { lag, dist, q0: q, p0: p, tau, buf };
-                st.prepare(&mut ws.x);
-                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
-                st.finish(&ws.gx, qn, pn, j.as_deref_mut());
-                Ok(info)
+                solver.run(&mut LeftStage { lag, dist, q0: q, p0: p, tau, buf }, at, qn, pn, j)
             }
             ConstraintSample::Right => {
-                ws.x.resize(n, 0.0);
-                let mut st = RightStage { lag, dist, q0: q, p0: p, tau, buf };
-                st.prepare(&mut ws.x);
-                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
-                st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
-                Ok(info)
+                solver.run(&mut RightStage { lag, dist, q0: q, p0: p, tau, buf }, at, qn, pn, j)
             }
             ConstraintSample::Midpoint => {
-                ws.x.resize(2 * n, 0.0);
-                let mut st = MidpointStage { lag, dist, q0: q, p0: p, tau, buf };
-                st.prepare(&mut ws.x);
-                let info = solve_predicted(&mut st, params, ws, history, own, index, tau)?;
-                st.finish(&ws.gx, qn, pn, j.as_deref_mut()).map_err(map_err)?;
-                Ok(info)
+                solver.run(&mut MidpointStage { lag, dist, q0: q, p0: p, tau, buf }, at, qn, pn, j)
             }
             ConstraintSample::Custom(_) => unreachable!("custom φ maps run the generic stage"),
         }
@@ -79,20 +62,22 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         state: &mut ParticleState<D>,
     ) -> Result<SolveInfo, SolveError> {
         let ParticleState { q, p, j, .. } = state;
-        let (lag, dist, buf, ws) =
-            (&mut self.lagrangian, &mut self.distribution, &mut self.buf, &mut self.ws);
-        let (qn, pn) = (&mut self.q_next, &mut self.p_next);
-        let (params, history, own) = (&self.solver, &mut self.history, &mut self.own_guess);
+        let (lag, dist, buf) = (&mut self.lagrangian, &mut self.distribution, &mut self.buf);
+        let mut solver = StageSolver {
+            params: &self.solver,
+            ws: &mut self.ws,
+            history: &mut self.history,
+            own: &mut self.own_guess,
+        };
         let tr = &mut self.tracers;
         tr.compact(q, p, j.as_deref());
-        ws.x.resize(tr.q.len(), 0.0);
         let tracked = j.is_some();
         let TracerSplit { active, q: qa, p: pa, q_next: qa_next, p_next: pa_next, j: ja, .. } = &mut *tr;
         let mut st = LeftStage { lag, dist, q0: qa, p0: pa, tau, buf };
-        st.prepare(&mut ws.x);
-        let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
+        let info = solver
+            .run(&mut st, (index, tau), qa_next, pa_next, tracked.then_some(ja.as_mut_slice()))
             .map_err(|e| original_indices(active, e))?;
-        st.finish(&ws.gx, qa_next, pa_next, tracked.then_some(ja.as_mut_slice()));
+        let (qn, pn) = (&mut self.q_next, &mut self.p_next);
         tr.expand(qn, pn, j.as_deref_mut());
         tr.advect(dist, &buf.u, tau, q, p, qn, pn, j.as_deref_mut());
         Ok(info)
@@ -109,38 +94,25 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
     ) -> Result<SolveInfo, SolveError> {
         let ParticleState { q, p, j, .. } = state;
         let n = q.len();
-        let kind = self.solver.kind;
-        let map_err = |error: MapError| SolveError::Map { solver: kind, iterations: 0, error };
-        let (lag, dist, buf, ws) =
-            (&mut self.lagrangian, &mut self.distribution, &mut self.buf, &mut self.ws);
-        let (qn, pn) = (&mut self.q_next, &mut self.p_next);
-        let (params, history, own) = (&self.solver, &mut self.history, &mut self.own_guess);
+        let (lag, dist, buf) = (&mut self.lagrangian, &mut self.distribution, &mut self.buf);
+        let (params, ws) = (&self.solver, &mut self.ws);
+        let mut solver = StageSolver { params, ws, history: &mut self.history, own: &mut self.own_guess };
         let tr = &mut self.tracers;
         tr.compact(q, p, j.as_deref());
         let na = tr.q.len();
-        ws.x.resize(if midpoint { 2 * na } else { na }, 0.0);
         let tracked = j.is_some();
         let TracerSplit { active, q: qa, p: pa, q_next: qa_next, p_next: pa_next, j: ja, .. } = &mut *tr;
-        let ja = tracked.then_some(ja.as_mut_slice());
+        let (at, ja) = ((index, tau), tracked.then_some(ja.as_mut_slice()));
         let info = if midpoint {
-            let mut st = MidpointStage { lag, dist, q0: qa, p0: pa, tau, buf };
-            st.prepare(&mut ws.x);
-            let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
-                .map_err(|e| original_indices(active, e))?;
-            st.finish(&ws.gx, qa_next, pa_next, ja).map_err(map_err)?;
-            info
+            solver.run(&mut MidpointStage { lag, dist, q0: qa, p0: pa, tau, buf }, at, qa_next, pa_next, ja)
         } else {
-            let mut st = RightStage { lag, dist, q0: qa, p0: pa, tau, buf };
-            st.prepare(&mut ws.x);
-            let info = solve_predicted(&mut st, params, ws, history, own, index, tau)
-                .map_err(|e| original_indices(active, e))?;
-            st.finish(&ws.gx, qa_next, pa_next, ja).map_err(map_err)?;
-            info
-        };
+            solver.run(&mut RightStage { lag, dist, q0: qa, p0: pa, tau, buf }, at, qa_next, pa_next, ja)
+        }
+        .map_err(|e| original_indices(active, e))?;
         if self.records.is_some() {
             self.last_pi.clear();
             self.last_pi.resize(n, 0.0);
-            let pi_a = if midpoint { &ws.gx[na..] } else { &pa[..] };
+            let pi_a = if midpoint { &self.ws.gx[na..] } else { &pa[..] };
             for (i, &beta) in active.iter().enumerate() {
                 self.last_pi[beta * D..beta * D + D].copy_from_slice(&pi_a[i * D..i * D + D]);
             }
@@ -149,23 +121,14 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         // included) untouched; writing the solved active particles cannot fail.
         let theta = if midpoint { 0.5 } else { 1.0 };
         let h = dist.grid().min_spacing();
-        tr.advect_implicit(
-            dist,
-            &buf.u,
-            tau,
-            theta,
-            (params.tol, params.max_iter, h),
-            q,
-            p,
-            qn,
-            pn,
-            j.as_deref_mut(),
-        )
-        .map_err(|(iterations, residual)| SolveError::NotConverged {
-            solver: kind,
-            iterations,
-            residual,
-        })?;
+        let (qn, pn) = (&mut self.q_next, &mut self.p_next);
+        let (tol, max_iter, kind) = (self.solver.tol, self.solver.max_iter, self.solver.kind);
+        tr.advect_implicit(dist, &buf.u, tau, theta, (tol, max_iter, h), q, p, qn, pn, j.as_deref_mut())
+            .map_err(|(iterations, residual)| SolveError::NotConverged {
+                solver: kind,
+                iterations,
+                residual,
+            })?;
         tr.expand(qn, pn, j.as_deref_mut());
         Ok(info)
     }

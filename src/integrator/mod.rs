@@ -15,10 +15,8 @@ use crate::grid::GridField;
 use crate::lagrangian::FluidLagrangian;
 use crate::predictor::{GuessHistory, Predictor};
 use crate::scheme::{ConstraintSample, Scheme};
-use crate::solver::{
-    self, FixedPointProblem, MapError, SolveError, SolveInfo, SolverParams, SolverWorkspace,
-};
-use crate::stage::{GenericBuffers, GenericStage, StageBuffers, TracerSplit};
+use crate::solver::{self, FixedPointProblem, SolveError, SolveInfo, SolverParams, SolverWorkspace};
+use crate::stage::{GenericBuffers, GenericStage, StageBuffers, StageProblem, TracerSplit};
 use crate::state::ParticleState;
 
 /// A successful step.
@@ -259,10 +257,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         density: bool,
     ) -> Result<SolveInfo, SolveError> {
         let ParticleState { q, p, j, m, .. } = state;
-        let kind = self.solver.kind;
-        let map_err = |error: MapError| SolveError::Map { solver: kind, iterations: 0, error };
         let m: &[f64] = if density { m.as_deref().unwrap_or(&[]) } else { &[] };
-        self.ws.x.resize(2 * q.len(), 0.0);
         let mut st = GenericStage {
             lag: &mut self.lagrangian,
             dist: &mut self.distribution,
@@ -273,10 +268,41 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             tau,
             buf: &mut self.generic,
         };
+        let mut solver = StageSolver {
+            params: &self.solver,
+            ws: &mut self.ws,
+            history: &mut self.history,
+            own: &mut self.own_guess,
+        };
+        solver.run(&mut st, (index, tau), &mut self.q_next, &mut self.p_next, j.as_deref_mut())
+    }
+}
+
+/// What every stage solve shares: the solver's parameters and workspace and the
+/// predictor's memory.
+struct StageSolver<'a> {
+    params: &'a SolverParams,
+    ws: &'a mut SolverWorkspace,
+    history: &'a mut GuessHistory,
+    own: &'a mut Vec<f64>,
+}
+
+impl StageSolver<'_> {
+    /// Prepare `st`, solve it from the predicted guess (stage `index`, of size `tau`) and
+    /// finish it into `q`, `p` (and J in place).
+    fn run<P: StageProblem>(
+        &mut self,
+        st: &mut P,
+        (index, tau): (usize, f64),
+        q: &mut [f64],
+        p: &mut [f64],
+        j: Option<&mut [f64]>,
+    ) -> Result<SolveInfo, SolveError> {
+        self.ws.x.resize(st.dim(), 0.0);
         st.prepare(&mut self.ws.x);
-        let (history, own) = (&mut self.history, &mut self.own_guess);
-        let info = solve_predicted(&mut st, &self.solver, &mut self.ws, history, own, index, tau)?;
-        st.finish(&self.ws.gx, &mut self.q_next, &mut self.p_next, j.as_deref_mut()).map_err(map_err)?;
+        let info = solve_predicted(st, self.params, self.ws, self.history, self.own, index, tau)?;
+        let solver = self.params.kind;
+        st.finish(&self.ws.gx, q, p, j).map_err(|error| SolveError::Map { solver, iterations: 0, error })?;
         Ok(info)
     }
 }

@@ -18,7 +18,7 @@
 //! $\delta F = m(\nabla\[\delta s\]^P + \nabla\nabla\[s\]^P \delta\bar Q)$ with $s = \partial_\rho L / V$:
 //! $$\delta G = \Big(\Phi_1^{-1}\delta v,\; \tau(\delta F C_0 - G_\Pi\,\delta A\, C_0) M^{-1}\Big).$$
 
-use super::check_finite;
+use super::{check_finite, StageProblem};
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::lagrangian::FluidLagrangian;
@@ -134,17 +134,6 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> GenericSt
         !self.m.is_empty()
     }
 
-    /// Size the buffers, set the weights; the guess is $(Q^{n+1}, \Pi) = (Q^n, P^n)$.
-    pub fn prepare(&mut self, guess: &mut [f64]) {
-        let n = self.q0.len();
-        let nodes = self.dist.grid().nodes();
-        let density = self.density();
-        self.buf.resize(n / D, nodes, density);
-        super::position_momentum_weights(&mut self.buf.weights, self.dist.grid(), self.p0);
-        guess[..n].copy_from_slice(self.q0);
-        guess[n..].copy_from_slice(self.p0);
-    }
-
     /// $\rho = \[m\]^G / V$ at the located $\bar Q$.
     fn spread_density(&mut self) {
         let vol = self.dist.grid().cell_volume();
@@ -167,10 +156,25 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> GenericSt
             fb.iter_mut().for_each(|x| *x *= mb);
         }
     }
+}
+
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProblem
+    for GenericStage<'a, D, L, X>
+{
+    /// Size the buffers, set the weights; the guess is $(Q^{n+1}, \Pi) = (Q^n, P^n)$.
+    fn prepare(&mut self, guess: &mut [f64]) {
+        let n = self.q0.len();
+        let nodes = self.dist.grid().nodes();
+        let density = self.density();
+        self.buf.resize(n / D, nodes, density);
+        super::position_momentum_weights(&mut self.buf.weights, self.dist.grid(), self.p0);
+        guess[..n].copy_from_slice(self.q0);
+        guess[n..].copy_from_slice(self.p0);
+    }
 
     /// Form $Q'$, $P'$ and $J'$ from the last map (see the module docs); on error the
     /// outputs are not written.
-    pub fn finish(
+    fn finish(
         &mut self,
         gx: &[f64],
         q: &mut [f64],

@@ -13,7 +13,7 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use super::{check_finite, StageBuffers};
+use super::{check_finite, StageBuffers, StageProblem};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::FluidLagrangian;
 use crate::linalg::small::{mat, row_solve_shifted, row_times, store_vector, vector, Mat};
@@ -29,9 +29,11 @@ pub(crate) struct LeftStage<'a, const D: usize, L, X> {
     pub buf: &'a mut StageBuffers<D>,
 }
 
-impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> LeftStage<'a, D, L, X> {
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProblem
+    for LeftStage<'a, D, L, X>
+{
     /// Locate the (fixed) positions and set the residual weights; the guess is $P' = P$.
-    pub fn prepare(&mut self, guess: &mut [f64]) {
+    fn prepare(&mut self, guess: &mut [f64]) {
         self.dist.locate(self.q0);
         self.buf.resize(self.p0.len() / D);
         self.buf.weights.clear();
@@ -40,7 +42,13 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> LeftStage
     }
 
     /// Form $Q' = Q + \tau [u]^P(Q)$, $P' = G(x)$ and $J' = (I + \tau A) J$ from the last map.
-    pub fn finish(&mut self, gx: &[f64], q: &mut [f64], p: &mut [f64], j: Option<&mut [f64]>) {
+    fn finish(
+        &mut self,
+        gx: &[f64],
+        q: &mut [f64],
+        p: &mut [f64],
+        j: Option<&mut [f64]>,
+    ) -> Result<(), MapError> {
         let buf = &mut *self.buf;
         let tau = self.tau;
         // The last map left $[u]^P(Q)$ in `buf.v`; J also needs A.
@@ -53,6 +61,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> LeftStage
             *qi = q0 + tau * vi;
         }
         p.copy_from_slice(gx);
+        Ok(())
     }
 }
 

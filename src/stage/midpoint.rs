@@ -5,7 +5,7 @@
 //! $u = u(\bar Q, \bar P)$; then $Q' = 2\bar Q - Q$, $P' = P(I + \tfrac12\tau A)^{-1}(I - \tfrac12\tau A)$.
 //! The derivative needs the second derivatives of the basis (the change of $A$ with $\bar Q$).
 
-use super::{check_finite, StageBuffers};
+use super::{check_finite, StageBuffers, StageProblem};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::FluidLagrangian;
 use crate::linalg::small::{inverse, mat, row_times, store_mat, store_vector, vector, Mat};
@@ -21,9 +21,11 @@ pub(crate) struct MidpointStage<'a, const D: usize, L, X> {
     pub buf: &'a mut StageBuffers<D>,
 }
 
-impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MidpointStage<'a, D, L, X> {
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProblem
+    for MidpointStage<'a, D, L, X>
+{
     /// Set weights; the guess is $(\bar Q, \bar P) = (Q, P)$.
-    pub fn prepare(&mut self, guess: &mut [f64]) {
+    fn prepare(&mut self, guess: &mut [f64]) {
         let n = self.q0.len();
         self.buf.resize(n / D);
         super::position_momentum_weights(&mut self.buf.weights, self.dist.grid(), self.p0);
@@ -32,7 +34,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MidpointS
     }
 
     /// Form $Q' = Q + \tau v$, $P'$ and $J' = (I - \tfrac12\tau A)^{-1}(I + \tfrac12\tau A)J$.
-    pub fn finish(
+    fn finish(
         &mut self,
         gx: &[f64],
         q: &mut [f64],

@@ -19,7 +19,22 @@ pub(crate) use tracers::{original_indices, TracerSplit};
 
 use crate::grid::GridField;
 use crate::linalg::small::{inverse, mat, store_mat, Mat};
-use crate::solver::MapError;
+use crate::solver::{FixedPointProblem, MapError};
+
+/// A stage as the integrator runs it: `prepare` locates what stays fixed during the stage
+/// and writes the stage's own starting guess (of [`FixedPointProblem::dim`] unknowns), a
+/// solver iterates $x = G(x)$, and `finish` forms the end-of-stage $Q'$, $P'$ and $J'$
+/// (in place) from the converged map. On error `finish` writes nothing.
+pub(crate) trait StageProblem: FixedPointProblem {
+    fn prepare(&mut self, guess: &mut [f64]);
+    fn finish(
+        &mut self,
+        gx: &[f64],
+        q: &mut [f64],
+        p: &mut [f64],
+        j: Option<&mut [f64]>,
+    ) -> Result<(), MapError>;
+}
 
 /// Grid and particle buffers shared by the stages, allocated once.
 #[derive(Debug)]

@@ -5,7 +5,7 @@
 //! $G'(x)\,\delta q = \tau\,(A\,\delta q + [\delta u]^P)$,
 //! $\delta u = (\partial^2 L)^{-1} \sum_\beta P_\beta (\nabla\psi_k \cdot \delta q_\beta)$.
 
-use super::{check_finite, StageBuffers};
+use super::{check_finite, StageBuffers, StageProblem};
 use crate::distribution::VpmDistribution;
 use crate::grid::Grid;
 use crate::lagrangian::FluidLagrangian;
@@ -27,9 +27,11 @@ pub(crate) fn position_weight<const D: usize>(grid: &Grid<D>) -> f64 {
     1.0 / grid.min_spacing()
 }
 
-impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> RightStage<'a, D, L, X> {
+impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProblem
+    for RightStage<'a, D, L, X>
+{
     /// Set the weights; the guess is $Q' = Q$.
-    pub fn prepare(&mut self, guess: &mut [f64]) {
+    fn prepare(&mut self, guess: &mut [f64]) {
         self.buf.resize(self.q0.len() / D);
         let w = position_weight(self.dist.grid());
         self.buf.weights.clear();
@@ -38,7 +40,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> RightStag
     }
 
     /// Form $Q' = G(x)$, $P' = P (I - \tau A)$, $J' = (I - \tau A)^{-1} J$ from the last map.
-    pub fn finish(
+    fn finish(
         &mut self,
         gx: &[f64],
         q: &mut [f64],
