@@ -9,6 +9,8 @@
 //! recursion on the fractional offset $s$, which for the cubic gives
 //! $\big((1-s)^3, 4 - 6s^2 + 3s^3, 1 + 3s + 3s^2 - 3s^3, s^3\big)/6$.
 
+use wide::f64x4;
+
 /// Most nodes one particle touches along one axis (degree 4).
 pub const MAX_WIDTH: usize = 5;
 
@@ -57,6 +59,13 @@ pub trait Basis1d: Copy + Send + Sync + Default + 'static {
     fn weights_and_derivative_lanes(x: [f64; LANES]) -> LaneWeights {
         lane_by_lane::<Self>(x)
     }
+    /// The bases and weights of [`weights_and_derivative_lanes`](Self::weights_and_derivative_lanes)
+    /// without the derivatives (positions that are only interpolated at), the same bits.
+    #[inline(always)]
+    fn weights_lanes(x: [f64; LANES]) -> ([f64; LANES], [[f64; LANES]; MAX_WIDTH]) {
+        let (bases, w, _) = Self::weights_and_derivative_lanes(x);
+        (bases, w)
+    }
 }
 
 /// [`Basis1d::weights_and_derivative_lanes`] by one scalar evaluation per lane.
@@ -78,7 +87,32 @@ fn lane_by_lane<K: Basis1d>(x: [f64; LANES]) -> LaneWeights {
 /// [`BSpline::weights_and_derivative`] term by term (so the same bits per lane).
 #[inline(always)]
 fn cubic_lanes(x: [f64; LANES]) -> LaneWeights {
-    use wide::f64x4;
+    let c = f64x4::splat;
+    let (m, s, w) = cubic_weights(x);
+    let (t, s2) = (c(1.0) - s, s * s);
+    let dw = [c(-0.5) * t * t, c(-2.0) * s + c(1.5) * s2, c(0.5) + s - c(1.5) * s2, c(0.5) * s2];
+    let mut out = ((m - c(1.0)).to_array(), [[0.0; LANES]; MAX_WIDTH], [[0.0; LANES]; MAX_WIDTH]);
+    for r in 0..4 {
+        out.1[r] = w[r].to_array();
+        out.2[r] = dw[r].to_array();
+    }
+    out
+}
+
+/// The cubic's bases and weights of [`cubic_lanes`] alone.
+#[inline(always)]
+fn cubic_weight_lanes(x: [f64; LANES]) -> ([f64; LANES], [[f64; LANES]; MAX_WIDTH]) {
+    let (m, _, w) = cubic_weights(x);
+    let mut out = ((m - f64x4::splat(1.0)).to_array(), [[0.0; LANES]; MAX_WIDTH]);
+    for r in 0..4 {
+        out.1[r] = w[r].to_array();
+    }
+    out
+}
+
+/// `floor(x)`, the fraction `s` and the four cubic weights, in SIMD.
+#[inline(always)]
+fn cubic_weights(x: [f64; LANES]) -> (f64x4, f64x4, [f64x4; 4]) {
     let c = f64x4::splat;
     let xs = f64x4::from(x);
     let m = xs.floor();
@@ -92,13 +126,7 @@ fn cubic_lanes(x: [f64; LANES]) -> LaneWeights {
         (c(1.0) + c(3.0) * s + c(3.0) * s2 - c(3.0) * s2 * s) * sixth,
         s2 * s * sixth,
     ];
-    let dw = [c(-0.5) * t * t, c(-2.0) * s + c(1.5) * s2, c(0.5) + s - c(1.5) * s2, c(0.5) * s2];
-    let mut out = ((m - c(1.0)).to_array(), [[0.0; LANES]; MAX_WIDTH], [[0.0; LANES]; MAX_WIDTH]);
-    for r in 0..4 {
-        out.1[r] = w[r].to_array();
-        out.2[r] = dw[r].to_array();
-    }
-    out
+    (m, s, w)
 }
 
 /// Centred cardinal B-spline of degree `P` (1 ≤ P ≤ 4).
@@ -176,6 +204,16 @@ impl<const P: usize> Basis1d for BSpline<P> {
             cubic_lanes(x)
         } else {
             lane_by_lane::<Self>(x)
+        }
+    }
+
+    #[inline(always)]
+    fn weights_lanes(x: [f64; LANES]) -> ([f64; LANES], [[f64; LANES]; MAX_WIDTH]) {
+        if P == 3 {
+            cubic_weight_lanes(x)
+        } else {
+            let (bases, w, _) = lane_by_lane::<Self>(x);
+            (bases, w)
         }
     }
 

@@ -279,7 +279,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
                 let block = D * K::WIDTH;
                 let mut blk = Block::new();
                 for (i, quad) in qc.chunks(LANES * D).enumerate() {
-                    geo.block::<K>(quad, &mut blk);
+                    geo.block::<K, true>(quad, &mut blk);
                     for l in 0..quad.len() / D {
                         let (beta, s) = (i * LANES + l, blk.stencil(l, block));
                         first[beta] = s.first;
@@ -314,7 +314,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
             Some(a) => {
                 assert_eq!(a.len(), q.len() * D, "interpolate: wrong gradient length");
                 qs.zip(a.par_chunks_mut(dd * task)).for_each(|((qc, vc), ac)| {
-                    for_stencils::<D, K>(geo, qc, 0, |i, s| {
+                    for_stencils::<D, K, true>(geo, qc, 0, |i, s| {
                         let (vv, aa) = gather_one::<D, true, true>(pu, len, s, K::WIDTH, &strides);
                         vc[i * D..i * D + D].copy_from_slice(&vv);
                         for r in 0..D {
@@ -324,7 +324,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
                 });
             }
             None => qs.for_each(|(qc, vc)| {
-                for_stencils::<D, K>(geo, qc, 0, |i, s| {
+                for_stencils::<D, K, false>(geo, qc, 0, |i, s| {
                     let (vv, _) = gather_one::<D, true, false>(pu, len, s, K::WIDTH, &strides);
                     vc[i * D..i * D + D].copy_from_slice(&vv);
                 })

@@ -97,9 +97,11 @@ impl<const D: usize> Locator<D> {
 
     /// The stencils of the `q.len() / D` (1 to [`LANES`]) particles at `q`, weights
     /// evaluated in SIMD across the particles (a block with a NaN or huge coordinate goes
-    /// through [`block_by_lane`](Self::block_by_lane), with the same results).
+    /// through [`block_by_lane`](Self::block_by_lane), with the same results). Without `DW`
+    /// only the first nodes and the weights are written (positions that are only
+    /// interpolated at); the block's derivatives are then not those of these particles.
     #[inline(always)]
-    pub fn block<K: Basis1d>(&self, q: &[f64], out: &mut Block) {
+    pub fn block<K: Basis1d, const DW: bool>(&self, q: &[f64], out: &mut Block) {
         let k = q.len() / D;
         let mut first = f64x4::splat(0.0);
         for a in 0..D {
@@ -108,23 +110,34 @@ impl<const D: usize> Locator<D> {
             let Some(xw) = self.wrap_lanes(x, a) else {
                 return self.block_by_lane::<K>(q, out);
             };
-            let (bases, wa, dwa) = K::weights_and_derivative_lanes(xw.to_array());
+            let (bases, wa, dwa) = if DW {
+                K::weights_and_derivative_lanes(xw.to_array())
+            } else {
+                let (bases, wa) = K::weights_lanes(xw.to_array());
+                (bases, wa, [[0.0; LANES]; MAX_WIDTH])
+            };
             first += self.base_offset_lanes(f64x4::from(bases), a);
             let (o, inv_h) = (a * K::WIDTH, f64x4::splat(self.inv_h[a]));
             if K::WIDTH == LANES {
                 // One 4 x 4 transpose per kind: lane l's weights land in one register.
                 let w = f64x4::transpose(std::array::from_fn(|j| f64x4::from(wa[j])));
-                let dw = f64x4::transpose(std::array::from_fn(|j| f64x4::from(dwa[j]) * inv_h));
                 for l in 0..LANES {
                     out.w[l][o..o + LANES].copy_from_slice(w[l].as_array());
-                    out.dw[l][o..o + LANES].copy_from_slice(dw[l].as_array());
+                }
+                if DW {
+                    let dw = f64x4::transpose(std::array::from_fn(|j| f64x4::from(dwa[j]) * inv_h));
+                    for l in 0..LANES {
+                        out.dw[l][o..o + LANES].copy_from_slice(dw[l].as_array());
+                    }
                 }
             } else {
                 for j in 0..K::WIDTH {
                     let dwj = (f64x4::from(dwa[j]) * inv_h).to_array();
                     for l in 0..LANES {
                         out.w[l][o + j] = wa[j][l];
-                        out.dw[l][o + j] = dwj[l];
+                        if DW {
+                            out.dw[l][o + j] = dwj[l];
+                        }
                     }
                 }
             }
@@ -154,9 +167,11 @@ impl<const D: usize> Locator<D> {
 }
 
 /// Visit the stencils of the particles at `q` (`n D`; particle `offset + i` is the `i`-th),
-/// computed [`LANES`] at a time: `f(β, stencil)` in particle order.
+/// computed [`LANES`] at a time: `f(β, stencil)` in particle order. Without `DW` the
+/// stencils carry weights only (their `dw` is not these particles'): for interpolating
+/// values, not gradients.
 #[inline(always)]
-pub(super) fn for_stencils<const D: usize, K: Basis1d>(
+pub(super) fn for_stencils<const D: usize, K: Basis1d, const DW: bool>(
     geo: &Locator<D>,
     q: &[f64],
     offset: usize,
@@ -165,7 +180,7 @@ pub(super) fn for_stencils<const D: usize, K: Basis1d>(
     let mut blk = Block::new();
     let len = D * K::WIDTH;
     for (i, quad) in q.chunks(LANES * D).enumerate() {
-        geo.block::<K>(quad, &mut blk);
+        geo.block::<K, DW>(quad, &mut blk);
         for l in 0..quad.len() / D {
             f(offset + i * LANES + l, &blk.stencil(l, len));
         }

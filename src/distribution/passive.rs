@@ -37,7 +37,7 @@ pub(super) fn advect_points<const D: usize, K: Basis1d>(
             for (x, &beta) in pts.chunks_exact_mut(D).zip(part) {
                 x.copy_from_slice(&q[beta * D..beta * D + D]);
             }
-            for_stencils::<D, K>(geo, &pts[..part.len() * D], 0, |i, s| {
+            for_stencils::<D, K, false>(geo, &pts[..part.len() * D], 0, |i, s| {
                 let (v, _) = gather_one::<D, true, false>(pu, len, s, K::WIDTH, strides);
                 let beta = part[i];
                 let l = beta - lo;
