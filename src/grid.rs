@@ -94,6 +94,11 @@ impl<const D: usize> Grid<D> {
         }
         idx
     }
+    /// The C-order index of flat node `k`: its place in an array of shape `cells` with the last
+    /// axis fastest (NumPy's layout), where the grid's own storage has axis 0 fastest.
+    pub fn c_order_index(&self, k: usize) -> usize {
+        self.unflat(k).iter().zip(self.cells()).fold(0, |acc, (&i, n)| acc * n + i)
+    }
     /// Position of node `k`.
     pub fn node_position(&self, k: usize) -> [f64; D] {
         let idx = self.unflat(k);

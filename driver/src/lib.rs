@@ -17,6 +17,7 @@
 mod app;
 mod checkpoint;
 mod diag;
+pub mod dispatch;
 mod error;
 mod init;
 mod limits;
@@ -35,9 +36,10 @@ mod sweep;
 mod vtk;
 
 pub use app::{main, run_resolved, run_resolved_with};
+pub use dispatch::{dispatch, Generic, Unsupported};
 pub use error::{CliError, CliResult, EXIT_INPUT, EXIT_RUN};
 pub use matching::{match_resolved, match_resolved_with, MatchSummary};
-pub use model::{Configured, DynLagrangian, KeyDoc, Model, Models, NameDoc, RunLog, View};
+pub use model::{Configured, DynLagrangian, KeyDoc, Model, ModelFor, Models, NameDoc, RunLog, View};
 pub use outputs::num;
 pub use plot::Csv;
 pub use run::StepHook;

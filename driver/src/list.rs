@@ -3,10 +3,13 @@
 
 use std::path::Path;
 
+use vpm::Basis1d;
+
+use crate::dispatch::Generic;
 use crate::error::CliResult;
-use crate::model::Models;
+use crate::model::{Configured, ModelFor, Models};
 use crate::run as driver;
-use crate::scene;
+use crate::scene::{self, Resolved};
 
 fn human_bytes(b: f64) -> String {
     let units = ["B", "KiB", "MiB", "GiB", "TiB"];
@@ -22,16 +25,21 @@ fn human_bytes(b: f64) -> String {
 /// `vpm check`.
 pub fn check(path: &Path, set: &[String], models: Models) -> CliResult<()> {
     let res = scene::load(path, set, models)?;
-    driver::check_grid(&res).map_err(|e| res.in_scene(e))?;
     if res.scene.matching.is_some() && !scene::has_initial(&res.scene.initial) {
         return check_matching(&res);
     }
-    let d = res.dim;
-    let (n_all, active) = match d {
-        1 => driver::particle_counts::<1>(&res),
-        _ => driver::particle_counts::<2>(&res),
+    struct Counts<'a>(&'a Resolved);
+    impl Generic for Counts<'_> {
+        type Output = CliResult<(usize, usize)>;
+        fn call<const D: usize, K: Basis1d>(self) -> Self::Output
+        where
+            dyn Configured: ModelFor<D>,
+        {
+            driver::particle_counts::<D, K>(self.0)
+        }
     }
-    .map_err(|e| res.in_scene(e))?;
+    let d = res.dim;
+    let (n_all, active) = res.dispatch(Counts(&res))?.map_err(|e| res.in_scene(e))?;
     if active == 0 {
         return Err(res.in_scene(driver::nothing_moves()));
     }

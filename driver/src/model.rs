@@ -79,8 +79,10 @@ pub trait Model: Sync + fmt::Debug {
     }
 }
 
-/// A model with its keys resolved: what a run is built from.
-pub trait Configured: Send + Sync + fmt::Debug {
+/// A model with its keys resolved: what a run is built from. Its per-dimension part is
+/// [`ModelFor`], implemented once generically over `D`; the supertraits list the dimensions
+/// the program runs (the one other place that names them is [`crate::dispatch`]).
+pub trait Configured: ModelFor<1> + ModelFor<2> + Send + Sync + fmt::Debug {
     /// The resolved `[model]` keys (defaults filled; without `name`), as written to the run's
     /// `scene.toml`.
     fn table(&self) -> toml::Table;
@@ -94,31 +96,32 @@ pub trait Configured: Send + Sync + fmt::Debug {
     fn height_momentum(&self, _height: f64) -> Option<f64> {
         None
     }
-    /// The Lagrangian on a 1D grid.
-    fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>>;
-    /// The Lagrangian on a 2D grid.
-    fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>>;
     /// Check that a diagnostic of [`Model::diagnostics`] fits the scene (e.g. its dimension).
     fn check_diagnostic(&self, _name: &str, _dim: usize) -> CliResult<()> {
         Ok(())
     }
-    /// The log of diagnostic `name` for a 1D run.
-    fn log_1d(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
-        Err(CliError::input(format!("output.diagnostics = {name:?}: not available in 1D for this model")))
-    }
-    /// The log of diagnostic `name` for a 2D run.
-    fn log_2d(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<2>>> {
-        Err(CliError::input(format!("output.diagnostics = {name:?}: not available in 2D for this model")))
-    }
-    /// An exact or reference solution of 1D snapshot field `field` (`"u"`, `"rho"`) at time
-    /// `t` on the points `x`, drawn dashed over the run's plot (e.g. Stoker's dam break);
-    /// `None` when the model has none for this scene.
-    fn reference_1d(&self, _field: &str, _res: &Resolved, _t: f64, _x: &[f64]) -> Option<Vec<f64>> {
-        None
-    }
     /// Compute result `name` (one of [`Model::results`]) from the finished run in `dir`.
     fn result(&self, name: &str, _dir: &Path, _res: &Resolved) -> CliResult<f64> {
         Err(CliError::input(format!("result {name:?}: not offered by this model")))
+    }
+}
+
+/// What a configured model builds for a run in `D` dimensions. Write it once for every `D`
+/// (`impl<const D: usize> ModelFor<D> for MyKeys { ... }`): a new dimension of the program
+/// then needs nothing from the model.
+pub trait ModelFor<const D: usize> {
+    /// The Lagrangian on the scene's grid.
+    fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>>;
+    /// The log of diagnostic `name` (one of [`Model::diagnostics`], checked by
+    /// [`Configured::check_diagnostic`]).
+    fn log(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
+        Err(CliError::input(format!("output.diagnostics = {name:?}: not available in {D}D for this model")))
+    }
+    /// An exact or reference solution of snapshot field `field` (`"u"`, `"rho"`) at time `t`
+    /// at the points `x`, drawn dashed over the run's line plot (1D; e.g. Stoker's dam
+    /// break); `None` when the model has none for this scene.
+    fn reference(&self, _field: &str, _res: &Resolved, _t: f64, _x: &[[f64; D]]) -> Option<Vec<f64>> {
+        None
     }
 }
 
@@ -142,36 +145,6 @@ pub trait RunLog<const D: usize>: Send {
     fn header(&self) -> String;
     /// Append its own columns (after `step,t`, each preceded by a comma) to `row`.
     fn row(&mut self, view: &View<D>, row: &mut String) -> CliResult<()>;
-}
-
-/// Dispatch of a [`Configured`] model's per-dimension methods to the dimension `D` of a
-/// generic driver function (implemented for `D = 1, 2`).
-pub trait ForDim<const D: usize> {
-    /// [`Configured::lagrangian_1d`] / [`Configured::lagrangian_2d`].
-    fn lagrangian(model: &dyn Configured, grid: &Grid<D>) -> CliResult<DynLagrangian<D>>;
-    /// [`Configured::log_1d`] / [`Configured::log_2d`].
-    fn log(model: &dyn Configured, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>>;
-}
-
-/// The dimensions the driver runs.
-pub struct Dims;
-
-impl ForDim<1> for Dims {
-    fn lagrangian(model: &dyn Configured, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
-        model.lagrangian_1d(grid)
-    }
-    fn log(model: &dyn Configured, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
-        model.log_1d(name, res)
-    }
-}
-
-impl ForDim<2> for Dims {
-    fn lagrangian(model: &dyn Configured, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
-        model.lagrangian_2d(grid)
-    }
-    fn log(model: &dyn Configured, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<2>>> {
-        model.log_2d(name, res)
-    }
 }
 
 /// The registered models of a program.
@@ -278,10 +251,9 @@ pub(crate) mod tests {
         fn height_momentum(&self, height: f64) -> Option<f64> {
             Some(2.0 * self.alpha * height)
         }
-        fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
-            h1(grid, self.alpha)
-        }
-        fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
+    }
+    impl<const D: usize> ModelFor<D> for Keys {
+        fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
             h1(grid, self.alpha)
         }
     }

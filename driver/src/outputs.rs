@@ -217,45 +217,28 @@ impl<const D: usize> Outputs<D> {
         log.commit()
     }
 
-    /// `u` in (n1[, n2], d) C order, from the component-major field in `self.u`.
+    /// `u` in (n1, …, n_D, d) C order, from the component-major field in `self.u`.
     fn u_array(&mut self) -> Vec<usize> {
-        let cells = self.grid.cells();
         let nodes = self.u.nodes();
         self.u_out.resize(nodes * D, 0.0);
-        match D {
-            1 => self.u_out.copy_from_slice(self.u.component(0)),
-            _ => {
-                let (n0, n1) = (cells[0], cells[1]);
-                for i0 in 0..n0 {
-                    for i1 in 0..n1 {
-                        for c in 0..D {
-                            self.u_out[(i0 * n1 + i1) * D + c] = self.u.component(c)[i0 + n0 * i1];
-                        }
-                    }
-                }
+        for k in 0..nodes {
+            let at = self.grid.c_order_index(k) * D;
+            for c in 0..D {
+                self.u_out[at + c] = self.u.component(c)[k];
             }
         }
-        let mut shape = cells.to_vec();
+        let mut shape = self.grid.cells().to_vec();
         shape.push(D);
         shape
     }
 
-    /// `ρ` in (n1[, n2]) C order.
+    /// `ρ` in (n1, …, n_D) C order.
     fn rho_array(&self) -> Vec<f64> {
-        let cells = self.grid.cells();
-        match D {
-            1 => self.rho.clone(),
-            _ => {
-                let (n0, n1) = (cells[0], cells[1]);
-                let mut out = vec![0.0; n0 * n1];
-                for i0 in 0..n0 {
-                    for i1 in 0..n1 {
-                        out[i0 * n1 + i1] = self.rho[i0 + n0 * i1];
-                    }
-                }
-                out
-            }
+        let mut out = vec![0.0; self.rho.len()];
+        for (k, &r) in self.rho.iter().enumerate() {
+            out[self.grid.c_order_index(k)] = r;
         }
+        out
     }
 
     fn write_particles(

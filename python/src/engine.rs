@@ -3,18 +3,16 @@
 //! [`Core`] owns a [`vpm::Integrator`] over a boxed Lagrangian (a model of the `vpm` program
 //! built by its plugin, or a Python Lagrangian of [`crate::pylag`]) and a
 //! [`BSplineDistribution`], and the [`ParticleState`] it steps; [`Engine`] is its object-safe
-//! face with flat arrays; [`build`] picks `D ∈ {1, 2}` and the B-spline degree 1–4. After
+//! face with flat arrays; [`build`] picks `D` and the B-spline degree through the driver's one dispatch
+//! ([`vpm_driver::dispatch`]). After
 //! every step positions are wrapped into the box, as the driver does.
 
 use std::sync::Arc;
 
 use pyo3::prelude::*;
 use vpm::prelude::*;
-use vpm::{
-    BSpline1, BSpline2, BSpline3, BSpline4, GuessHistory, LagrangianError, SolveInfo, StateError, StepError,
-};
-use vpm_driver::model::{Dims, ForDim};
-use vpm_driver::{Configured, DynLagrangian};
+use vpm::{GuessHistory, LagrangianError, SolveInfo, StateError, StepError};
+use vpm_driver::{dispatch, Configured, DynLagrangian, Generic, ModelFor};
 
 use crate::pylag::{ErrorSlot, PyGeneral, PyQuadratic};
 
@@ -98,7 +96,7 @@ struct Core<const D: usize, K: Basis1d> {
 
 impl<const D: usize, K: Basis1d + 'static> Core<D, K>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
     fn boxed(
         spec: Spec,
@@ -112,9 +110,7 @@ where
         let grid = Grid::new(cells, length).map_err(|e| input(format!("grid: {e}")))?;
         BSplineDistribution::<D, K>::check_grid(&grid).map_err(|e| input(format!("grid: {e}")))?;
         let lag: DynLagrangian<D> = match lag {
-            LagSource::Model(m) => {
-                <Dims as ForDim<D>>::lagrangian(m.as_ref(), &grid).map_err(|e| input(e.msg))?
-            }
+            LagSource::Model(m) => ModelFor::<D>::lagrangian(m.as_ref(), &grid).map_err(|e| input(e.msg))?,
             LagSource::Quadratic(o) => Box::new(PyQuadratic::new(o, grid.clone(), slot.clone())),
             LagSource::General(o) => Box::new(PyGeneral::new(o, grid.clone(), slot.clone())),
         };
@@ -142,7 +138,7 @@ where
 
 impl<const D: usize, K: Basis1d + 'static> Engine for Core<D, K>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
     fn dim(&self) -> usize {
         D
@@ -253,17 +249,16 @@ pub fn build(
     parts: Particles,
     slot: ErrorSlot,
 ) -> Result<Box<dyn Engine>, EngineError> {
-    match (spec.cells.len(), spec.degree) {
-        (1, 1) => Core::<1, BSpline1>::boxed(spec, lag, parts, slot),
-        (1, 2) => Core::<1, BSpline2>::boxed(spec, lag, parts, slot),
-        (1, 3) => Core::<1, BSpline3>::boxed(spec, lag, parts, slot),
-        (1, 4) => Core::<1, BSpline4>::boxed(spec, lag, parts, slot),
-        (2, 1) => Core::<2, BSpline1>::boxed(spec, lag, parts, slot),
-        (2, 2) => Core::<2, BSpline2>::boxed(spec, lag, parts, slot),
-        (2, 3) => Core::<2, BSpline3>::boxed(spec, lag, parts, slot),
-        (2, 4) => Core::<2, BSpline4>::boxed(spec, lag, parts, slot),
-        (d, k) => Err(EngineError::Input(format!(
-            "unsupported dimension {d} or basis degree {k} (1D/2D, bspline1..bspline4)"
-        ))),
+    struct Build(Spec, LagSource, Particles, ErrorSlot);
+    impl Generic for Build {
+        type Output = Result<Box<dyn Engine>, EngineError>;
+        fn call<const D: usize, K: Basis1d>(self) -> Self::Output
+        where
+            dyn Configured: ModelFor<D>,
+        {
+            Core::<D, K>::boxed(self.0, self.1, self.2, self.3)
+        }
     }
+    let (dim, degree) = (spec.cells.len(), spec.degree);
+    dispatch(dim, degree, Build(spec, lag, parts, slot)).map_err(|e| EngineError::Input(e.to_string()))?
 }

@@ -30,7 +30,7 @@ pub fn field_to_c_order<const D: usize>(grid: &Grid<D>, f: &[f64]) -> Vec<f64> {
     let n = grid.nodes();
     let mut out = vec![0.0; n * D];
     for k in 0..n {
-        let c_flat = c_index(grid, k);
+        let c_flat = grid.c_order_index(k);
         for c in 0..D {
             out[c_flat * D + c] = f[c * n + k];
         }
@@ -38,16 +38,11 @@ pub fn field_to_c_order<const D: usize>(grid: &Grid<D>, f: &[f64]) -> Vec<f64> {
     out
 }
 
-/// The C-order (row-major over `cells`) index of flat node `k` (axis 0 fastest).
-fn c_index<const D: usize>(grid: &Grid<D>, k: usize) -> usize {
-    grid.unflat(k).iter().zip(grid.cells()).fold(0, |acc, (&i, n)| acc * n + i)
-}
-
 /// The inverse of [`field_to_c_order`].
 pub fn c_order_to_field<const D: usize>(grid: &Grid<D>, a: &[f64], f: &mut [f64]) {
     let n = grid.nodes();
     for k in 0..n {
-        let c_flat = c_index(grid, k);
+        let c_flat = grid.c_order_index(k);
         for c in 0..D {
             f[c * n + k] = a[c_flat * D + c];
         }

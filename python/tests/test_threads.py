@@ -20,16 +20,25 @@ def _sigint_after(seconds):
     return t
 
 
+class _CtrlCOnFirstUpdate(CountingBar):
+    """A progress object that sends SIGINT to this process the first time steps are reported:
+    the interrupt then arrives while the run is in progress, whatever the machine's speed."""
+
+    def update(self, k):
+        first = self.n == 0
+        super().update(k)
+        if first:
+            os.kill(os.getpid(), signal.SIGINT)
+
+
 def test_ctrl_c_stops_run_scene_with_a_checkpoint(tmp_path):
     out = tmp_path / "run"
-    t0 = time.perf_counter()
-    timer = _sigint_after(1.0)
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            vpm.run_scene(SCENES / "fig08-tophat-2d.toml", out=out, set={"output.plots": []})
-    finally:
-        timer.cancel()
-    assert time.perf_counter() - t0 < 30
+    bar = _CtrlCOnFirstUpdate()
+    # 10^6 steps of 65536 particles: no machine finishes this before the first progress report.
+    overrides = {"output.plots": [], "time.t_end": 1000.0, "output.every": 10**6}
+    with pytest.raises(KeyboardInterrupt):
+        vpm.run_scene(SCENES / "fig08-tophat-2d.toml", out=out, set=overrides, progress=bar)
+    assert 0 < bar.n < 10**6
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == "interrupted"
     assert any((out / "checkpoints").iterdir())

@@ -16,11 +16,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
-use vpm::{BSpline1, BSpline2, BSpline3, BSpline4};
+use vpm::Basis1d;
 use vpm_matching::IterHook;
 
+use crate::dispatch::Generic;
 use crate::error::{CliError, CliResult};
 use crate::lock::FolderLock;
+use crate::model::{Configured, ModelFor};
 use crate::npy;
 use crate::output::{self, write_file, write_npy};
 use crate::progress::Progress;
@@ -120,28 +122,35 @@ pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
 /// `vpm check` of a matching scene: the files read and checked, the model built on the
 /// grid; returns (template points, target points).
 pub fn check(res: &Resolved) -> CliResult<(usize, usize)> {
-    let spec = load_spec(res)?;
-    crate::run::check_grid(res)?;
-    match res.dim {
-        1 => drop(crate::run::make_grid::<1>(res).and_then(|g| res.model.lagrangian_1d(&g))?),
-        _ => drop(crate::run::make_grid::<2>(res).and_then(|g| res.model.lagrangian_2d(&g))?),
+    struct Build<'a>(&'a Resolved);
+    impl Generic for Build<'_> {
+        type Output = CliResult<()>;
+        fn call<const D: usize, K: Basis1d>(self) -> CliResult<()>
+        where
+            dyn Configured: ModelFor<D>,
+        {
+            let grid = crate::run::make_grid::<D>(self.0)?;
+            crate::run::check_grid::<D, K>(self.0, &grid)?;
+            self.0.lagrangian(&grid).map(drop)
+        }
     }
+    let spec = load_spec(res)?;
+    res.dispatch(Build(res))??;
     Ok((spec.template.len() / res.dim, spec.target.len() / res.dim))
 }
 
 fn dispatch(res: &Resolved, spec: &Spec, log: solve::Log) -> CliResult<Outcome> {
-    use solve::run_typed as r;
-    match (res.dim, res.degree) {
-        (1, 1) => r::<1, BSpline1>(res, spec, log),
-        (1, 2) => r::<1, BSpline2>(res, spec, log),
-        (1, 3) => r::<1, BSpline3>(res, spec, log),
-        (1, 4) => r::<1, BSpline4>(res, spec, log),
-        (2, 1) => r::<2, BSpline1>(res, spec, log),
-        (2, 2) => r::<2, BSpline2>(res, spec, log),
-        (2, 3) => r::<2, BSpline3>(res, spec, log),
-        (2, 4) => r::<2, BSpline4>(res, spec, log),
-        (d, k) => Err(CliError::input(format!("unsupported dimension {d} / basis degree {k}"))),
+    struct Match<'a>(&'a Resolved, &'a Spec, solve::Log<'a>);
+    impl Generic for Match<'_> {
+        type Output = CliResult<Outcome>;
+        fn call<const D: usize, K: Basis1d>(self) -> CliResult<Outcome>
+        where
+            dyn Configured: ModelFor<D>,
+        {
+            solve::run_typed::<D, K>(self.0, self.1, self.2)
+        }
     }
+    res.dispatch(Match(res, spec, log))?
 }
 
 /// What `run.json` says besides the outcome.

@@ -14,7 +14,7 @@ use vpm_matching::{
 
 use super::Spec;
 use crate::error::{CliError, CliResult};
-use crate::model::{Dims, DynLagrangian, ForDim};
+use crate::model::{Configured, DynLagrangian, ModelFor};
 use crate::run::{check_grid, make_grid, solver_params};
 use crate::scene::Resolved;
 
@@ -61,9 +61,9 @@ fn norm(v: &[f64]) -> f64 {
 /// The scene's integrator as a shooting map.
 fn shooting<const D: usize, K: Basis1d>(res: &Resolved, grid: &Grid<D>) -> CliResult<Shoot<D, K>>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
-    let lag = <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), grid)?;
+    let lag = res.lagrangian(grid)?;
     let scheme =
         Scheme::by_name(&res.scene.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
     let integ =
@@ -186,15 +186,15 @@ fn exact<const D: usize, K: Basis1d>(
 /// The whole matching run for one dimension and basis.
 pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, spec: &Spec, log: Log) -> CliResult<Outcome>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
     let grid = make_grid::<D>(res)?;
-    check_grid(res)?;
+    check_grid::<D, K>(res, &grid)?;
     let sh = shooting::<D, K>(res, &grid)?;
     let (steps, t_end) = (res.steps as usize, res.t_end());
     let dt = t_end / steps as f64;
     if spec.curves {
-        let lag = <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), &grid)?;
+        let lag = res.lagrangian(&grid)?;
         let metric = (lag, BSplineDistribution::<D, K>::new(grid.clone()));
         let template = Polyline { points: spec.template.clone(), closed: spec.closed };
         let target = Polyline { points: spec.target.clone(), closed: spec.closed };

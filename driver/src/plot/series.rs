@@ -33,11 +33,15 @@ pub fn profiles(
     for (k, s) in res.plot_steps(false).into_iter().enumerate() {
         let u = snapshot(dir, prefix, s, Some(n))?;
         let xs: Vec<f64> = (0..=n).map(|k| k as f64 * h).collect();
+        let points: Vec<[f64; 1]> = xs.iter().map(|&x| [x]).collect();
         let mut ys = u.data.clone();
         ys.push(u.data.first().copied().unwrap_or(f64::NAN));
         let t = s as f64 * res.scene.time.dt;
         let tl = number(t, 4);
-        if let Some(r) = (t > 0.0).then(|| res.model.reference_1d(prefix, res, t, &xs)).flatten() {
+        if let Some(r) = (t > 0.0)
+            .then(|| crate::model::ModelFor::<1>::reference(res.model.as_ref(), prefix, res, t, &points))
+            .flatten()
+        {
             refs.push(Line::new(format!("exact, t = {tl}"), xs.clone(), r, color(k)).mark(Mark::Dashed));
         }
         lines.push(Line::new(format!("t = {tl}"), xs, ys, color(k)));

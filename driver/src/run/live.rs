@@ -11,7 +11,7 @@ use vpm::{FluidLagrangian, SolveInfo};
 use super::{collision_hint, max_abs, open_logs, resume_into, scene_hash, setup, RunOpts, Start, Summary};
 use crate::diag::Loop;
 use crate::error::{CliError, CliResult};
-use crate::model::{Dims, DynLagrangian, ForDim, RunLog};
+use crate::model::{Configured, DynLagrangian, ModelFor, RunLog};
 use crate::output::{self, step_tag, write_file};
 use crate::outputs::Outputs;
 use crate::progress::{Progress, RunInfo};
@@ -129,7 +129,7 @@ impl<const D: usize, K: Basis1d> Live<D, K> {
 /// The whole run for one dimension and basis.
 pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> CliResult<Summary>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
     let mut live = begin::<D, K>(res, opts)?;
     while live.state.step < res.steps {
@@ -150,7 +150,7 @@ where
 /// "running" and the outputs of the start.
 fn begin<const D: usize, K: Basis1d>(res: &Resolved, opts: &RunOpts) -> CliResult<Live<D, K>>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
     let (grid, mut integ, mut start) = setup::<D, K>(res).map_err(|e| res.in_scene(e))?;
     // P₀ is kept only for the P·J drift (J₀ = I); the collision hint needs its largest entry.
@@ -163,7 +163,7 @@ where
         .diag
         .model
         .iter()
-        .map(|name| <Dims as ForDim<D>>::log(res.model.as_ref(), name, res))
+        .map(|name| ModelFor::<D>::log(res.model.as_ref(), name, res))
         .collect::<CliResult<_>>()?;
     // The initial energy, for the energy guard (before a resume replaces the state).
     let e0 = integ

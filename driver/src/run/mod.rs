@@ -11,13 +11,14 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use vpm::prelude::*;
-use vpm::{BSpline1, BSpline2, BSpline3, BSpline4, SolverKind};
+use vpm::SolverKind;
 
 use crate::checkpoint::{self, Checkpoint};
 use crate::diag::{self, Loop};
+use crate::dispatch::Generic;
 use crate::error::{CliError, CliResult};
 use crate::init;
-use crate::model::{Dims, DynLagrangian, ForDim, RunLog};
+use crate::model::{Configured, DynLagrangian, ModelFor, RunLog};
 use crate::output::{self, CsvLog};
 use crate::outputs::{diag_header, ModelLog};
 use crate::scene::Resolved;
@@ -46,37 +47,23 @@ pub struct Summary {
 
 /// Run a resolved scene, dispatching on dimension and basis.
 pub fn run(res: &Resolved, opts: &RunOpts) -> CliResult<Summary> {
-    match (res.dim, res.degree) {
-        (1, 1) => run_typed::<1, BSpline1>(res, opts),
-        (1, 2) => run_typed::<1, BSpline2>(res, opts),
-        (1, 3) => run_typed::<1, BSpline3>(res, opts),
-        (1, 4) => run_typed::<1, BSpline4>(res, opts),
-        (2, 1) => run_typed::<2, BSpline1>(res, opts),
-        (2, 2) => run_typed::<2, BSpline2>(res, opts),
-        (2, 3) => run_typed::<2, BSpline3>(res, opts),
-        (2, 4) => run_typed::<2, BSpline4>(res, opts),
-        (d, k) => Err(CliError::input(format!("unsupported dimension {d} / basis degree {k}"))),
+    struct Run<'a>(&'a Resolved, &'a RunOpts);
+    impl Generic for Run<'_> {
+        type Output = CliResult<Summary>;
+        fn call<const D: usize, K: Basis1d>(self) -> CliResult<Summary>
+        where
+            dyn Configured: ModelFor<D>,
+        {
+            run_typed::<D, K>(self.0, self.1)
+        }
     }
+    res.dispatch(Run(res, opts))?
 }
 
-/// Check the grid against the basis support (used by `vpm check` too).
-pub fn check_grid(res: &Resolved) -> CliResult<()> {
-    fn typed<const D: usize, K: Basis1d>(res: &Resolved) -> CliResult<()> {
-        let grid = make_grid::<D>(res)?;
-        BSplineDistribution::<D, K>::check_grid(&grid)
-            .map_err(|e| CliError::input(format!("domain.cells = {:?}: {e}", res.scene.domain.cells)))
-    }
-    match (res.dim, res.degree) {
-        (1, 1) => typed::<1, BSpline1>(res),
-        (1, 2) => typed::<1, BSpline2>(res),
-        (1, 3) => typed::<1, BSpline3>(res),
-        (1, 4) => typed::<1, BSpline4>(res),
-        (2, 1) => typed::<2, BSpline1>(res),
-        (2, 2) => typed::<2, BSpline2>(res),
-        (2, 3) => typed::<2, BSpline3>(res),
-        (2, 4) => typed::<2, BSpline4>(res),
-        _ => Ok(()),
-    }
+/// Check the grid against the basis support of the scene's `K`.
+pub fn check_grid<const D: usize, K: Basis1d>(res: &Resolved, grid: &Grid<D>) -> CliResult<()> {
+    BSplineDistribution::<D, K>::check_grid(grid)
+        .map_err(|e| CliError::input(format!("domain.cells = {:?}: {e}", res.scene.domain.cells)))
 }
 
 pub fn make_grid<const D: usize>(res: &Resolved) -> CliResult<Grid<D>> {
@@ -93,12 +80,13 @@ pub fn nothing_moves() -> CliError {
 
 /// (all particles, integrated particles) of a scene, as `vpm check` reports them; the
 /// model is built on the grid too, so that `check` refuses what `run` would.
-pub fn particle_counts<const D: usize>(res: &Resolved) -> CliResult<(usize, usize)>
+pub fn particle_counts<const D: usize, K: Basis1d>(res: &Resolved) -> CliResult<(usize, usize)>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
     let grid = make_grid::<D>(res)?;
-    <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), &grid)?;
+    check_grid::<D, K>(res, &grid)?;
+    res.lagrangian(&grid)?;
     let all = init::build(res, &grid)?;
     let loops = diag::build_loops(res, &all)?;
     Ok((all.len(), integrated_set(res, &all, &loops).len()))
@@ -218,11 +206,11 @@ fn setup<const D: usize, K: Basis1d>(
     res: &Resolved,
 ) -> CliResult<(Grid<D>, Integrator<D, DynLagrangian<D>, BSplineDistribution<D, K>>, Start<D>)>
 where
-    Dims: ForDim<D>,
+    dyn Configured: ModelFor<D>,
 {
     let grid = make_grid::<D>(res)?;
-    check_grid(res)?;
-    let lag: DynLagrangian<D> = <Dims as ForDim<D>>::lagrangian(res.model.as_ref(), &grid)?;
+    check_grid::<D, K>(res, &grid)?;
+    let lag: DynLagrangian<D> = res.lagrangian(&grid)?;
     let scheme =
         Scheme::by_name(&res.scene.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
     let params = solver_params(res)?;

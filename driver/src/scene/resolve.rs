@@ -6,10 +6,12 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::*;
+use crate::dispatch::Generic;
 use crate::error::{suggestion, CliError, CliResult, EXIT_INPUT};
 use crate::limits::{check_memory, MAX_LOOP_POINTS, MAX_PEAKONS, MAX_PLOT_TIMES};
-use crate::model::{positive, Configured, Model, Models};
+use crate::model::{positive, Configured, DynLagrangian, Model, ModelFor, Models};
 use crate::outputs::short;
+use vpm::Grid;
 
 use super::initial::{absolute, resolve_initial};
 
@@ -103,6 +105,18 @@ impl Resolved {
     /// Final time.
     pub fn t_end(&self) -> f64 {
         self.steps as f64 * self.scene.time.dt
+    }
+    /// Run `g` for this scene's dimension and basis ([`crate::dispatch`]).
+    pub fn dispatch<G: Generic>(&self, g: G) -> CliResult<G::Output> {
+        crate::dispatch::dispatch(self.dim, self.degree, g)
+            .map_err(|e| CliError::input(format!("domain / discretization.basis: {e}")))
+    }
+    /// The model's Lagrangian on `grid`.
+    pub fn lagrangian<const D: usize>(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>>
+    where
+        dyn Configured: ModelFor<D>,
+    {
+        ModelFor::<D>::lagrangian(self.model.as_ref(), grid)
     }
 }
 

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use vpm::Grid;
 use vpm_driver::model::{non_negative, positive, section, to_table, SMOOTHING_KEY};
 use vpm_driver::{
-    CliError, CliResult, Configured, DynLagrangian, KeyDoc, Model, NameDoc, Resolved, RunLog, View,
+    CliError, CliResult, Configured, DynLagrangian, KeyDoc, Model, ModelFor, NameDoc, Resolved, RunLog, View,
 };
 
 use crate::peakons::results::{FIG7_AFTER, FIG7_BEFORE};
@@ -166,8 +166,8 @@ fn check_peakons(name: &str, dim: usize) -> CliResult<()> {
     Ok(())
 }
 
-fn peak_log(name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
-    check_peakons(name, res.dim)?;
+fn peak_log<const D: usize>(name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
+    check_peakons(name, D)?;
     Ok(Box::new(PeakLog { max: res.scene.output.peakons_max as usize, buf: Vec::new() }))
 }
 
@@ -179,20 +179,20 @@ impl Configured for H1Keys {
         // A line peakon of speed c carries P = 2αc.
         Some(2.0 * self.alpha * height)
     }
-    fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
-        h1(grid, self.alpha)
-    }
-    fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
-        h1(grid, self.alpha)
-    }
     fn check_diagnostic(&self, name: &str, dim: usize) -> CliResult<()> {
         check_peakons(name, dim)
     }
-    fn log_1d(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
-        peak_log(name, res)
-    }
     fn result(&self, name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
         peak_result(name, dir, res)
+    }
+}
+
+impl<const D: usize> ModelFor<D> for H1Keys {
+    fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
+        h1(grid, self.alpha)
+    }
+    fn log(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
+        peak_log(name, res)
     }
 }
 
@@ -203,16 +203,16 @@ impl Configured for PotentialKeys {
     fn needs_mass(&self) -> bool {
         true
     }
-    fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
-        potential(grid, self)
-    }
-    fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
-        potential(grid, self)
-    }
     fn check_diagnostic(&self, name: &str, dim: usize) -> CliResult<()> {
         check_peakons(name, dim)
     }
-    fn log_1d(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
+}
+
+impl<const D: usize> ModelFor<D> for PotentialKeys {
+    fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
+        potential(grid, self)
+    }
+    fn log(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
         peak_log(name, res)
     }
 }
@@ -223,7 +223,8 @@ struct PeakLog {
     buf: Vec<Peak>,
 }
 
-impl RunLog<1> for PeakLog {
+/// The peaks of $u$ on a line: built only for 1D scenes ([`check_peakons`]).
+impl<const D: usize> RunLog<D> for PeakLog {
     fn file_name(&self) -> &'static str {
         "peakons.csv"
     }
@@ -234,7 +235,7 @@ impl RunLog<1> for PeakLog {
         }
         h
     }
-    fn row(&mut self, view: &View<1>, row: &mut String) -> CliResult<()> {
+    fn row(&mut self, view: &View<D>, row: &mut String) -> CliResult<()> {
         let h = view.grid.spacing()[0];
         let u = view.u.component(0);
         // Peaks below 1e-3 of max |u| are round-off ripples, not peakons.

@@ -17,7 +17,8 @@ use serde::{Deserialize, Serialize};
 use vpm::Grid;
 use vpm_driver::model::{non_negative, positive, section, to_table, SMOOTHING_KEY};
 use vpm_driver::{
-    CliError, CliResult, Configured, Csv, DynLagrangian, KeyDoc, Model, NameDoc, Resolved, RunLog, View,
+    CliError, CliResult, Configured, Csv, DynLagrangian, KeyDoc, Model, ModelFor, NameDoc, Resolved, RunLog,
+    View,
 };
 
 /// `model.name = "shallow-water"`.
@@ -153,34 +154,6 @@ impl Configured for Keys {
     fn needs_mass(&self) -> bool {
         true
     }
-    fn lagrangian_1d(&self, grid: &Grid<1>) -> CliResult<DynLagrangian<1>> {
-        build(grid, self)
-    }
-    fn lagrangian_2d(&self, grid: &Grid<2>) -> CliResult<DynLagrangian<2>> {
-        build(grid, self)
-    }
-    fn log_1d(&self, _name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<1>>> {
-        Ok(Box::new(ModeLog::<1> { mode: wave_of(res)?.0 }))
-    }
-    fn log_2d(&self, _name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<2>>> {
-        Ok(Box::new(ModeLog::<2> { mode: wave_of(res)?.0 }))
-    }
-    fn reference_1d(&self, field: &str, res: &Resolved, t: f64, x: &[f64]) -> Option<Vec<f64>> {
-        let (l, h_l, h_r) = two_dams(res)?;
-        if field != "rho" || self.smoothing != 0.0 {
-            return None;
-        }
-        let stoker = crate::exact::Stoker::new(self.g, h_l, h_r);
-        let (lo, hi) = l;
-        // Deep water on (lo, hi): the dam at hi has its deep side on the left (Stoker's
-        // orientation), the dam at lo is its mirror image; each governs its half.
-        let mid = 0.5 * (lo + hi);
-        Some(
-            x.iter()
-                .map(|&x| if x < mid { stoker.at(lo - x, t).0 } else { stoker.at(x - hi, t).0 })
-                .collect(),
-        )
-    }
     fn result(&self, name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
         let omega = frequency(dir)?;
         if name == "frequency" {
@@ -193,5 +166,30 @@ impl Configured for Keys {
             .sqrt();
         let exact = crate::exact::dispersion(self.g, rho0, self.smoothing, k);
         Ok((omega - exact).abs() / exact)
+    }
+}
+
+impl<const D: usize> ModelFor<D> for Keys {
+    fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
+        build(grid, self)
+    }
+    fn log(&self, _name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
+        Ok(Box::new(ModeLog::<D> { mode: wave_of(res)?.0 }))
+    }
+    fn reference(&self, field: &str, res: &Resolved, t: f64, x: &[[f64; D]]) -> Option<Vec<f64>> {
+        let (l, h_l, h_r) = two_dams(res)?;
+        if field != "rho" || self.smoothing != 0.0 {
+            return None;
+        }
+        let stoker = crate::exact::Stoker::new(self.g, h_l, h_r);
+        let (lo, hi) = l;
+        // Deep water on (lo, hi): the dam at hi has its deep side on the left (Stoker's
+        // orientation), the dam at lo is its mirror image; each governs its half.
+        let mid = 0.5 * (lo + hi);
+        Some(
+            x.iter()
+                .map(|p| if p[0] < mid { stoker.at(lo - p[0], t).0 } else { stoker.at(p[0] - hi, t).0 })
+                .collect(),
+        )
     }
 }
