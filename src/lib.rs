@@ -41,7 +41,7 @@
 //! let pj = state.p_dot_j().unwrap();
 //! assert!((pj[0] - pj0[0]).abs() < 1e-14);
 //! ```
-
+#![forbid(unsafe_code)]
 // Numeric kernels index several arrays with one loop variable; iterator chains there hide
 // the math.
 #![allow(clippy::needless_range_loop)]
@@ -67,7 +67,7 @@ pub mod symplectic;
 
 pub use action::{check_discrete_action, ActionCheck};
 pub use basis::{BSpline, BSpline1, BSpline2, BSpline3, BSpline4, Basis1d, BasisKind};
-pub use distribution::{BSplineDistribution, VpmDistribution};
+pub use distribution::{BSplineDistribution, GridTooSmall, VpmDistribution};
 pub use grid::{Grid, GridError, GridField};
 pub use integrator::{Integrator, IntegratorError, StageRecord, StepError, StepInfo};
 pub use lagrangian::{FluidLagrangian, GridLagrangian, LagrangianError, QuadraticLagrangian};
@@ -75,7 +75,7 @@ pub use phi::{DiscretePhi, ThetaPhi};
 pub use predictor::{GuessHistory, Predictor};
 pub use quadratic::CirculantLagrangian;
 pub use scheme::{ConstraintSample, Scheme, SchemeError, Stage};
-pub use solver::{SolveError, SolveInfo, SolverKind, SolverParams};
+pub use solver::{SolveError, SolveInfo, SolverKind, SolverParamError, SolverParams};
 pub use state::{ParticleState, StateError};
 
 /// Everything a typical user needs.

@@ -13,6 +13,8 @@ pub enum StateError {
     BadMass { particle: usize, value: f64 },
     /// A position or momentum is NaN or infinite (a step destroyed the solution).
     NonFinite { particle: usize, what: &'static str, value: f64 },
+    /// The position and momentum arrays do not hold `n_p * D` entries each.
+    Shape { q: usize, p: usize, dim: usize },
 }
 
 impl fmt::Display for StateError {
@@ -27,6 +29,10 @@ impl fmt::Display for StateError {
             StateError::NonFinite { particle, what, value } => {
                 write!(f, "the {what} of particle {particle} is {value}: the solution is no longer finite")
             }
+            StateError::Shape { q, p, dim } => write!(
+                f,
+                "{q} positions and {p} momenta given: both must hold n_p * {dim} entries (n_p particles in {dim}D)"
+            ),
         }
     }
 }
@@ -61,11 +67,43 @@ pub struct ParticleState<const D: usize> {
 }
 
 impl<const D: usize> ParticleState<D> {
-    /// A state at $t = 0$ without $J$. Panics if the lengths differ or are not multiples of D.
+    /// A state at $t = 0$ without $J$. Panics if the lengths differ or are not multiples of D
+    /// (use [`try_new`](Self::try_new) for arrays from user input).
     pub fn new(q: Vec<f64>, p: Vec<f64>) -> Self {
-        assert_eq!(q.len(), p.len(), "q and p must have the same length");
-        assert_eq!(q.len() % D, 0, "arrays must hold n_p * D entries");
-        Self { q, p, j: None, m: None, t: 0.0, step: 0, images: None }
+        match Self::try_new(q, p) {
+            Ok(s) => s,
+            Err(e) => panic!("ParticleState::new: {e}"),
+        }
+    }
+
+    /// A state at $t = 0$ without $J$; [`StateError::Shape`] unless `q` and `p` both hold
+    /// `n_p * D` entries.
+    pub fn try_new(q: Vec<f64>, p: Vec<f64>) -> Result<Self, StateError> {
+        if q.len() != p.len() || q.len() % D != 0 {
+            return Err(StateError::Shape { q: q.len(), p: p.len(), dim: D });
+        }
+        Ok(Self { q, p, j: None, m: None, t: 0.0, step: 0, images: None })
+    }
+
+    /// Append one particle at `q` with momentum `p`, keeping every per-particle array the
+    /// same length: $J = I$ when $J$ is tracked, mass 0 when the state has masses (with zero
+    /// momentum it is then a passive tracer), no periodic images when they are counted.
+    pub fn push(&mut self, q: [f64; D], p: [f64; D]) {
+        self.q.extend_from_slice(&q);
+        self.p.extend_from_slice(&p);
+        if let Some(j) = self.j.as_mut() {
+            for i in 0..D {
+                for k in 0..D {
+                    j.push(if i == k { 1.0 } else { 0.0 });
+                }
+            }
+        }
+        if let Some(m) = self.m.as_mut() {
+            m.push(0.0);
+        }
+        if let Some(n) = self.images.as_mut() {
+            n.resize(n.len() + D, 0);
+        }
     }
 
     /// Keep the positions in the periodic box $[0, L)^D$: $q \leftarrow q - L\lfloor q/L\rfloor$,

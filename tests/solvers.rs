@@ -142,7 +142,7 @@ fn integrator_constructors_return_typed_errors_on_bad_parameters() {
     ];
     for params in bad {
         let r = Integrator::new(common::h1(&grid, 0.2), dist(), Scheme::stormer_verlet(), params.clone());
-        assert!(matches!(r, Err(IntegratorError::InvalidSolver { .. })), "{params:?}");
+        assert!(matches!(r, Err(IntegratorError::InvalidSolver(_))), "{params:?}");
         let mut ok = Integrator::new(
             common::h1(&grid, 0.2),
             dist(),

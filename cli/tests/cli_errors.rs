@@ -102,7 +102,8 @@ fn unknown_names() {
     );
     bad(&t, SCENE_1D, &["solver.kind=newtn"], &["solver.kind", "did you mean \"newton\"", "fixed-point"]);
     bad(&t, SCENE_1D, &["discretization.basis=bspline7"], &["discretization.basis", "bspline7", "bspline1"]);
-    bad(&t, SCENE_1D, &["discretization.fe=p2"], &["discretization.fe", "p1"]);
+    // discretization.fe chose nothing (the elements are the model's) and is gone.
+    bad(&t, SCENE_1D, &["discretization.fe=\"p1\""], &["discretization.fe", "no longer a key", "remove"]);
     bad(&t, SCENE_1D, &["model.name=epdiff-l2"], &["model.name", "epdiff-h1"]);
     bad(
         &t,
@@ -279,7 +280,9 @@ fn sizes_bounded_by_the_machine() {
         &["output.loops=[{center = [0.5, 0.5], radius = 1e9, points = 100000}]"],
         &["output.loops[0].radius = 1000000000", "fit in the periodic box"],
     );
-    bad_run_and_check(&t, SCENE_1D, &["output.peakons_max=1000000000"], &["output.peakons_max", "at most"]);
+    bad_run_and_check(&t, SCENE_1D, &["model.peakons_max=1000000000"], &["model.peakons_max", "at most"]);
+    // The key moved from [output] (the driver's) to the EPDiff models' [model] keys.
+    bad_run_and_check(&t, SCENE_1D, &["output.peakons_max=4"], &["unknown key \"output.peakons_max\""]);
     let times: Vec<String> = (0..8000).map(|i| format!("{}", i as f64 * 1e-4)).collect();
     let pt = format!("output.plot_times=[{}]", times.join(","));
     bad_run_and_check(&t, SCENE_1D, &[&pt], &["output.plot_times has 8000 times", "at most"]);

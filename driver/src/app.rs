@@ -1,16 +1,16 @@
-//! The `vpm` command line: `run`, `match`, `check`, `list`, `resume`, `plot`, `sweep`, and a demo
-//! when called without arguments.
+//! The `vpm` command line: `run`, `check`, `list`, `resume`, `plot`, `sweep`, the plugin
+//! commands of the [`Program`] (`vpm match`), and a demo when called without arguments.
 
 use std::path::{Path, PathBuf};
 
-use clap::{Parser, Subcommand};
+use clap::{value_parser, Arg, ArgAction, ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::error::{CliError, CliResult};
 use crate::lock::FolderLock;
-use crate::model::Models;
-use crate::run::{self as driver, RunOpts, StepHook};
+use crate::program::{Command as PluginCommand, CommandOpts, Program};
 use crate::scene::{self, Resolved};
-use crate::{plot, sweep};
+use crate::session::{render_plots, run_resolved};
+use crate::sweep;
 
 /// The demo scene, built into the binary (also in `scenes/demo.toml`).
 const DEMO: &str = include_str!("../../scenes/demo.toml");
@@ -47,21 +47,6 @@ enum Command {
         #[arg(long, short)]
         verbose: bool,
     },
-    /// Match a template to a target by geodesic shooting: the scene's [matching] section
-    /// (template_file, target_file, kind, sigma, max_iter, gtol, initial_p_file).
-    Match {
-        /// Scene file (TOML) with a [matching] section.
-        scene: PathBuf,
-        /// Output folder (default: output.dir, else runs/<scene name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Override a scene key: --set matching.sigma=0.05 (TOML value syntax; repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// No progress bar and no summary.
-        #[arg(long, short)]
-        quiet: bool,
-    },
     /// Validate a scene and print it resolved, with a cost estimate.
     Check {
         scene: PathBuf,
@@ -92,16 +77,29 @@ enum Command {
     },
 }
 
-/// Entry point of a program with `models` registered; returns the exit status.
-pub fn main(models: Models) -> i32 {
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
+/// Entry point of a program: its built-in commands plus `program`'s plugin commands;
+/// returns the exit status.
+pub fn main(program: Program) -> i32 {
+    let cli = program.commands.iter().fold(Cli::command(), |cli, c| cli.subcommand(scene_command(*c)));
+    let matches = match cli.try_get_matches() {
+        Ok(m) => m,
         Err(e) => {
             let _ = e.print();
             return if e.use_stderr() { 2 } else { 0 };
         }
     };
-    match dispatch(cli, models) {
+    let plugin = matches.subcommand().and_then(|(name, sub)| Some((program.command(name)?, sub)));
+    let result = match plugin {
+        Some((command, sub)) => run_command(command, sub, program),
+        None => match Cli::from_arg_matches(&matches) {
+            Ok(cli) => dispatch(cli, program),
+            Err(e) => {
+                let _ = e.print();
+                return 2;
+            }
+        },
+    };
+    match result {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e}");
@@ -110,8 +108,50 @@ pub fn main(models: Models) -> i32 {
     }
 }
 
-fn command_line() -> Vec<String> {
-    std::env::args().collect()
+/// The command line of a plugin command: `NAME SCENE [--out DIR] [--set KEY=VALUE]... [--quiet]`.
+fn scene_command(c: &dyn PluginCommand) -> clap::Command {
+    clap::Command::new(c.name())
+        .about(c.about())
+        .arg(
+            Arg::new("scene")
+                .required(true)
+                .value_parser(value_parser!(PathBuf))
+                .help(format!("Scene file (TOML) with a [{}] section.", c.section())),
+        )
+        .arg(
+            Arg::new("out")
+                .long("out")
+                .value_parser(value_parser!(PathBuf))
+                .help("Output folder (default: output.dir, else runs/<scene name>)."),
+        )
+        .arg(Arg::new("set").long("set").value_name("KEY=VALUE").action(ArgAction::Append).help(format!(
+            "Override a scene key: --set {}.<key>=VALUE (TOML value syntax; repeatable).",
+            c.section()
+        )))
+        .arg(
+            Arg::new("quiet")
+                .long("quiet")
+                .short('q')
+                .action(ArgAction::SetTrue)
+                .help("No progress bar and no summary."),
+        )
+}
+
+/// `vpm NAME SCENE ...` of a plugin command.
+fn run_command(command: &dyn PluginCommand, m: &ArgMatches, program: Program) -> CliResult<()> {
+    let scene: &PathBuf = m.get_one("scene").expect("required");
+    let set: Vec<String> = m.get_many::<String>("set").map(|v| v.cloned().collect()).unwrap_or_default();
+    let res = scene::load(scene, &set, program)?;
+    if program.command_of(&res).is_none() {
+        return Err(CliError::input(format!(
+            "scene file {}: no [{}] section; vpm {} needs one (see vpm list for its keys)",
+            scene.display(),
+            command.section(),
+            command.name()
+        )));
+    }
+    let out = m.get_one::<PathBuf>("out").cloned().unwrap_or_else(|| default_out(&res, scene));
+    command.run(&res, out, CommandOpts { quiet: m.get_flag("quiet"), on_iter: None })
 }
 
 fn stem(scene: &Path) -> String {
@@ -125,34 +165,26 @@ fn default_out(res: &Resolved, scene: &Path) -> PathBuf {
     }
 }
 
-fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
+fn dispatch(cli: Cli, program: Program) -> CliResult<()> {
     match cli.command {
-        None => demo(models),
+        None => demo(program),
         Some(Command::Run { scene, out, set, quiet, verbose }) => {
-            let res = scene::load(&scene, &set, models)?;
-            if res.scene.matching.is_some() && !scene::has_initial(&res.scene.initial) {
+            let res = scene::load(&scene, &set, program)?;
+            if let Some(c) = program.command_of(&res).filter(|_| !scene::has_initial(&res.scene.initial)) {
                 return Err(CliError::input(format!(
-                    "scene file {}: a matching scene ([matching], no [initial]): run it with `vpm match`",
-                    scene.display()
+                    "scene file {}: a scene of vpm {} ([{}], no [initial]): run it with `vpm {}`",
+                    scene.display(),
+                    c.name(),
+                    c.section(),
+                    c.name()
                 )));
             }
             let out = out.unwrap_or_else(|| default_out(&res, &scene));
-            run_resolved(&res, out, quiet, verbose, false, models)
+            run_resolved(&res, out, quiet, verbose, false, program)
         }
-        Some(Command::Match { scene, out, set, quiet }) => {
-            let res = scene::load(&scene, &set, models)?;
-            if res.scene.matching.is_none() {
-                return Err(CliError::input(format!(
-                    "scene file {}: no [matching] section; vpm match needs matching.template_file, matching.target_file and matching.sigma",
-                    scene.display()
-                )));
-            }
-            let out = out.unwrap_or_else(|| default_out(&res, &scene));
-            crate::matching::match_resolved(&res, out, quiet).map(|_| ())
-        }
-        Some(Command::Check { scene, set }) => crate::list::check(&scene, &set, models),
+        Some(Command::Check { scene, set }) => crate::list::check(&scene, &set, program),
         Some(Command::List) => {
-            crate::list::list(models);
+            crate::list::list(program);
             Ok(())
         }
         Some(Command::Resume { dir, quiet, verbose }) => {
@@ -163,14 +195,16 @@ fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
                     dir.display()
                 )));
             }
-            let res = scene::load(&sp, &[], models)?;
-            if dir.join("matching.csv").exists() && res.scene.matching.is_some() {
+            let res = scene::load(&sp, &[], program)?;
+            if let Some(c) = program.folder_owner(&dir, &res) {
                 return Err(CliError::input(format!(
-                    "{}: a vpm match folder; a match has no checkpoints to resume (run vpm match again)",
-                    dir.display()
+                    "{}: a vpm {} folder; it has no checkpoints to resume (run vpm {} again)",
+                    dir.display(),
+                    c.name(),
+                    c.name()
                 )));
             }
-            run_resolved(&res, dir, quiet, verbose, true, models)
+            run_resolved(&res, dir, quiet, verbose, true, program)
         }
         Some(Command::Plot { dir }) => {
             if !dir.is_dir() {
@@ -180,71 +214,25 @@ fn dispatch(cli: Cli, models: Models) -> CliResult<()> {
                 )));
             }
             let _lock = FolderLock::acquire(&dir, "plot")?;
-            for p in plot::render(&dir, models)? {
+            for p in render_plots(&dir, program)? {
                 println!("{}", p.display());
             }
             Ok(())
         }
         Some(Command::Sweep { scene, out, set }) => {
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-sweep", stem(&scene))));
-            sweep::run(&scene, &set, &out, models)
+            sweep::run(&scene, &set, &out, program)
         }
     }
 }
 
-/// Run (or resume) a resolved scene into `out`, then render its plots.
-pub fn run_resolved(
-    res: &Resolved,
-    out: PathBuf,
-    quiet: bool,
-    verbose: bool,
-    resume: bool,
-    models: Models,
-) -> CliResult<()> {
-    run_resolved_with(res, out, (quiet, verbose, resume), models, None)
-}
-
-/// [`run_resolved`] with `(quiet, verbose, resume)` and a hook called after every step
-/// ([`StepHook`]: the Python package's progress bar and Ctrl-C).
-pub fn run_resolved_with(
-    res: &Resolved,
-    out: PathBuf,
-    (quiet, verbose, resume): (bool, bool, bool),
-    models: Models,
-    on_step: Option<StepHook>,
-) -> CliResult<()> {
-    if out.exists() && !out.is_dir() {
-        return Err(CliError::input(format!("output folder {}: exists and is not a folder", out.display())));
-    }
-    std::fs::create_dir_all(&out)
-        .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", out.display())))?;
-    let _lock = FolderLock::acquire(&out, if resume { "resume" } else { "run" })?;
-    let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line: command_line(), on_step };
-    let s = driver::run(res, &opts)?;
-    if !res.plots.is_empty() {
-        plot::render(&out, models)?;
-    }
-    if !quiet {
-        println!(
-            "{} steps in {:.2} s ({:.1} steps/s), {} of {} particles integrated; results in {}",
-            s.steps_done,
-            s.wall_s,
-            if s.wall_s > 0.0 { s.steps_done as f64 / s.wall_s } else { 0.0 },
-            s.particles_integrated,
-            s.particles_total,
-            out.display()
-        );
-    }
-    Ok(())
-}
-
-fn demo(models: Models) -> CliResult<()> {
+fn demo(program: Program) -> CliResult<()> {
     let table: toml::Table = DEMO.parse().map_err(|e| CliError::input(format!("demo scene: {e}")))?;
-    let sc = scene::from_table(table, "demo scene")?;
-    let res = sc.resolve(Path::new("."), models)?;
+    let sc = scene::from_table(table, "demo scene", program)?;
+    let res = sc.resolve(Path::new("."), program)?;
     let out = PathBuf::from("runs").join("demo");
     println!("vpm: running the demo scene (scenes/demo.toml) — see `vpm --help` for the commands");
-    run_resolved(&res, out.clone(), false, false, false, models)?;
+    run_resolved(&res, out.clone(), false, false, false, program)?;
     println!("plots: {}", out.join("plots").display());
     Ok(())
 }

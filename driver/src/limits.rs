@@ -10,7 +10,6 @@ pub const MAX_KEY_DEPTH: usize = 8;
 /// Most points of a circulation loop, peaks per `peakons.csv` row, and plot times: each
 /// far above any useful value and small enough that the buffers they size stay small.
 pub const MAX_LOOP_POINTS: i64 = 1_000_000;
-pub const MAX_PEAKONS: i64 = 10_000;
 pub const MAX_PLOT_TIMES: usize = 64;
 
 /// Estimated bytes a run needs per particle and per grid node (state, stencils, solver and

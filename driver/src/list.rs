@@ -7,7 +7,8 @@ use vpm::Basis1d;
 
 use crate::dispatch::Generic;
 use crate::error::CliResult;
-use crate::model::{Configured, ModelFor, Models};
+use crate::model::{Configured, ModelFor};
+use crate::program::{Command, Program};
 use crate::run as driver;
 use crate::scene::{self, Resolved};
 
@@ -23,10 +24,10 @@ fn human_bytes(b: f64) -> String {
 }
 
 /// `vpm check`.
-pub fn check(path: &Path, set: &[String], models: Models) -> CliResult<()> {
-    let res = scene::load(path, set, models)?;
-    if res.scene.matching.is_some() && !scene::has_initial(&res.scene.initial) {
-        return check_matching(&res);
+pub fn check(path: &Path, set: &[String], program: Program) -> CliResult<()> {
+    let res = scene::load(path, set, program)?;
+    if let Some(c) = program.command_of(&res).filter(|_| !scene::has_initial(&res.scene.initial)) {
+        return check_command(&res, c);
     }
     struct Counts<'a>(&'a Resolved);
     impl Generic for Counts<'_> {
@@ -72,25 +73,18 @@ pub fn check(path: &Path, set: &[String], models: Models) -> CliResult<()> {
     Ok(())
 }
 
-/// `vpm check` of a matching scene (for `vpm match`).
-fn check_matching(res: &scene::Resolved) -> CliResult<()> {
-    let (n, m) = crate::matching::check(res).map_err(|e| res.in_scene(e))?;
-    let nodes: usize = res.scene.domain.cells.iter().map(|&c| c as usize).product();
-    let kind = res.scene.matching.as_ref().map_or("", |m| m.kind.as_str());
+/// `vpm check` of a plugin command's scene: the scene, then what the command checked.
+fn check_command(res: &Resolved, command: &dyn Command) -> CliResult<()> {
+    let lines = command.check(res).map_err(|e| res.in_scene(e))?;
     print!("{}", res.scene.to_toml());
     println!();
-    println!("# matching (vpm match)");
-    println!("# dimension       {}", res.dim);
-    println!("# kind            {kind}");
-    println!("# template points {n}");
-    println!("# target points   {m}");
-    println!("# grid nodes      {nodes}");
-    println!("# steps           {} (t_end = {})", res.steps, res.t_end());
+    println!("# {} (vpm {})", command.section(), command.name());
+    print!("{lines}");
     Ok(())
 }
 
 /// `vpm list`.
-pub fn list(models: Models) {
+pub fn list(program: Program) {
     use vpm::{Predictor, Scheme, SolverKind};
     println!("schemes:");
     for n in Scheme::NAMES {
@@ -109,10 +103,8 @@ pub fn list(models: Models) {
     for (i, b) in scene::BASES.iter().enumerate() {
         println!("  {b:<22} B-spline of degree {}, {} nodes per axis", i + 1, i + 2);
     }
-    println!("finite elements:");
-    println!("  {:<22} P1 hats (1D), Q1 bilinear (2D): H = M + alpha^2 K", "p1");
     println!("models (model.name; their keys as model.<key>):");
-    for m in models.0 {
+    for m in program.models {
         println!("  {:<22} {}", m.name(), m.about());
         for k in m.keys() {
             println!("      {:<18} {} (default {}): {}", k.key, k.kind, k.default, k.doc);
@@ -154,7 +146,7 @@ pub fn list(models: Models) {
         "  {:<22} Kelvin circulation of P (P/m with masses) around output.loops (2D); tracks J",
         "circulation"
     );
-    for m in models.0 {
+    for m in program.models {
         for d in m.diagnostics() {
             println!("  {:<22} {} (model {})", d.name, d.doc, m.name());
         }
@@ -169,17 +161,17 @@ pub fn list(models: Models) {
     println!("  {:<22} the advected loop at output.plot_times (Fig 11)", "loop");
     println!("  {:<22} initial and final line elements J dx0 (Fig 12)", "line-elements");
     println!("  {:<22} relative energy error against t", "energy");
-    println!("matching kinds ([matching] kind = ..., vpm match):");
-    println!(
-        "  {:<22} m = n target points; J = E(P0) + |Q(T) - Y|^2 / (2 sigma^2); sigma = 0: exact shooting",
-        "landmarks"
-    );
-    println!("  {:<22} 2D polylines of any sampling compared as currents on the grid (sigma > 0)", "curves");
+    for c in program.commands {
+        println!("vpm {} ([{}]; {}):", c.name(), c.section(), c.about());
+        for k in c.keys() {
+            println!("      {:<18} {} (default {}): {}", k.key, k.kind, k.default, k.doc);
+        }
+    }
     println!("sweep results ([sweep] result = ..., vpm sweep):");
     for (name, doc) in crate::sweep::GENERIC_RESULTS {
         println!("  {name:<22} {doc}");
     }
-    for m in models.0 {
+    for m in program.models {
         for r in m.results() {
             println!("  {:<22} {} (model {})", r.name, r.doc, m.name());
         }

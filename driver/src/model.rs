@@ -4,18 +4,19 @@
 //! initial momenta and masses, the time loop, outputs, checkpoints and resume, progress,
 //! `run.json`, sweeps and plots. A model owns its `[model]` section and its physics:
 //!
-//! - [`Model`] (one static value per model, registered in the program's model list) names
-//!   the model, documents its keys for `vpm list`, and validates a scene's `[model]` table
-//!   into a [`Configured`] model (typed keys, defaults, nearest-key suggestions: use
+//! - [`Model`] (one static value per model, listed in the program's [`crate::Program`])
+//!   names the model, documents its keys for `vpm list`, and validates a scene's `[model]`
+//!   table into a [`Configured`] model (typed keys, defaults, nearest-key suggestions: use
 //!   [`section`]);
-//! - [`Configured`] builds the grid Lagrangian $L(u, \rho)$ for the scene's grid
-//!   ([`vpm::FluidLagrangian`], boxed), says whether particles need masses, and may
-//!   contribute extra diagnostics (a CSV log per diagnostic, [`RunLog`]) and named scalar
-//!   results of a finished run for `vpm sweep` ([`Configured::result`]).
+//! - [`Configured`] says whether particles need masses, checks its diagnostics against the
+//!   scene and computes named scalar results of a finished run for `vpm sweep`
+//!   ([`Configured::result`]);
+//! - [`ModelFor<D>`], implemented once generically over `D`, builds the grid Lagrangian
+//!   $L(u, \rho)$ for the scene's grid ([`vpm::FluidLagrangian`], boxed) and the logs of its
+//!   diagnostics ([`RunLog`]), and may give reference curves for the plots.
 //!
-//! A new model is a plugin crate implementing these two traits (see
-//! `plugins/swe/src/program.rs`, about 100 lines) plus one line in the program's model list
-//! (`cli/src/main.rs`).
+//! A new model is a plugin crate implementing these traits (see `plugins/swe/src/program.rs`)
+//! plus one line in the composition root (`registry/src/lib.rs`).
 
 use std::fmt;
 use std::path::Path;
@@ -147,33 +148,6 @@ pub trait RunLog<const D: usize>: Send {
     fn row(&mut self, view: &View<D>, row: &mut String) -> CliResult<()>;
 }
 
-/// The registered models of a program.
-#[derive(Clone, Copy)]
-pub struct Models(pub &'static [&'static dyn Model]);
-
-impl Models {
-    /// The model called `name`.
-    pub fn get(&self, name: &str) -> CliResult<&'static dyn Model> {
-        self.0.iter().copied().find(|m| m.name() == name).ok_or_else(|| {
-            CliError::input(format!(
-                "model.name = {name:?}: unknown model{}; allowed: {}",
-                crate::error::suggestion(name, self.names()),
-                self.names().collect::<Vec<_>>().join(", ")
-            ))
-        })
-    }
-    /// Every model's name.
-    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
-        self.0.iter().map(|m| m.name())
-    }
-}
-
-impl fmt::Debug for Models {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_list().entries(self.names()).finish()
-    }
-}
-
 /// Deserialize a model's `[model]` table into its typed keys (`#[serde(deny_unknown_fields)]`
 /// gives the nearest-key suggestion); errors name the key as `model.<key>`.
 pub fn section<T: DeserializeOwned>(table: &toml::Table) -> CliResult<T> {
@@ -257,5 +231,6 @@ pub(crate) mod tests {
             h1(grid, self.alpha)
         }
     }
-    pub(crate) const MODELS: Models = Models(&[&H1]);
+    pub(crate) const PROGRAM: crate::Program =
+        crate::Program { models: &[&H1], commands: &[], default_model: Some("epdiff-h1") };
 }

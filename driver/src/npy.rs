@@ -69,7 +69,7 @@ pub struct Array {
 
 /// Read any float64 NPY file (C or Fortran order; returned in C order).
 pub fn read_f64(path: &Path, what: &str) -> CliResult<Array> {
-    super::output::regular_file(path, what)?;
+    crate::input::regular_file(path, what)?;
     let bytes = std::fs::read(path)
         .map_err(|e| CliError::input(format!("{what} {}: cannot read: {e}", path.display())))?;
     let npy = npyz::NpyFile::new(&bytes[..])

@@ -47,18 +47,6 @@ pub fn atomic_write_stream(
 }
 
 /// Run-time write error (exit status 3), naming the file.
-/// Refuse anything but a regular file (a FIFO or device would block or never end).
-pub fn regular_file(path: &Path, what: &str) -> CliResult<()> {
-    match std::fs::metadata(path) {
-        Ok(m) if !m.is_file() => Err(CliError::input(format!(
-            "{what} {}: not a regular file (a folder, FIFO or device); expected a file",
-            path.display()
-        ))),
-        // Missing files are reported by the read that follows, with its own message.
-        _ => Ok(()),
-    }
-}
-
 pub fn write_err(path: &Path, e: std::io::Error) -> CliError {
     CliError::run(format!("cannot write {}: {e}", path.display()))
 }
@@ -168,17 +156,10 @@ pub fn rfc3339(t: std::time::SystemTime) -> String {
     format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, (rem % 3600) / 60, rem % 60)
 }
 
-/// The git commit of the source tree the program was built from, if known.
+/// The git commit of the source tree the program was built from ("unknown" when it was not
+/// built from a git checkout), fixed at build time by `build.rs`.
 pub fn git_hash() -> String {
-    let dir = env!("CARGO_MANIFEST_DIR");
-    std::process::Command::new("git")
-        .args(["-C", dir, "rev-parse", "HEAD"])
-        .stderr(std::process::Stdio::null())
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    env!("VPM_GIT_HASH").to_string()
 }
 
 /// Whether `dir` holds a run written by vpm: its `run.json` carries `"program": "vpm"`

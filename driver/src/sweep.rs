@@ -22,9 +22,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::{CliError, CliResult};
-use crate::model::Models;
 use crate::output::write_file;
 use crate::outputs::num;
+use crate::program::Program;
 use crate::scene::{self, Resolved, Sweep};
 
 /// Results every model offers: (name, meaning).
@@ -99,13 +99,13 @@ struct Point {
 }
 
 /// `vpm sweep`.
-pub fn run(path: &Path, overrides: &[String], out: &Path, models: Models) -> CliResult<()> {
+pub fn run(path: &Path, overrides: &[String], out: &Path, program: Program) -> CliResult<()> {
     let mut table = scene::read_table(path)?;
     for o in overrides {
         scene::apply_override(&mut table, o)?;
     }
     let origin = format!("scene file {}", path.display());
-    let spec = scene::from_table(table.clone(), &origin)?.sweep.ok_or_else(|| {
+    let spec = scene::from_table(table.clone(), &origin, program)?.sweep.ok_or_else(|| {
         CliError::input(format!(
             "{origin}: no [sweep] section; add one with vary and result (see `vpm list` for the results)"
         ))
@@ -133,8 +133,8 @@ pub fn run(path: &Path, overrides: &[String], out: &Path, models: Models) -> Cli
         for (k, v) in &keys {
             scene::set_key(&mut t, k, v[i].clone(), "sweep.vary")?;
         }
-        let res = scene::from_table(t, &origin)?
-            .resolve(&base, models)
+        let res = scene::from_table(t, &origin, program)?
+            .resolve(&base, program)
             .map_err(|e| CliError::input(format!("{origin}, sweep run {i}: {}", e.msg)))?;
         check_result(&spec.result, &res)?;
         resolved.push(res);
@@ -147,7 +147,7 @@ pub fn run(path: &Path, overrides: &[String], out: &Path, models: Models) -> Cli
         let values: Vec<String> = keys.iter().map(|(_, v)| v[i].to_string()).collect();
         eprintln!("sweep run {}/{runs}: {}", i + 1, describe(&keys, &values));
         if !finished_same(&dir, res) {
-            crate::app::run_resolved(res, dir.clone(), true, false, false, models)?;
+            crate::session::run_resolved(res, dir.clone(), true, false, false, program)?;
         }
         let result = result_of(&spec.result, &dir, res)?;
         let error = spec.exact.map_or(result, |e| (result - e).abs());
@@ -206,7 +206,7 @@ fn wall_time(dir: &Path) -> CliResult<f64> {
 
 /// Max relative energy error over `diagnostics.csv`.
 fn energy_drift(dir: &Path) -> CliResult<f64> {
-    let table = crate::plot::Csv::read(&dir.join("diagnostics.csv"))?;
+    let table = crate::csv::Csv::read(&dir.join("diagnostics.csv"))?;
     let e = table.col("energy").ok_or_else(|| CliError::run("diagnostics.csv has no energy column"))?;
     let e0 = *e.first().ok_or_else(|| CliError::run("diagnostics.csv has no rows"))?;
     let scale = if e0 != 0.0 { e0.abs() } else { 1.0 };
@@ -283,10 +283,12 @@ fn report(
     let x_label = spec.x_label.clone().unwrap_or_else(|| x_key.to_string());
     let y_label =
         if spec.exact.is_some() { format!("|{} − exact|", spec.result) } else { spec.result.clone() };
-    let files = crate::plot::sweep_plot(out, &x_label, &y_label, &xs, &es, fit)?;
-    for f in files {
+    #[cfg(feature = "plot")]
+    for f in crate::plot::sweep_plot(out, &x_label, &y_label, &xs, &es, fit)? {
         println!("{}", f.display());
     }
+    #[cfg(not(feature = "plot"))]
+    let _ = (x_label, y_label);
     println!("table: {}", out.join("sweep.csv").display());
     Ok(())
 }

@@ -114,9 +114,10 @@ where
             LagSource::Quadratic(o) => Box::new(PyQuadratic::new(o, grid.clone(), slot.clone())),
             LagSource::General(o) => Box::new(PyGeneral::new(o, grid.clone(), slot.clone())),
         };
-        let dist = BSplineDistribution::<D, K>::new(grid.clone());
+        let dist =
+            BSplineDistribution::<D, K>::try_new(grid.clone()).map_err(|e| input(format!("grid: {e}")))?;
         let integ = Integrator::new(lag, dist, spec.scheme, spec.solver).map_err(|e| input(e.to_string()))?;
-        let mut state = ParticleState::<D>::new(parts.q, parts.p);
+        let mut state = ParticleState::<D>::try_new(parts.q, parts.p).map_err(EngineError::State)?;
         if let Some(m) = parts.m {
             state = state.with_masses(m).map_err(EngineError::State)?;
         }

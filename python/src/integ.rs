@@ -74,7 +74,7 @@ pub fn solver_params(
         errors::scene(format!("predictor = {predictor:?}: unknown; allowed: none, linear, quadratic"))
     })?;
     let p = SolverParams { kind, tol, max_iter, anderson_depth, predictor, ..SolverParams::default() };
-    p.validate().map_err(errors::scene)?;
+    p.validate().map_err(|e| errors::scene(e.to_string()))?;
     Ok(p)
 }
 

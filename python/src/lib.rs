@@ -11,12 +11,13 @@
 //! - `names()`: the scene names of models, bases, schemes, solvers and predictors.
 //!
 //! Errors are the classes of `vpm/_errors.py` ([`errors`]).
+#![deny(unsafe_code)]
 
 use std::sync::Arc;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use vpm_driver::{Configured, Models};
+use vpm_driver::Configured;
 
 mod arrays;
 mod engine;
@@ -25,14 +26,9 @@ mod integ;
 mod pylag;
 mod scene;
 
-/// The models of the Python package: the same list as the `vpm` program's (`cli/src/main.rs`).
-pub static MODELS: &[&dyn vpm_driver::Model] =
-    &[&epdiff::program::EPDIFF_H1, &epdiff::program::EPDIFF_H1_POTENTIAL, &swe::program::SHALLOW_WATER];
-
-/// The registered models.
-pub fn models() -> Models {
-    Models(MODELS)
-}
+/// The models and commands of the Python package: the `vpm` program's own
+/// ([`vpm_registry::PROGRAM`], the composition root).
+pub use vpm_registry::PROGRAM;
 
 /// A periodic uniform grid: `cells[a]` nodes on axis `a` of a box of side `length[a]`; node
 /// `k` at `k * length / cells` (1D or 2D).
@@ -118,7 +114,7 @@ pub struct Model {
 impl Model {
     /// The model `name` with its keys validated by the plugin.
     pub fn build(py: Python<'_>, name: &str, keys: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let model = models().get(name).map_err(|e| errors::cli(py, e))?;
+        let model = PROGRAM.model(name).map_err(|e| errors::cli(py, e))?;
         let table = match keys {
             Some(k) => scene::dict_to_table(k, "model")?,
             None => toml::Table::new(),
@@ -160,7 +156,7 @@ impl Model {
 #[pyfunction]
 fn names<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("models", models().names().collect::<Vec<_>>())?;
+    d.set_item("models", PROGRAM.model_names().collect::<Vec<_>>())?;
     d.set_item("bases", vpm::BasisKind::ALL.iter().map(|b| b.name()).collect::<Vec<_>>())?;
     d.set_item("schemes", vpm::Scheme::NAMES.to_vec())?;
     d.set_item("solvers", vpm::SolverKind::ALL.iter().map(|s| s.name()).collect::<Vec<_>>())?;

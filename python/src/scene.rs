@@ -9,9 +9,9 @@ use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use vpm_driver::{scene, CliResult, Resolved, StepHook};
+use vpm_driver::{scene, CliResult, CommandOpts, Resolved, StepHook};
 
-use crate::{errors, models};
+use crate::errors;
 
 /// A Python value as TOML (`key` names it in errors).
 pub fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
@@ -120,7 +120,7 @@ pub fn run_scene_into(
     let res = resolve(py, scene, &overrides(set)?)?;
     let dir = out.clone();
     let result = in_background(py, progress, move |hook| {
-        vpm_driver::run_resolved_with(&res, dir, (true, verbose, false), models(), Some(hook))
+        vpm_driver::run_resolved_with(&res, dir, (true, verbose, false), crate::PROGRAM, Some(hook))
     })?;
     result.map_err(|e| errors::cli(py, e))?;
     Ok(out)
@@ -141,14 +141,15 @@ pub fn match_scene_into(
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PathBuf> {
     let res = resolve(py, scene, &overrides(set)?)?;
-    if res.scene.matching.is_none() {
+    let command = crate::PROGRAM.command("match").expect("the program has vpm match");
+    if crate::PROGRAM.command_of(&res).is_none() {
         return Err(errors::scene(
             "no [matching] section: vpm.match needs matching.template_file, matching.target_file and matching.sigma",
         ));
     }
     let dir = out.clone();
     let result = in_background(py, progress, move |hook| {
-        vpm_driver::match_resolved_with(&res, dir, true, Some(hook)).map(|_| ())
+        command.run(&res, dir, CommandOpts { quiet: true, on_iter: Some(hook) })
     })?;
     result.map_err(|e| errors::cli(py, e))?;
     Ok(out)
@@ -182,17 +183,28 @@ where
         loop {
             let (got, back) = py.allow_threads(move || (rx.recv_timeout(Duration::from_millis(100)), rx));
             rx = back;
-            if let Some(p) = progress {
+            if let Some(p) = progress.filter(|_| interrupt.is_none()) {
                 let now = done.load(Ordering::Relaxed);
                 if now > reported {
-                    p.call_method1("update", (now - reported,))?;
+                    // An exception in the callback (a KeyboardInterrupt raised while Python
+                    // code runs there, too) stops the job as Ctrl-C does: the job must end
+                    // before this scope can return.
+                    if let Err(e) = p.call_method1("update", (now - reported,)) {
+                        stop.store(true, Ordering::Relaxed);
+                        interrupt = Some(e);
+                    }
                     reported = now;
                 }
             }
             match got {
                 Ok(r) => {
                     return match interrupt {
-                        Some(e) if r.is_err() => Err(e),
+                        Some(e)
+                            if r.is_err()
+                                || !e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) =>
+                        {
+                            Err(e)
+                        }
                         _ => Ok(r),
                     }
                 }
@@ -219,12 +231,12 @@ fn resolve(py: Python<'_>, scene: &Bound<'_, PyAny>, sets: &[String]) -> PyResul
         for s in sets {
             scene::apply_override(&mut table, s).map_err(|e| errors::cli(py, e))?;
         }
-        let sc = scene::from_table(table, "scene dict").map_err(|e| errors::cli(py, e))?;
+        let sc = scene::from_table(table, "scene dict", crate::PROGRAM).map_err(|e| errors::cli(py, e))?;
         let base = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
-        return sc.resolve(&base, models()).map_err(|e| errors::cli(py, e));
+        return sc.resolve(&base, crate::PROGRAM).map_err(|e| errors::cli(py, e));
     }
     let path: PathBuf = scene.extract().map_err(|_| {
         pyo3::exceptions::PyTypeError::new_err("scene: expected a path (str or os.PathLike) or a dict")
     })?;
-    scene::load(&path, sets, models()).map_err(|e| errors::cli(py, e))
+    scene::load(&path, sets, crate::PROGRAM).map_err(|e| errors::cli(py, e))
 }

@@ -43,7 +43,7 @@ def test_model_keys_are_validated():
     with pytest.raises(vpm.SceneError) as e:
         vpm.Model("shallow-waters")
     assert "shallow-water" in str(e.value)
-    assert vpm.Model("epdiff-h1").keys == {"alpha": 1.0}
+    assert vpm.Model("epdiff-h1").keys == {"alpha": 1.0, "peakons_max": 4}
 
 
 def test_bad_names_and_parameters():

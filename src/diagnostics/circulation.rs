@@ -165,8 +165,9 @@ pub fn circle_points<const D: usize>(
 }
 
 /// Append particles at `points` with momenta `momenta` (zero momentum makes them passive
-/// tracers) to `state` (with $J = I$ if the state tracks $J$), and return the material loop
-/// through them in the given order.
+/// tracers) to `state` ([`ParticleState::push`]: $J = I$, mass 0, no images where the state
+/// has them), and return the material loop through them in the given order. Every point and
+/// momentum is checked first: on an error `state` is unchanged.
 pub fn append_particles<const D: usize>(
     state: &mut ParticleState<D>,
     points: &[[f64; D]],
@@ -177,22 +178,14 @@ pub fn append_particles<const D: usize>(
             reason: format!("{} points but {} momenta", points.len(), momenta.len()),
         });
     }
+    if points.iter().chain(momenta).flatten().any(|v| !v.is_finite()) {
+        return Err(DiagnosticsError::BadParameter {
+            reason: "loop points and momenta must be finite".into(),
+        });
+    }
     let first = state.len();
-    for (x, m) in points.iter().zip(momenta) {
-        if x.iter().chain(m).any(|v| !v.is_finite()) {
-            return Err(DiagnosticsError::BadParameter {
-                reason: "loop points and momenta must be finite".into(),
-            });
-        }
-        state.q.extend_from_slice(x);
-        state.p.extend_from_slice(m);
-        if let Some(j) = state.j.as_mut() {
-            for i in 0..D {
-                for k in 0..D {
-                    j.push(if i == k { 1.0 } else { 0.0 });
-                }
-            }
-        }
+    for (&x, &m) in points.iter().zip(momenta) {
+        state.push(x, m);
     }
     MaterialLoop::new(state, (first..state.len()).collect())
 }
@@ -242,5 +235,29 @@ mod tests {
         assert!(close(le[1], [0.2, 0.3]) && close(le[0], lp.dx0[0]), "{le:?}");
         let bare = ParticleState::<2>::new(s.q.clone(), s.p.clone());
         assert_eq!(lp.line_elements(&bare), Err(DiagnosticsError::NoDeformation));
+    }
+
+    #[test]
+    fn appended_particles_keep_every_array_of_the_state_whole() {
+        let q = vec![0.25, 0.5, 0.75, 0.5];
+        let mut s = ParticleState::<2>::new(q, vec![0.1, 0.0, 0.0, 0.1])
+            .with_deformation()
+            .with_masses(vec![2.0, 3.0])
+            .unwrap();
+        s.q[0] = 1.25; // leaves the unit box: wrap counts one image
+        s.wrap([1.0, 1.0]).unwrap();
+        let pts = [[0.1, 0.1], [0.2, 0.2], [0.3, 0.1]];
+        let lp = append_particles(&mut s, &pts, &[[0.0; 2]; 3]).unwrap();
+        assert_eq!(lp.indices, vec![2, 3, 4]);
+        assert_eq!((s.q.len(), s.p.len(), s.j.as_ref().unwrap().len()), (10, 10, 20));
+        assert_eq!(s.m.as_deref(), Some(&[2.0, 3.0, 0.0, 0.0, 0.0][..]), "the new particles carry no mass");
+        assert_eq!(s.images.as_deref(), Some(&[1, 0, 0, 0, 0, 0, 0, 0, 0, 0][..]));
+        assert_eq!(&s.j.as_ref().unwrap()[16..20], &[1.0, 0.0, 0.0, 1.0]);
+        assert_eq!(s.total_mass(), 5.0);
+        // A bad point anywhere in the list leaves the state as it was.
+        let before = s.clone();
+        let bad = [[0.1, 0.1], [f64::NAN, 0.2]];
+        assert!(append_particles(&mut s, &bad, &[[0.0; 2]; 2]).is_err());
+        assert_eq!(s, before);
     }
 }

@@ -6,7 +6,7 @@ use std::marker::PhantomData;
 
 use rayon::prelude::*;
 
-use super::kernels::{visit, visit_hessian, Stencil};
+use super::kernels::{gather_one, visit, visit_hessian, Stencil};
 use super::kernels2d;
 use super::locate::{for_stencils, Block, Locator};
 use super::padded::Padded;
@@ -58,20 +58,49 @@ struct Stencils {
     bands: Vec<(usize, usize)>,
 }
 
+/// A grid with fewer nodes along an axis than the basis is wide.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GridTooSmall {
+    pub axis: usize,
+    pub cells: usize,
+    /// The basis' scene name (`"bspline3"`).
+    pub basis: &'static str,
+    /// Its support width in nodes.
+    pub width: usize,
+}
+
+impl std::fmt::Display for GridTooSmall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "axis {} has {} cells but basis {} needs at least {} (its support width)",
+            self.axis, self.cells, self.basis, self.width
+        )
+    }
+}
+
+impl std::error::Error for GridTooSmall {}
+
 impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
     /// A distribution on `grid` with no particles yet.
     ///
     /// # Panics
-    /// If the grid has fewer nodes along an axis than the basis is wide (the stencil would
-    /// wrap onto itself) or more than $2^{32}$ padded nodes. Callers that take grids from
-    /// users check [`Self::check_grid`] first.
+    /// If the grid is too small for the basis ([`Self::check_grid`]); [`Self::try_new`]
+    /// returns that as an error instead.
     pub fn new(grid: Grid<D>) -> Self {
-        assert!((1..=3).contains(&D), "BSplineDistribution supports 1 to 3 dimensions");
-        if let Err(msg) = Self::check_grid(&grid) {
-            panic!("{msg}");
+        match Self::try_new(grid) {
+            Ok(d) => d,
+            Err(e) => panic!("{e}"),
         }
+    }
+
+    /// A distribution on `grid` with no particles yet, or [`GridTooSmall`] if the grid has
+    /// fewer nodes along an axis than the basis is wide (the stencil would wrap onto itself).
+    pub fn try_new(grid: Grid<D>) -> Result<Self, GridTooSmall> {
+        assert!((1..=3).contains(&D), "BSplineDistribution supports 1 to 3 dimensions");
+        Self::check_grid(&grid)?;
         let padded = Padded::new(&grid, K::WIDTH);
-        Self {
+        Ok(Self {
             geo: Locator::new(&grid, padded.strides),
             grid,
             chunks: Vec::new(),
@@ -79,18 +108,14 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
             padded,
             st: Stencils::default(),
             _basis: PhantomData,
-        }
+        })
     }
 
     /// Whether `grid` is large enough for this basis: at least `WIDTH` nodes per axis.
-    pub fn check_grid(grid: &Grid<D>) -> Result<(), String> {
-        for (a, &n) in grid.cells().iter().enumerate() {
-            if n < K::WIDTH {
-                return Err(format!(
-                    "axis {a} has {n} cells but basis {} needs at least {} (its support width)",
-                    K::NAME,
-                    K::WIDTH
-                ));
+    pub fn check_grid(grid: &Grid<D>) -> Result<(), GridTooSmall> {
+        for (axis, &cells) in grid.cells().iter().enumerate() {
+            if cells < K::WIDTH {
+                return Err(GridTooSmall { axis, cells, basis: K::NAME, width: K::WIDTH });
             }
         }
         Ok(())
@@ -189,62 +214,6 @@ impl Stencils {
         let o = beta * d * width;
         Stencil { first: self.first[beta], w: &self.w[o..o + d * width], dw: &self.dw[o..o + d * width] }
     }
-}
-
-/// Velocity and gradient of padded field `pu` at one particle: 1D inline, 2D by the
-/// fixed-width row-factored kernels of [`kernels2d`], other dimensions by the odometer visit.
-#[inline(always)]
-pub(super) fn gather_one<const D: usize, const V: bool, const A: bool>(
-    pu: &[f64],
-    len: usize,
-    s: &Stencil<'_>,
-    width: usize,
-    strides: &[usize; D],
-) -> ([f64; D], [[f64; D]; D]) {
-    let mut v = [0.0; D];
-    let mut a = [[0.0; D]; D];
-    let w = width;
-    if D == 1 {
-        let r = &pu[s.first..s.first + w];
-        let (w0, d0) = (&s.w[..w], &s.dw[..w]);
-        for j in 0..w {
-            v[0] += w0[j] * r[j];
-            a[0][0] += d0[j] * r[j];
-        }
-        return (v, a);
-    }
-    if D == 2 {
-        let (u0, u1) = pu.split_at(len);
-        let (f, st1) = (s.first, strides[1]);
-        let fixed = match w {
-            2 => Some(kernels2d::gather::<2, V, A>(u0, u1, f, st1, s.w, s.dw)),
-            3 => Some(kernels2d::gather::<3, V, A>(u0, u1, f, st1, s.w, s.dw)),
-            4 => Some(kernels2d::gather4::<V, A>(u0, u1, f, st1, s.w, s.dw)),
-            5 => Some(kernels2d::gather::<5, V, A>(u0, u1, f, st1, s.w, s.dw)),
-            _ => None,
-        };
-        if let Some((v2, a2)) = fixed {
-            v[..2].copy_from_slice(&v2);
-            for i in 0..2 {
-                a[i][..2].copy_from_slice(&a2[i]);
-            }
-            return (v, a);
-        }
-    }
-    visit::<D, _>(s, width, strides, |k, wt, g| {
-        for i in 0..D {
-            let ui = pu[i * len + k];
-            if V {
-                v[i] += wt * ui;
-            }
-            if A {
-                for j in 0..D {
-                    a[i][j] += ui * g[j];
-                }
-            }
-        }
-    });
-    (v, a)
 }
 
 impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K> {

@@ -3,6 +3,8 @@
 //! Particles address a *padded* grid, $n_a + W - 1$ nodes per axis, so a stencil is a
 //! contiguous box and the innermost loop runs over consecutive memory without modulo.
 
+use super::kernels2d;
+
 /// One particle's stencil on the padded grid: the padded flat index of its first node and,
 /// per axis, the 1D weights `w[a*W + j]` and derivatives `dw[a*W + j]` (physical units).
 pub(crate) struct Stencil<'a> {
@@ -119,4 +121,60 @@ fn advance<const D: usize>(j: &mut [usize; D], w: usize) -> bool {
         *digit = 0;
     }
     false
+}
+
+/// Velocity and gradient of padded field `pu` at one particle: 1D inline, 2D by the
+/// fixed-width row-factored kernels of [`kernels2d`], other dimensions by the odometer visit.
+#[inline(always)]
+pub(crate) fn gather_one<const D: usize, const V: bool, const A: bool>(
+    pu: &[f64],
+    len: usize,
+    s: &Stencil<'_>,
+    width: usize,
+    strides: &[usize; D],
+) -> ([f64; D], [[f64; D]; D]) {
+    let mut v = [0.0; D];
+    let mut a = [[0.0; D]; D];
+    let w = width;
+    if D == 1 {
+        let r = &pu[s.first..s.first + w];
+        let (w0, d0) = (&s.w[..w], &s.dw[..w]);
+        for j in 0..w {
+            v[0] += w0[j] * r[j];
+            a[0][0] += d0[j] * r[j];
+        }
+        return (v, a);
+    }
+    if D == 2 {
+        let (u0, u1) = pu.split_at(len);
+        let (f, st1) = (s.first, strides[1]);
+        let fixed = match w {
+            2 => Some(kernels2d::gather::<2, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            3 => Some(kernels2d::gather::<3, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            4 => Some(kernels2d::gather4::<V, A>(u0, u1, f, st1, s.w, s.dw)),
+            5 => Some(kernels2d::gather::<5, V, A>(u0, u1, f, st1, s.w, s.dw)),
+            _ => None,
+        };
+        if let Some((v2, a2)) = fixed {
+            v[..2].copy_from_slice(&v2);
+            for i in 0..2 {
+                a[i][..2].copy_from_slice(&a2[i]);
+            }
+            return (v, a);
+        }
+    }
+    visit::<D, _>(s, width, strides, |k, wt, g| {
+        for i in 0..D {
+            let ui = pu[i * len + k];
+            if V {
+                v[i] += wt * ui;
+            }
+            if A {
+                for j in 0..D {
+                    a[i][j] += ui * g[j];
+                }
+            }
+        }
+    });
+    (v, a)
 }

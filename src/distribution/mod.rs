@@ -17,7 +17,7 @@ mod locate;
 mod padded;
 mod passive;
 
-pub use bspline::BSplineDistribution;
+pub use bspline::{BSplineDistribution, GridTooSmall};
 
 use crate::grid::{Grid, GridField};
 

@@ -7,7 +7,7 @@
 
 use rayon::prelude::*;
 
-use super::bspline::gather_one;
+use super::kernels::gather_one;
 use super::locate::{for_stencils, Locator};
 use crate::basis::Basis1d;
 

@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use crate::solver::SolveError;
+use crate::solver::{SolveError, SolverParamError};
 
 /// A failed time step: where and why. The state is left as it was before the step.
 #[derive(Clone, Debug, PartialEq)]
@@ -55,7 +55,7 @@ pub enum IntegratorError {
     /// The Lagrangian and the distribution live on different grids.
     GridMismatch,
     /// The solver parameters are invalid (the message names the field).
-    InvalidSolver { reason: String },
+    InvalidSolver(SolverParamError),
 }
 
 impl fmt::Display for IntegratorError {
@@ -64,7 +64,7 @@ impl fmt::Display for IntegratorError {
             IntegratorError::GridMismatch => {
                 write!(f, "the Lagrangian and the distribution use different grids")
             }
-            IntegratorError::InvalidSolver { reason } => write!(f, "{reason}"),
+            IntegratorError::InvalidSolver(e) => write!(f, "solver parameters: {e}"),
         }
     }
 }

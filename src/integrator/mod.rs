@@ -85,7 +85,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         if lagrangian.grid() != distribution.grid() {
             return Err(IntegratorError::GridMismatch);
         }
-        solver.validate().map_err(|reason| IntegratorError::InvalidSolver { reason })?;
+        solver.validate().map_err(IntegratorError::InvalidSolver)?;
         let nodes = lagrangian.grid().nodes();
         Ok(Self {
             lagrangian,
@@ -132,7 +132,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
     }
     /// Replace the solver parameters; invalid ones are refused and the old ones kept.
     pub fn set_solver(&mut self, solver: SolverParams) -> Result<(), IntegratorError> {
-        solver.validate().map_err(|reason| IntegratorError::InvalidSolver { reason })?;
+        solver.validate().map_err(IntegratorError::InvalidSolver)?;
         self.solver = solver;
         self.history.clear();
         Ok(())

@@ -113,23 +113,71 @@ impl SolverParams {
     pub fn with_kind(kind: SolverKind) -> Self {
         Self { kind, ..Self::default() }
     }
-    /// Check the parameters; the message names the field and what is allowed.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check the parameters ([`SolverParamError`] names the field and what is allowed).
+    pub fn validate(&self) -> Result<(), SolverParamError> {
         if !(self.tol.is_finite() && self.tol > 0.0) {
-            return Err(format!("solver.tol = {}: must be a positive number", self.tol));
+            return Err(SolverParamError::Tol(self.tol));
         }
         if self.max_iter == 0 {
-            return Err("solver.max_iter = 0: must be at least 1".into());
+            return Err(SolverParamError::MaxIter);
         }
         if self.krylov_dim == 0 || self.max_krylov == 0 {
-            return Err("solver.krylov_dim and solver.max_krylov must be at least 1".into());
+            return Err(SolverParamError::Krylov {
+                krylov_dim: self.krylov_dim,
+                max_krylov: self.max_krylov,
+            });
         }
         if !(self.stall_factor > 0.0 && self.stall_factor < 1.0) {
-            return Err(format!("solver.stall_factor = {}: must be in (0, 1)", self.stall_factor));
+            return Err(SolverParamError::StallFactor(self.stall_factor));
         }
         Ok(())
     }
 }
+
+/// A [`SolverParams`] field out of range. [`field`](Self::field) names it, so that a
+/// program can name its own key (`solver.tol` in a scene, `tol=` in Python).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum SolverParamError {
+    /// `tol` is not a positive finite number.
+    Tol(f64),
+    /// `max_iter` is 0.
+    MaxIter,
+    /// `krylov_dim` or `max_krylov` is 0.
+    Krylov { krylov_dim: usize, max_krylov: usize },
+    /// `stall_factor` is not in (0, 1).
+    StallFactor(f64),
+}
+
+impl SolverParamError {
+    /// The field of [`SolverParams`] at fault.
+    pub fn field(&self) -> &'static str {
+        match self {
+            SolverParamError::Tol(_) => "tol",
+            SolverParamError::MaxIter => "max_iter",
+            SolverParamError::Krylov { krylov_dim: 0, .. } => "krylov_dim",
+            SolverParamError::Krylov { .. } => "max_krylov",
+            SolverParamError::StallFactor(_) => "stall_factor",
+        }
+    }
+    /// What is wrong, after the field name (`"= 0: must be at least 1"`).
+    pub fn reason(&self) -> String {
+        match self {
+            SolverParamError::Tol(v) => format!("= {v}: must be a positive number"),
+            SolverParamError::MaxIter => "= 0: must be at least 1".into(),
+            SolverParamError::Krylov { .. } => "= 0: must be at least 1".into(),
+            SolverParamError::StallFactor(v) => format!("= {v}: must be in (0, 1)"),
+        }
+    }
+}
+
+impl fmt::Display for SolverParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} {}", self.field(), self.reason())
+    }
+}
+
+impl std::error::Error for SolverParamError {}
 
 /// What one nonlinear solve did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -76,7 +76,6 @@ cells = [32]
 
 [discretization]
 basis = "bspline3"
-fe = "p1"
 
 [particles]
 per_axis = [64]

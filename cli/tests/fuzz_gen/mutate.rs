@@ -29,7 +29,7 @@ impl Rng {
 /// `{P}` and `{M}` are replaced by particle files (NPY) where a scene uses them.
 pub const BASES: &[&str] = &[
     "[model]\nname = \"epdiff-h1\"\nalpha = 1.0\n[domain]\nlength = [10.0]\ncells = [32]\n\
-     [discretization]\nbasis = \"bspline3\"\nfe = \"p1\"\n[particles]\nper_axis = [64]\n\
+     [discretization]\nbasis = \"bspline3\"\n[particles]\nper_axis = [64]\n\
      [[initial.momentum]]\nprofile = \"sech2\"\ncenter = [3.0]\nwidth = 1.0\namplitude = [1.0]\n\
      [time]\nscheme = \"stormer-verlet\"\ndt = 0.05\nsteps = 20\n[solver]\nkind = \"fixed-point\"\n\
      tol = 1e-12\nmax_iter = 100\n[output]\nevery = 5\nfields = [\"q\", \"p\", \"u\", \"j\"]\n\

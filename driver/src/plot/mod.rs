@@ -7,28 +7,30 @@
 //! - `loop`, `line-elements`: the material loop and its line elements (Figs 11, 12);
 //! - `energy`: the relative energy error, from `energy.csv` (every step) when present,
 //!   else from `diagnostics.csv`;
-//! - the log-log plot of a sweep ([`sweep_plot`]).
+//! - the log-log plot of a sweep ([`sweep_plot`]);
+//! - the primitives a plugin command draws its own figures with: [`canvas`] (a [`canvas::Figure`]
+//!   saved as PNG and SVG), [`axes`], [`lines`] (line panels, [`lines::Stack`]), [`shapes`]
+//!   (equal-scale point and curve panels) and [`ticks`].
 //!
 //! Ticks are nice numbers written as plain decimals, or m×10ⁿ where they must be
 //! ([`ticks`]); label areas are sized from the label text ([`axes`]); spatial panels keep
 //! the domain's aspect ratio. No input makes these panic: a NaN is left out of a line (or
 //! shown grey on a map), an empty table gives an empty plot with default axes.
 
-mod axes;
-mod canvas;
-mod lines;
+pub mod axes;
+pub mod canvas;
+pub mod lines;
 mod maps;
-mod matching;
 mod series;
-mod shapes;
-mod ticks;
+pub mod shapes;
+pub mod ticks;
 
 use std::path::{Path, PathBuf};
 
 use crate::error::{CliError, CliResult};
-use crate::model::Models;
 use crate::npy;
 use crate::output::step_tag;
+use crate::program::Program;
 use crate::scene::{self, Resolved};
 
 use canvas::save;
@@ -37,46 +39,16 @@ use maps::Maps;
 use shapes::{Shape, Shapes};
 use ticks::number;
 
-/// A CSV table: header and rows of numbers (empty or unreadable cells are NaN; rows of the
-/// wrong length are skipped).
-pub struct Csv {
-    header: Vec<String>,
-    rows: Vec<Vec<f64>>,
-}
-
-impl Csv {
-    pub fn read(path: &Path) -> CliResult<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
-        Ok(Self::parse(&text))
-    }
-    fn parse(text: &str) -> Self {
-        let mut lines = text.lines();
-        let header: Vec<String> =
-            lines.next().unwrap_or("").split(',').map(|h| h.trim().to_string()).collect();
-        let rows = lines
-            .filter(|l| !l.trim().is_empty())
-            .map(|l| l.split(',').map(|c| c.trim().parse::<f64>().unwrap_or(f64::NAN)).collect::<Vec<_>>())
-            .filter(|r| r.len() == header.len())
-            .collect();
-        Self { header, rows }
-    }
-    pub fn col(&self, name: &str) -> Option<Vec<f64>> {
-        let k = self.header.iter().position(|h| h == name)?;
-        Some(self.rows.iter().map(|r| r[k]).collect())
-    }
-}
-
 /// Render every plot the run's scene asks for into `DIR/plots/`; returns the files (each
 /// PNG, then its SVG).
-pub fn render(dir: &Path, models: Models) -> CliResult<Vec<PathBuf>> {
+pub fn render(dir: &Path, program: Program) -> CliResult<Vec<PathBuf>> {
     let scene_path = dir.join("scene.toml");
     if !scene_path.exists() {
         return Err(CliError::input(format!("{}: not a vpm run folder (no scene.toml)", dir.display())));
     }
-    let res = scene::load(&scene_path, &[], models)?;
-    if res.scene.matching.is_some() && dir.join("matching.csv").exists() {
-        return matching::render(dir, &res);
+    let res = scene::load(&scene_path, &[], program)?;
+    if let Some(c) = program.folder_owner(dir, &res) {
+        return c.plot(dir, &res);
     }
     let plots_dir = dir.join("plots");
     std::fs::create_dir_all(&plots_dir)
@@ -100,11 +72,6 @@ pub fn render(dir: &Path, models: Models) -> CliResult<Vec<PathBuf>> {
         written.push(path.with_extension("svg"));
     }
     Ok(written)
-}
-
-/// The plots of a `vpm match` run folder (the shapes in 2D, the convergence).
-pub fn matching_plots(dir: &Path, res: &Resolved) -> CliResult<Vec<PathBuf>> {
-    matching::render(dir, res)
 }
 
 /// A snapshot of the run folder; with `len`, it must hold that many values (a damaged or
@@ -297,15 +264,5 @@ mod tests {
         let fig = Stack { panels: vec![Panel::new("many", "x", "y", lines)], width: 500, panel_h: 300 };
         assert_written(&save(&d.join("many.png"), &fig).unwrap());
         let _ = std::fs::remove_dir_all(&d);
-    }
-
-    #[test]
-    fn csv_skips_ragged_rows_and_reads_bad_cells_as_nan() {
-        let t = Csv::parse("step,t,energy\n0,0,1.5\n1,0.1\n2,0.2,x\n\n");
-        assert_eq!(t.col("t").unwrap(), [0.0, 0.2]);
-        assert!(t.col("energy").unwrap()[1].is_nan());
-        assert!(t.col("nope").is_none());
-        let e = Csv::parse("");
-        assert_eq!(e.rows.len(), 0);
     }
 }

@@ -5,8 +5,9 @@ use std::path::Path;
 
 use super::canvas::save;
 use super::lines::{color, Line, Mark, Panel, Stack};
+use super::snapshot;
 use super::ticks::number;
-use super::{snapshot, Csv};
+use crate::csv::Csv;
 use crate::error::{CliError, CliResult};
 use crate::scene::Resolved;
 

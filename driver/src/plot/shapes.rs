@@ -40,7 +40,7 @@ pub struct Shapes {
 }
 
 /// Equal-scale axes round `pts`: the same span on x and y, 8 % beyond the data.
-pub(super) fn square_axes(pts: &[(f64, f64)]) -> (Axis, Axis) {
+pub fn square_axes(pts: &[(f64, f64)]) -> (Axis, Axis) {
     let ex = ticks::extent(pts.iter().map(|p| p.0));
     let ey = ticks::extent(pts.iter().map(|p| p.1));
     let (Some(ex), Some(ey)) = (ex, ey) else {

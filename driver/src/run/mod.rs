@@ -60,17 +60,38 @@ pub fn run(res: &Resolved, opts: &RunOpts) -> CliResult<Summary> {
     res.dispatch(Run(res, opts))?
 }
 
-/// Check the grid against the basis support of the scene's `K`.
-pub fn check_grid<const D: usize, K: Basis1d>(res: &Resolved, grid: &Grid<D>) -> CliResult<()> {
-    BSplineDistribution::<D, K>::check_grid(grid)
-        .map_err(|e| CliError::input(format!("domain.cells = {:?}: {e}", res.scene.domain.cells)))
-}
-
-pub fn make_grid<const D: usize>(res: &Resolved) -> CliResult<Grid<D>> {
-    let sc = &res.scene;
-    let cells: [usize; D] = std::array::from_fn(|a| sc.domain.cells[a] as usize);
-    let length: [f64; D] = std::array::from_fn(|a| sc.domain.length[a]);
-    Grid::new(cells, length).map_err(|e| CliError::input(format!("domain: {e}")))
+impl Resolved {
+    /// The scene's grid.
+    pub fn grid<const D: usize>(&self) -> CliResult<Grid<D>> {
+        let d = &self.scene.domain;
+        let cells: [usize; D] = std::array::from_fn(|a| d.cells[a] as usize);
+        let length: [f64; D] = std::array::from_fn(|a| d.length[a]);
+        Grid::new(cells, length).map_err(|e| CliError::input(format!("domain: {e}")))
+    }
+    /// Check `grid` against the support of basis `K` (used by `vpm check` too).
+    pub fn check_grid<const D: usize, K: Basis1d>(&self, grid: &Grid<D>) -> CliResult<()> {
+        BSplineDistribution::<D, K>::check_grid(grid)
+            .map_err(|e| CliError::input(format!("domain.cells = {:?}: {e}", self.scene.domain.cells)))
+    }
+    /// The stage solver's parameters (`[solver]`).
+    pub fn solver_params(&self) -> CliResult<SolverParams> {
+        let s = &self.scene.solver;
+        let kind = SolverKind::from_name(&s.kind).expect("validated");
+        let params = SolverParams {
+            kind,
+            tol: s.tol,
+            max_iter: s.max_iter as usize,
+            anderson_depth: s.anderson_depth as usize,
+            predictor: Predictor::from_name(&s.predictor).expect("validated"),
+            ..SolverParams::default()
+        };
+        params.validate().map_err(|e| CliError::input(format!("solver.{} {}", e.field(), e.reason())))?;
+        Ok(params)
+    }
+    /// The scheme (`time.scheme`).
+    pub fn scheme(&self) -> CliResult<Scheme> {
+        Scheme::by_name(&self.scene.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))
+    }
 }
 
 /// The error of a scene in which no particle carries momentum (and no output asks for any).
@@ -84,8 +105,8 @@ pub fn particle_counts<const D: usize, K: Basis1d>(res: &Resolved) -> CliResult<
 where
     dyn Configured: ModelFor<D>,
 {
-    let grid = make_grid::<D>(res)?;
-    check_grid::<D, K>(res, &grid)?;
+    let grid = res.grid::<D>()?;
+    res.check_grid::<D, K>(&grid)?;
     res.lagrangian(&grid)?;
     let all = init::build(res, &grid)?;
     let loops = diag::build_loops(res, &all)?;
@@ -112,21 +133,6 @@ pub fn integrated_set<const D: usize>(
         }
     }
     (0..n).filter(|&b| keep[b]).collect()
-}
-
-pub(crate) fn solver_params(res: &Resolved) -> CliResult<SolverParams> {
-    let s = &res.scene.solver;
-    let kind = SolverKind::from_name(&s.kind).expect("validated");
-    let params = SolverParams {
-        kind,
-        tol: s.tol,
-        max_iter: s.max_iter as usize,
-        anderson_depth: s.anderson_depth as usize,
-        predictor: Predictor::from_name(&s.predictor).expect("validated"),
-        ..SolverParams::default()
-    };
-    params.validate().map_err(CliError::input)?;
-    Ok(params)
 }
 
 /// Scene hash stored in checkpoints: resuming with a different scene is refused.
@@ -208,15 +214,15 @@ fn setup<const D: usize, K: Basis1d>(
 where
     dyn Configured: ModelFor<D>,
 {
-    let grid = make_grid::<D>(res)?;
-    check_grid::<D, K>(res, &grid)?;
+    let grid = res.grid::<D>()?;
+    res.check_grid::<D, K>(&grid)?;
     let lag: DynLagrangian<D> = res.lagrangian(&grid)?;
-    let scheme =
-        Scheme::by_name(&res.scene.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
-    let params = solver_params(res)?;
+    let scheme = res.scheme()?;
+    let params = res.solver_params()?;
     let start = start_state::<D>(res, &grid)?;
-    let integ = Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, params)
-        .map_err(|e| CliError::input(e.to_string()))?;
+    let dist = BSplineDistribution::<D, K>::try_new(grid.clone())
+        .map_err(|e| CliError::input(format!("domain.cells: {e}")))?;
+    let integ = Integrator::new(lag, dist, scheme, params).map_err(|e| CliError::input(e.to_string()))?;
     Ok((grid, integ, start))
 }
 

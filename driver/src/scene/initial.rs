@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::resolve::{check_len, check_name};
+use super::checks::{check_len, check_name};
 use super::{Initial, Scene, DENSITY_PROFILES, PROFILES};
 use crate::error::{CliError, CliResult};
 use crate::model::{positive, Configured};
@@ -51,7 +51,7 @@ fn check_shape(
 }
 
 /// Make a relative path absolute against the scene file's folder `base`.
-pub(crate) fn absolute(base: &Path, f: &mut String) {
+pub fn absolute(base: &Path, f: &mut String) {
     let p = PathBuf::from(&*f);
     if p.is_relative() {
         *f = base.join(p).to_string_lossy().into_owned();
@@ -59,15 +59,16 @@ pub(crate) fn absolute(base: &Path, f: &mut String) {
 }
 
 /// Momenta, masses and point particles: each profile and file key checked against the
-/// dimension and the model (masses exactly when the model has an advected density).
+/// dimension and the model (masses exactly when the model has an advected density); an
+/// initial condition must be given when `needs_initial`.
 pub(super) fn resolve_initial(
     sc: &mut Scene,
     base: &Path,
     dim: usize,
     name: &str,
     model: &dyn Configured,
+    needs_initial: bool,
 ) -> CliResult<()> {
-    let matching = sc.matching.is_some();
     let ini = &mut sc.initial;
     match (&ini.q_file, &ini.p_file) {
         (Some(_), None) => {
@@ -112,7 +113,7 @@ pub(super) fn resolve_initial(
             _ => return Err(CliError::input(format!("{k}: give exactly one of momentum or height"))),
         }
     }
-    if !matching && !has_initial(ini) {
+    if needs_initial && !has_initial(ini) {
         return Err(CliError::input(
             "no initial condition: give initial.q_file and initial.p_file, [[initial.momentum]] profiles, [[initial.density]] profiles or [[initial.peakons]]",
         ));
@@ -120,7 +121,8 @@ pub(super) fn resolve_initial(
     Ok(())
 }
 
-/// Whether `[initial]` gives any initial condition (a matching scene needs none).
+/// Whether `[initial]` gives any initial condition (a plugin command's scene may need none,
+/// [`crate::SceneRules`]).
 pub fn has_initial(ini: &Initial) -> bool {
     ini.q_file.is_some() || !ini.momentum.is_empty() || !ini.peakons.is_empty() || !ini.density.is_empty()
 }

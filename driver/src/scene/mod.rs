@@ -7,20 +7,17 @@
 
 use serde::{Deserialize, Serialize};
 
+mod checks;
 mod initial;
-mod matching;
 mod resolve;
 mod table;
 
-pub(crate) use initial::absolute;
-pub use initial::has_initial;
+pub use checks::check_name;
+pub use initial::{absolute, has_initial};
 pub use resolve::{Diags, Fields, Resolved};
 pub use table::{apply_override, deserialize_at, from_table, load, read_table, set_key};
 
-/// The model of a scene without `model.name`.
-pub const DEFAULT_MODEL: &str = "epdiff-h1";
 pub const BASES: [&str; 4] = ["bspline1", "bspline2", "bspline3", "bspline4"];
-pub const FES: [&str; 1] = ["p1"];
 pub const SOLVERS: [&str; 3] = ["fixed-point", "newton", "auto"];
 pub const PREDICTORS: [&str; 3] = ["none", "linear", "quadratic"];
 pub const LAYOUTS: [&str; 2] = ["lattice", "jittered"];
@@ -56,40 +53,10 @@ pub struct Scene {
     /// `vpm sweep`: runs of this scene over values of some keys ([`crate::sweep`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<Sweep>,
-    /// `vpm match`: the template shot to the target ([`crate::matching`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub matching: Option<Matching>,
-}
-
-/// Matching kinds (`matching.kind`).
-pub const MATCH_KINDS: [&str; 2] = ["landmarks", "curves"];
-
-/// A `[matching]` section: find the initial momenta $P_0$ on the template points whose
-/// geodesic carries them to the target at $T$ = `time.t_end`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Matching {
-    /// Template points, NPY float64 (n, d): the shot particles.
-    pub template_file: String,
-    /// Target points, NPY float64 (m, d).
-    pub target_file: String,
-    /// `landmarks` (m = n, point to point) or `curves` (closed polylines through currents).
-    #[serde(default = "default_match_kind")]
-    pub kind: String,
-    /// Data-term width σ ≥ 0; 0: exact shooting (landmarks only).
-    pub sigma: f64,
-    /// Most optimiser (or Gauss–Newton) iterations; 0 evaluates J and its gradient only.
-    #[serde(default = "default_match_iter")]
-    pub max_iter: i64,
-    /// Stop when |∇J|₂ ≤ gtol (exact shooting: when max |Q(T) − Y| ≤ gtol).
-    #[serde(default = "default_gtol")]
-    pub gtol: f64,
-    /// Initial guess of P₀, NPY float64 (n, d) (default zero).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub initial_p_file: Option<String>,
-    /// Curves: whether template and target are closed polylines.
-    #[serde(default = "yes")]
-    pub closed: bool,
+    /// The sections of plugin commands ([`crate::Command::section`]: `[matching]` for
+    /// `vpm match`), set aside when the scene is read and resolved by their command.
+    #[serde(skip)]
+    pub sections: std::collections::BTreeMap<String, toml::Table>,
 }
 
 /// A `[sweep]` section.
@@ -125,13 +92,11 @@ pub struct Domain {
 pub struct Discretization {
     #[serde(default = "default_basis")]
     pub basis: String,
-    #[serde(default = "default_fe")]
-    pub fe: String,
 }
 
 impl Default for Discretization {
     fn default() -> Self {
-        Self { basis: default_basis(), fe: default_fe() }
+        Self { basis: default_basis() }
     }
 }
 
@@ -305,9 +270,6 @@ pub struct Output {
     /// Particles whose P·J is recorded in `pj.csv` (for the P·J plot).
     #[serde(default = "default_pj_sample")]
     pub pj_sample: i64,
-    /// Most peaks recorded per row of `peakons.csv`.
-    #[serde(default = "default_peakons_max")]
-    pub peakons_max: i64,
     /// Circulation loops (2D): closed chains of particles nearest a circle.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loops: Vec<LoopSpec>,
@@ -326,7 +288,6 @@ impl Default for Output {
             vtk: false,
             tracers: false,
             pj_sample: default_pj_sample(),
-            peakons_max: default_peakons_max(),
             loops: Vec::new(),
         }
     }
@@ -343,9 +304,6 @@ pub struct LoopSpec {
 
 fn default_basis() -> String {
     "bspline3".into()
-}
-fn default_fe() -> String {
-    "p1".into()
 }
 fn default_layout() -> String {
     "lattice".into()
@@ -374,23 +332,8 @@ fn default_diagnostics() -> Vec<String> {
 fn default_pj_sample() -> i64 {
     8
 }
-fn default_peakons_max() -> i64 {
-    4
-}
 fn default_loop_points() -> i64 {
     64
-}
-fn default_match_kind() -> String {
-    "landmarks".into()
-}
-fn default_match_iter() -> i64 {
-    200
-}
-fn default_gtol() -> f64 {
-    1e-6
-}
-fn yes() -> bool {
-    true
 }
 fn one_u() -> u64 {
     1
@@ -408,6 +351,7 @@ mod tests {
 
     use super::*;
     use crate::error::CliResult;
+    use crate::model::tests::PROGRAM;
 
     const MIN: &str = "[model]\nalpha = 1.0\n[domain]\nlength = [10.0]\ncells = [32]\n\
         [time]\ndt = 0.1\nsteps = 5\n[[initial.peakons]]\nposition = [2.0]\nheight = 1.0\n";
@@ -417,7 +361,7 @@ mod tests {
         for s in sets {
             apply_override(&mut t, s)?;
         }
-        from_table(t, "test")?.resolve(Path::new("/tmp"), crate::model::tests::MODELS)
+        from_table(t, "test", PROGRAM)?.resolve(Path::new("/tmp"), PROGRAM)
     }
 
     #[test]

@@ -8,11 +8,13 @@ use std::sync::Arc;
 use super::*;
 use crate::dispatch::Generic;
 use crate::error::{suggestion, CliError, CliResult, EXIT_INPUT};
-use crate::limits::{check_memory, MAX_LOOP_POINTS, MAX_PEAKONS, MAX_PLOT_TIMES};
-use crate::model::{positive, Configured, DynLagrangian, Model, ModelFor, Models};
+use crate::limits::{check_memory, MAX_LOOP_POINTS, MAX_PLOT_TIMES};
+use crate::model::{positive, Configured, DynLagrangian, Model, ModelFor};
 use crate::outputs::short;
+use crate::program::{Program, SceneRules, SectionContext};
 use vpm::Grid;
 
+use super::checks::{check_len, check_name, check_names, positive_int};
 use super::initial::{absolute, resolve_initial};
 
 /// Quantities every part of the program derives from a validated scene.
@@ -120,57 +122,27 @@ impl Resolved {
     }
 }
 
-fn check_names(key: &str, values: &[String], allowed: &[&str]) -> CliResult<()> {
-    for v in values {
-        check_name(key, v, allowed)?;
-    }
-    Ok(())
-}
-
-pub(super) fn check_name(key: &str, v: &str, allowed: &[&str]) -> CliResult<()> {
-    if allowed.contains(&v) {
-        return Ok(());
-    }
-    Err(CliError::input(format!(
-        "{key} = {v:?}: unknown name{}; allowed: {}",
-        suggestion(v, allowed.iter().copied()),
-        allowed.join(", ")
-    )))
-}
-
-pub(super) fn positive_int(key: &str, v: i64) -> CliResult<()> {
-    if v > 0 {
-        Ok(())
-    } else {
-        Err(CliError::input(format!("{key} = {v}: must be a positive integer")))
-    }
-}
-
-pub(super) fn check_len(key: &str, v: &[f64], dim: usize) -> CliResult<()> {
-    if v.len() != dim {
-        return Err(CliError::input(format!(
-            "{key} has {} entries but the domain is {dim}-dimensional (domain.length has {dim}); give {dim}",
-            v.len()
-        )));
-    }
-    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-        return Err(CliError::input(format!("{key} contains {x}; entries must be finite numbers")));
-    }
-    Ok(())
-}
-
 impl Scene {
     /// Check every value; resolve defaults and relative paths against `base` (the scene
     /// file's folder); configure the model from `models`.
-    pub fn resolve(mut self, base: &Path, models: Models) -> CliResult<Resolved> {
-        let (kind, model) = configure_model(&mut self.model, models)?;
+    pub fn resolve(mut self, base: &Path, program: Program) -> CliResult<Resolved> {
+        let (kind, model) = configure_model(&mut self.model, program)?;
         let (dim, degree) = resolve_domain(&self)?;
         check_particles(&self, dim)?;
-        super::matching::resolve_matching(&mut self, base, dim, kind.name(), model.as_ref())?;
-        resolve_initial(&mut self, base, dim, kind.name(), model.as_ref())?;
-        if self.matching.is_some() && self.time.steps.is_none() && self.time.t_end.is_none() {
-            // Matching: T = time.t_end, default 1.
-            self.time.t_end = Some(1.0);
+        let mut rules = SceneRules::default();
+        let ctx = SectionContext { dim, model_name: kind.name(), model: model.as_ref(), base };
+        for (name, table) in self.sections.iter_mut() {
+            let command = program.section_owner(name).ok_or_else(|| {
+                CliError::input(format!("[{name}]: no command of this program reads this section"))
+            })?;
+            *table = command.resolve_section(table, &ctx)?;
+            rules = command.rules();
+        }
+        resolve_initial(&mut self, base, dim, kind.name(), model.as_ref(), rules.needs_initial)?;
+        if let Some(t) =
+            rules.default_t_end.filter(|_| self.time.steps.is_none() && self.time.t_end.is_none())
+        {
+            self.time.t_end = Some(t);
         }
         let steps = resolve_steps(&self)?;
         check_solver(&self)?;
@@ -199,22 +171,34 @@ impl Scene {
 
     /// The scene as TOML text.
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("scene serializes")
+        let mut text = toml::to_string(self).expect("scene serializes");
+        for (name, table) in &self.sections {
+            let one = toml::Table::from_iter([(name.clone(), toml::Value::Table(table.clone()))]);
+            text.push('\n');
+            text.push_str(&toml::to_string(&one).expect("section serializes"));
+        }
+        text
     }
 }
 
-/// Configure the model named by `model.name` (default [`DEFAULT_MODEL`]) from the rest of
-/// the table, which is replaced by its resolved keys.
+/// Configure the model named by `model.name` (default: the program's
+/// [`Program::default_model`]) from the rest of the table, which is replaced by its resolved
+/// keys.
 fn configure_model(
     table: &mut toml::Table,
-    models: Models,
+    program: Program,
 ) -> CliResult<(&'static dyn Model, Arc<dyn Configured>)> {
     let name = match table.get("name") {
-        None => DEFAULT_MODEL.to_string(),
+        None => program.default_model.map(str::to_string).ok_or_else(|| {
+            CliError::input(format!(
+                "model.name: missing; name the scene's model (one of: {})",
+                program.model_names().collect::<Vec<_>>().join(", ")
+            ))
+        })?,
         Some(toml::Value::String(s)) => s.clone(),
         Some(v) => return Err(CliError::input(format!("model.name = {v}: must be a string (a model name)"))),
     };
-    let model = models.get(&name)?;
+    let model = program.model(&name)?;
     let mut keys = table.clone();
     keys.remove("name");
     let configured: Arc<dyn Configured> = Arc::from(model.configure(&keys)?);
@@ -250,7 +234,6 @@ fn resolve_domain(sc: &Scene) -> CliResult<(usize, usize)> {
         check_spacing(a, sc.domain.length[a], n)?;
     }
     check_name("discretization.basis", &sc.discretization.basis, &BASES)?;
-    check_name("discretization.fe", &sc.discretization.fe, &FES)?;
     let degree = BASES.iter().position(|b| *b == sc.discretization.basis).unwrap() + 1;
     for (a, &n) in sc.domain.cells.iter().enumerate() {
         if (n as usize) < degree + 1 {
@@ -395,13 +378,6 @@ fn check_output_values(o: &Output, lengths: &[f64], model: &dyn Model) -> CliRes
     check_names("output.plots", &o.plots, &PLOTS)?;
     if o.pj_sample < 0 {
         return Err(CliError::input(format!("output.pj_sample = {}: must be 0 or more", o.pj_sample)));
-    }
-    positive_int("output.peakons_max", o.peakons_max)?;
-    if o.peakons_max > MAX_PEAKONS {
-        return Err(CliError::input(format!(
-            "output.peakons_max = {}: at most {MAX_PEAKONS}",
-            o.peakons_max
-        )));
     }
     if o.plot_times.len() > MAX_PLOT_TIMES {
         return Err(CliError::input(format!(

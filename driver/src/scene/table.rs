@@ -8,11 +8,11 @@ use std::path::{Path, PathBuf};
 use super::{Resolved, Scene};
 use crate::error::{CliError, CliResult};
 use crate::limits::MAX_KEY_DEPTH;
-use crate::model::Models;
+use crate::program::Program;
 
 /// Read a scene file into a TOML table (empty and binary files rejected).
 pub fn read_table(path: &Path) -> CliResult<toml::Table> {
-    crate::output::regular_file(path, "scene file")?;
+    crate::input::regular_file(path, "scene file")?;
     let bytes = std::fs::read(path)
         .map_err(|e| CliError::input(format!("scene file {}: cannot read: {e}", path.display())))?;
     if bytes.contains(&0) {
@@ -127,9 +127,44 @@ fn split_index(part: &str) -> Option<(&str, Option<usize>)> {
 }
 
 /// Deserialize a table into a scene; errors name the dotted key and suggest the nearest
-/// valid key for a misspelt one.
-pub fn from_table(table: toml::Table, origin: &str) -> CliResult<Scene> {
-    deserialize_at(toml::Value::Table(table), "").map_err(|e| CliError::input(format!("{origin}: {}", e.msg)))
+/// valid key for a misspelt one. The sections of `program`'s commands are set aside into
+/// [`Scene::sections`] (their command checks them).
+pub fn from_table(mut table: toml::Table, origin: &str, program: Program) -> CliResult<Scene> {
+    if let Some(toml::Value::Table(d)) = table.get("discretization") {
+        if d.contains_key("fe") {
+            return Err(CliError::input(format!(
+                "{origin}: discretization.fe is no longer a key: it chose nothing (the finite elements of the grid Lagrangian are the model's, see vpm list); remove the line"
+            )));
+        }
+    }
+    let mut sections = std::collections::BTreeMap::new();
+    for c in program.commands {
+        match table.remove(c.section()) {
+            None => {}
+            Some(toml::Value::Table(t)) => {
+                sections.insert(c.section().to_string(), t);
+            }
+            Some(v) => {
+                return Err(CliError::input(format!(
+                    "{origin}: key \"{}\" = {v}: must be a table ([{}], read by vpm {})",
+                    c.section(),
+                    c.section(),
+                    c.name()
+                )))
+            }
+        }
+    }
+    if sections.len() > 1 {
+        let names: Vec<String> = sections.keys().map(|s| format!("[{s}]")).collect();
+        return Err(CliError::input(format!(
+            "{origin}: {} are sections of different commands; a scene has at most one",
+            names.join(" and ")
+        )));
+    }
+    let mut scene: Scene = deserialize_at(toml::Value::Table(table), "")
+        .map_err(|e| CliError::input(format!("{origin}: {}", e.msg)))?;
+    scene.sections = sections;
+    Ok(scene)
 }
 
 /// Deserialize `value`, the table at dotted key `prefix` ("" for the whole scene); errors
@@ -187,18 +222,18 @@ fn describe_serde_error(path: &str, inner: &str) -> String {
 }
 
 /// Load, override, deserialize, validate and resolve a scene file.
-pub fn load(path: &Path, overrides: &[String], models: Models) -> CliResult<Resolved> {
+pub fn load(path: &Path, overrides: &[String], program: Program) -> CliResult<Resolved> {
     let mut table = read_table(path)?;
     for o in overrides {
         apply_override(&mut table, o)?;
     }
-    let scene = from_table(table, &format!("scene file {}", path.display()))?;
+    let scene = from_table(table, &format!("scene file {}", path.display()), program)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let base = if base.as_os_str().is_empty() { PathBuf::from(".") } else { base };
     let base = std::fs::canonicalize(&base).unwrap_or(base);
     let origin = format!("scene file {}", path.display());
     let mut res =
-        scene.resolve(&base, models).map_err(|e| CliError::input(format!("{origin}: {}", e.msg)))?;
+        scene.resolve(&base, program).map_err(|e| CliError::input(format!("{origin}: {}", e.msg)))?;
     res.origin = origin;
     Ok(res)
 }

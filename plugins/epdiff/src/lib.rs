@@ -12,9 +12,12 @@
 //!   Euler–Poincaré covector;
 //! - [`peakons`]: 1D peak tracking, line fits, phase shifts, exact periodic peakon
 //!   references and an N-peakon ODE integrator.
+#![forbid(unsafe_code)]
 
 pub mod model;
 pub mod peakons;
+/// The model's registration with the `vpm` program (cargo feature `program`).
+#[cfg(feature = "program")]
 pub mod program;
 pub mod scenes;
 

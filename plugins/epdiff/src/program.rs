@@ -34,6 +34,14 @@ pub static EPDIFF_H1_POTENTIAL: EpdiffH1Potential = EpdiffH1Potential;
 
 const ALPHA: KeyDoc =
     KeyDoc { key: "alpha", kind: "float > 0", default: "1.0", doc: "length scale of the H1 metric" };
+const PEAKONS_MAX: KeyDoc = KeyDoc {
+    key: "peakons_max",
+    kind: "int in 1..=10000",
+    default: "4",
+    doc: "most peaks per row of peakons.csv (the peakons diagnostic)",
+};
+/// The largest `model.peakons_max` (the row buffer it sizes stays small).
+const MAX_PEAKONS: i64 = 10_000;
 const PEAKONS: NameDoc =
     NameDoc { name: "peakons", doc: "peakons.csv: positions and heights of the highest peaks of u (1D)" };
 const RESULTS: [NameDoc; 2] = [
@@ -80,11 +88,17 @@ fn one() -> f64 {
     1.0
 }
 
+fn four() -> i64 {
+    4
+}
+
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct H1Keys {
     #[serde(default = "one")]
     alpha: f64,
+    #[serde(default = "four")]
+    peakons_max: i64,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -95,6 +109,19 @@ struct PotentialKeys {
     g: f64,
     #[serde(default)]
     smoothing: f64,
+    #[serde(default = "four")]
+    peakons_max: i64,
+}
+
+/// `model.peakons_max` must be in 1..=[`MAX_PEAKONS`].
+fn check_peakons_max(n: i64) -> CliResult<()> {
+    if (1..=MAX_PEAKONS).contains(&n) {
+        Ok(())
+    } else {
+        Err(CliError::input(format!(
+            "model.peakons_max = {n}: must be an integer in 1..={MAX_PEAKONS} (at most {MAX_PEAKONS})"
+        )))
+    }
 }
 
 impl Model for EpdiffH1 {
@@ -105,11 +132,12 @@ impl Model for EpdiffH1 {
         "EPDiff with the H1 metric, L = 1/2 |u|^2 + alpha^2/2 |grad u|^2 (P1/Q1 elements)"
     }
     fn keys(&self) -> &'static [KeyDoc] {
-        &[ALPHA]
+        &[ALPHA, PEAKONS_MAX]
     }
     fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>> {
         let k: H1Keys = section(table)?;
         positive("model.alpha", k.alpha)?;
+        check_peakons_max(k.peakons_max)?;
         Ok(Box::new(k))
     }
     fn diagnostics(&self) -> &'static [NameDoc] {
@@ -132,6 +160,7 @@ impl Model for EpdiffH1Potential {
             ALPHA,
             KeyDoc { key: "g", kind: "float > 0", default: "required", doc: "strength of the potential" },
             SMOOTHING_KEY,
+            PEAKONS_MAX,
         ]
     }
     fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>> {
@@ -139,6 +168,7 @@ impl Model for EpdiffH1Potential {
         positive("model.alpha", k.alpha)?;
         positive("model.g", k.g)?;
         non_negative("model.smoothing", k.smoothing)?;
+        check_peakons_max(k.peakons_max)?;
         Ok(Box::new(k))
     }
     fn diagnostics(&self) -> &'static [NameDoc] {
@@ -166,9 +196,9 @@ fn check_peakons(name: &str, dim: usize) -> CliResult<()> {
     Ok(())
 }
 
-fn peak_log<const D: usize>(name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
+fn peak_log<const D: usize>(name: &str, peakons_max: i64) -> CliResult<Box<dyn RunLog<D>>> {
     check_peakons(name, D)?;
-    Ok(Box::new(PeakLog { max: res.scene.output.peakons_max as usize, buf: Vec::new() }))
+    Ok(Box::new(PeakLog { max: peakons_max as usize, buf: Vec::new() }))
 }
 
 impl Configured for H1Keys {
@@ -191,8 +221,8 @@ impl<const D: usize> ModelFor<D> for H1Keys {
     fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
         h1(grid, self.alpha)
     }
-    fn log(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
-        peak_log(name, res)
+    fn log(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
+        peak_log(name, self.peakons_max)
     }
 }
 
@@ -212,8 +242,8 @@ impl<const D: usize> ModelFor<D> for PotentialKeys {
     fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
         potential(grid, self)
     }
-    fn log(&self, name: &str, res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
-        peak_log(name, res)
+    fn log(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
+        peak_log(name, self.peakons_max)
     }
 }
 

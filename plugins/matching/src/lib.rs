@@ -17,13 +17,20 @@
 //!   of points through their currents on the grid, compared in the metric's dual norm
 //!   (Cotter 2008), by the same L-BFGS ([`minimize`]).
 //!
+//! - `vpm match` (cargo feature `program`): the command of the `vpm` program that runs a
+//!   scene's `[matching]` section, writes its run folder and draws its figures.
+//!
 //! Why a crate of its own: argmin (and its math backend) stay out of the `vpm` framework
 //! crate, which only gains the model-agnostic adjoint.
+#![forbid(unsafe_code)]
 
 mod curves;
 mod exact;
 mod landmarks;
 mod lbfgs;
+/// `vpm match`, the command of the `vpm` program (cargo feature `program`).
+#[cfg(feature = "program")]
+pub mod program;
 
 pub use curves::{Curves, Polyline};
 pub use exact::{ExactInfo, ExactParams};

@@ -29,10 +29,13 @@
 //! # Ok(())
 //! # }
 //! ```
+#![forbid(unsafe_code)]
 
 pub mod exact;
 pub mod init;
 pub mod model;
+/// The model's registration with the `vpm` program (cargo feature `program`).
+#[cfg(feature = "program")]
 pub mod program;
 
 pub use model::{ShallowWater, SweError};

@@ -89,14 +89,14 @@ pub struct FilamentReport {
 
 /// Run the scene, returning the diagnostics and the final state.
 pub fn filament_2d(scene: &FilamentScene) -> Result<(FilamentReport, ParticleState<2>), RunError> {
-    scene.solver.validate().map_err(|reason| RunError::BadParameter { reason })?;
+    scene.solver.validate().map_err(|e| RunError::BadParameter { reason: format!("solver.{e}") })?;
     if scene.every == 0 {
         return Err(RunError::BadParameter { reason: "every must be >= 1".into() });
     }
     let grid = Grid::new([scene.cells; 2], [1.0; 2])
         .map_err(|e| RunError::BadParameter { reason: format!("grid: {e}") })?;
     BSplineDistribution::<2, BSpline3>::check_grid(&grid)
-        .map_err(|reason| RunError::BadParameter { reason })?;
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
     let q = lattice(&grid, scene.per_cell)?;
     let p = momenta_from_profile(&grid, &q, &scene.profile, particle_volume(&grid, scene.per_cell))?;
     let mut state = ParticleState::<2>::new(q, p).with_deformation();

@@ -50,11 +50,11 @@ where
     if !(cfg.dt > 0.0 && cfg.t_end >= 0.0 && cfg.sample_dt > 0.0) {
         return Err(RunError::BadParameter { reason: "dt, sample_dt must be > 0 and t_end >= 0".into() });
     }
-    cfg.solver.validate().map_err(|reason| RunError::BadParameter { reason })?;
+    cfg.solver.validate().map_err(|e| RunError::BadParameter { reason: format!("solver.{e}") })?;
     let grid = Grid::new([cfg.cells], [cfg.length])
         .map_err(|e| RunError::BadParameter { reason: format!("grid: {e}") })?;
     BSplineDistribution::<1, BSpline3>::check_grid(&grid)
-        .map_err(|reason| RunError::BadParameter { reason })?;
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
     let lag = h1_lagrangian(&grid, cfg.alpha)?;
     let dist = BSplineDistribution::<1, BSpline3>::new(grid);
     let mut integ = Integrator::new(lag, dist, cfg.scheme.clone(), cfg.solver.clone())

@@ -1,7 +1,4 @@
-//! `vpm match`: diffeomorphic matching by geodesic shooting ([`vpm_matching`]) from a scene
-//! with a `[matching]` section. The template's points are the shot particles; the scene's
-//! `model` (without density), `domain`, `discretization`, `time` (T = `time.t_end`) and
-//! `solver` give the shooting map exactly as `vpm run` integrates it.
+//! A `vpm match` run: the run folder, `run.json`, the outputs and the summary.
 //!
 //! The run folder follows `vpm run`'s rules (lock, `run.json` marker first, only vpm's own
 //! files replaced) and holds `scene.toml` (resolved), `matching.csv` (one row per
@@ -9,115 +6,19 @@
 //! (∇J at P₀, not for exact shooting), `final/grid_lines.npy` (2D: the grid lines carried
 //! by the flow), `run.json` and `plots/` (shapes and convergence).
 
-mod solve;
-
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
 use vpm::Basis1d;
-use vpm_matching::IterHook;
+use vpm_driver::kit::{self, write_file, write_npy, Progress};
+use vpm_driver::{CliResult, Configured, Generic, ModelFor, Resolved, StepHook};
 
-use crate::dispatch::Generic;
-use crate::error::{CliError, CliResult};
-use crate::lock::FolderLock;
-use crate::model::{Configured, ModelFor};
-use crate::npy;
-use crate::output::{self, write_file, write_npy};
-use crate::progress::Progress;
-use crate::run::StepHook;
-use crate::scene::{Matching, Resolved};
-
-pub use solve::Outcome;
-
-/// The `[matching]` inputs read from their files and checked against the domain.
-pub struct Spec {
-    /// Template and target points (flat, `n d` and `m d`).
-    pub template: Vec<f64>,
-    pub target: Vec<f64>,
-    /// Initial guess of P₀ (`n d`).
-    pub p_init: Vec<f64>,
-    pub sigma: f64,
-    pub max_iter: u64,
-    pub gtol: f64,
-    pub curves: bool,
-    pub closed: bool,
-}
-
-fn section(res: &Resolved) -> CliResult<&Matching> {
-    res.scene.matching.as_ref().ok_or_else(|| {
-        CliError::input(
-            "no [matching] section: vpm match needs matching.template_file, matching.target_file and matching.sigma",
-        )
-    })
-}
-
-/// Points of `key = path`: shape (n, d), finite, inside the periodic box [0, L).
-fn points(key: &str, path: &str, res: &Resolved) -> CliResult<Vec<f64>> {
-    let d = res.dim;
-    let v = npy::read_particles(Path::new(path), key, d)?;
-    if v.is_empty() {
-        return Err(CliError::input(format!("{key} = {path}: holds no points")));
-    }
-    let l = &res.scene.domain.length;
-    if let Some(i) = v.iter().enumerate().position(|(i, x)| !(*x >= 0.0 && *x < l[i % d])) {
-        return Err(CliError::input(format!(
-            "{key} = {path}: point {} has coordinate {} = {} outside the box [0, {}) of domain.length; the points must lie inside the domain",
-            i / d,
-            i % d,
-            v[i],
-            l[i % d]
-        )));
-    }
-    Ok(v)
-}
-
-/// Read and check the files of the scene's `[matching]` section.
-pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
-    let m = section(res)?;
-    let d = res.dim;
-    let template = points("matching.template_file", &m.template_file, res)?;
-    let target = points("matching.target_file", &m.target_file, res)?;
-    let (n, nt) = (template.len() / d, target.len() / d);
-    let curves = m.kind == "curves";
-    if !curves && n != nt {
-        return Err(CliError::input(format!(
-            "matching.target_file = {} has {nt} points but matching.template_file = {} has {n}: landmarks need one target point per template point (kind = \"curves\" matches curves of any sampling)",
-            m.target_file, m.template_file
-        )));
-    }
-    let least = if m.closed { 3 } else { 2 };
-    if curves && (n < least || nt < least) {
-        return Err(CliError::input(format!(
-            "matching: template ({n} points) and target ({nt} points) need at least {least} points each as {} polylines",
-            if m.closed { "closed" } else { "open" }
-        )));
-    }
-    let p_init = match &m.initial_p_file {
-        Some(f) => {
-            let p = npy::read_particles(Path::new(f), "matching.initial_p_file", d)?;
-            if p.len() != template.len() {
-                return Err(CliError::input(format!(
-                    "matching.initial_p_file = {f} has {} momenta but matching.template_file has {n} points: give one per point",
-                    p.len() / d
-                )));
-            }
-            p
-        }
-        None => vec![0.0; template.len()],
-    };
-    Ok(Spec {
-        template,
-        target,
-        p_init,
-        sigma: m.sigma,
-        max_iter: m.max_iter as u64,
-        gtol: m.gtol,
-        curves,
-        closed: m.closed,
-    })
-}
+use super::inputs::{load_spec, Spec};
+use super::section::Matching;
+use super::solve::{self, Outcome};
+use crate::IterHook;
 
 /// `vpm check` of a matching scene: the files read and checked, the model built on the
 /// grid; returns (template points, target points).
@@ -129,8 +30,8 @@ pub fn check(res: &Resolved) -> CliResult<(usize, usize)> {
         where
             dyn Configured: ModelFor<D>,
         {
-            let grid = crate::run::make_grid::<D>(self.0)?;
-            crate::run::check_grid::<D, K>(self.0, &grid)?;
+            let grid = self.0.grid::<D>()?;
+            self.0.check_grid::<D, K>(&grid)?;
             self.0.lagrangian(&grid).map(drop)
         }
     }
@@ -170,18 +71,18 @@ impl Info<'_> {
         error: Option<&str>,
     ) -> CliResult<()> {
         let (res, spec) = (self.res, self.spec);
-        let m = section(res)?;
+        let m = Matching::of(res)?;
         let finite = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
         let mut v = serde_json::json!({
             "program": "vpm",
             "command": "match",
             "version": env!("CARGO_PKG_VERSION"),
-            "git": output::git_hash(),
+            "git": kit::git_hash(),
             "command_line": std::env::args().collect::<Vec<_>>(),
             "threads": rayon::current_num_threads(),
             "status": status,
-            "start_time": output::rfc3339(self.start),
-            "end_time": if status == "running" { serde_json::Value::Null } else { output::rfc3339(SystemTime::now()).into() },
+            "start_time": kit::rfc3339(self.start),
+            "end_time": if status == "running" { serde_json::Value::Null } else { kit::rfc3339(SystemTime::now()).into() },
             "wall_time_s": wall_s,
             "kind": m.kind,
             "sigma": m.sigma,
@@ -241,13 +142,8 @@ pub fn match_resolved_with(
     on_iter: Option<StepHook>,
 ) -> CliResult<MatchSummary> {
     let spec = load_spec(res).map_err(|e| res.in_scene(e))?;
-    if out.exists() && !out.is_dir() {
-        return Err(CliError::input(format!("output folder {}: exists and is not a folder", out.display())));
-    }
-    std::fs::create_dir_all(&out)
-        .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", out.display())))?;
-    let _lock = FolderLock::acquire(&out, "match")?;
-    output::prepare_dir(&out, true, &["matching.csv"])?;
+    let _lock = kit::open_run_folder(&out, "match")?;
+    kit::prepare_dir(&out, true, &["matching.csv"])?;
     write_file(&out.join("scene.toml"), res.scene.to_toml().as_bytes())?;
     let info = Info { res, spec: &spec, start: SystemTime::now() };
     info.write(&out, "running", 0.0, None, None)?;
@@ -281,7 +177,7 @@ pub fn match_resolved_with(
     let wall_s = t0.elapsed().as_secs_f64();
     write_outputs(&out, res.dim, &outcome)?;
     info.write(&out, "finished", wall_s, Some(&outcome), None)?;
-    crate::plot::matching_plots(&out, res)?;
+    super::plot::render(&out, res)?;
     for sub in ["snapshots", "checkpoints"] {
         let _ = std::fs::remove_dir(out.join(sub)); // only if empty
     }

@@ -9,14 +9,15 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::axes::{self, text_w, Axes, TICK_PT};
-use super::canvas::{save, text, Backend, Figure, PlotResult, Px};
-use super::lines::{color, Line, Mark, Panel, Stack};
-use super::shapes::square_axes;
-use super::Csv;
-use crate::error::CliResult;
-use crate::npy;
-use crate::scene::Resolved;
+use vpm_driver::kit::{read_f64, read_particles, short};
+use vpm_driver::plot::axes::{self, text_w, Axes, TICK_PT};
+use vpm_driver::plot::canvas::{save, text, Backend, Figure, PlotResult, Px};
+use vpm_driver::plot::lines::{color, Line, Mark, Panel, Stack};
+use vpm_driver::plot::shapes::square_axes;
+use vpm_driver::plot::ticks::Axis;
+use vpm_driver::{CliError, CliResult, Csv, Resolved};
+
+use super::section::Matching;
 
 /// One curve of the shape panel.
 struct Curve {
@@ -51,7 +52,7 @@ const DOT: f64 = 2.5;
 const RING: f64 = 4.5;
 
 impl ShapeFigure {
-    fn axes(&self) -> (super::ticks::Axis, super::ticks::Axis) {
+    fn axes(&self) -> (Axis, Axis) {
         let pts: Vec<(f64, f64)> = self
             .grid
             .iter()
@@ -176,7 +177,7 @@ fn grid_lines(dir: &Path) -> CliResult<Vec<Vec<(f64, f64)>>> {
     if !p.exists() {
         return Ok(Vec::new());
     }
-    let a = npy::read_f64(&p, "grid lines")?;
+    let a = read_f64(&p, "grid lines")?;
     let per = if a.shape.len() == 3 && a.shape[2] == 2 { a.shape[1] } else { 0 };
     if per == 0 {
         return Ok(Vec::new());
@@ -187,15 +188,15 @@ fn grid_lines(dir: &Path) -> CliResult<Vec<Vec<(f64, f64)>>> {
 /// The shapes figure (2D) and the convergence figure of a match run folder; returns the
 /// files (each PNG, then its SVG).
 pub fn render(dir: &Path, res: &Resolved) -> CliResult<Vec<PathBuf>> {
-    let Some(m) = &res.scene.matching else { return Ok(Vec::new()) };
+    let Ok(m) = Matching::of(res) else { return Ok(Vec::new()) };
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots)
-        .map_err(|e| crate::error::CliError::input(format!("cannot create {}: {e}", plots.display())))?;
+        .map_err(|e| CliError::input(format!("cannot create {}: {e}", plots.display())))?;
     let mut written = Vec::new();
     if res.dim == 2 {
-        let template = npy::read_particles(Path::new(&m.template_file), "matching.template_file", 2)?;
-        let target = npy::read_particles(Path::new(&m.target_file), "matching.target_file", 2)?;
-        let q = npy::read_particles(&dir.join("final").join("q.npy"), "final/q.npy", 2)?;
+        let template = read_particles(Path::new(&m.template_file), "matching.template_file", 2)?;
+        let target = read_particles(Path::new(&m.target_file), "matching.target_file", 2)?;
+        let q = read_particles(&dir.join("final").join("q.npy"), "final/q.npy", 2)?;
         let curves = m.kind == "curves";
         let closed = curves && m.closed;
         let curve = |label: &str, v: &[f64], c: usize, style: Style| Curve {
@@ -211,11 +212,11 @@ pub fn render(dir: &Path, res: &Resolved) -> CliResult<Vec<PathBuf>> {
             [Style::Dots, Style::Rings, Style::Dots]
         };
         let title = if curves {
-            format!("curves matched through currents (σ = {})", crate::outputs::short(m.sigma))
+            format!("curves matched through currents (σ = {})", short(m.sigma))
         } else if m.sigma == 0.0 {
             "landmarks, exact shooting (σ = 0)".to_string()
         } else {
-            format!("landmarks matched (σ = {})", crate::outputs::short(m.sigma))
+            format!("landmarks matched (σ = {})", short(m.sigma))
         };
         let fig = ShapeFigure {
             title,

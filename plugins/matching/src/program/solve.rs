@@ -7,16 +7,13 @@ use std::path::Path;
 
 use vpm::adjoint::{AdjointParams, Shooting};
 use vpm::prelude::*;
-use vpm_matching::{
+use vpm_driver::{CliError, CliResult, Configured, DynLagrangian, ModelFor, Resolved};
+
+use super::inputs::Spec;
+use crate::{
     minimize_observed, Curves, Evaluation, ExactParams, IterHook, IterRow, Landmarks, MatchError,
     MatchParams, MatchResult, MatchingProblem, Polyline,
 };
-
-use super::Spec;
-use crate::error::{CliError, CliResult};
-use crate::model::{Configured, DynLagrangian, ModelFor};
-use crate::run::{check_grid, make_grid, solver_params};
-use crate::scene::Resolved;
 
 type Shoot<const D: usize, K> = Shooting<D, DynLagrangian<D>, BSplineDistribution<D, K>>;
 
@@ -64,10 +61,9 @@ where
     dyn Configured: ModelFor<D>,
 {
     let lag = res.lagrangian(grid)?;
-    let scheme =
-        Scheme::by_name(&res.scene.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))?;
+    let scheme = res.scheme()?;
     let integ =
-        Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, solver_params(res)?)
+        Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, res.solver_params()?)
             .map_err(|e| CliError::input(e.to_string()))?;
     Shooting::new(integ, AdjointParams::default()).map_err(|e| CliError::input(format!("matching: {e}")))
 }
@@ -188,8 +184,8 @@ pub fn run_typed<const D: usize, K: Basis1d>(res: &Resolved, spec: &Spec, log: L
 where
     dyn Configured: ModelFor<D>,
 {
-    let grid = make_grid::<D>(res)?;
-    check_grid::<D, K>(res, &grid)?;
+    let grid = res.grid::<D>()?;
+    res.check_grid::<D, K>(&grid)?;
     let sh = shooting::<D, K>(res, &grid)?;
     let (steps, t_end) = (res.steps as usize, res.t_end());
     let dt = t_end / steps as f64;

@@ -1,0 +1,25 @@
+//! The driver's toolkit for a plugin command ([`crate::Command`]): a run folder opened and
+//! locked by the rules `vpm run` follows, the writers and readers of its files, the progress
+//! bar and the fields of `run.json`.
+
+use std::path::Path;
+
+use crate::error::{CliError, CliResult};
+
+pub use crate::lock::FolderLock;
+pub use crate::npy::{read_f64, read_particles, Array};
+pub use crate::output::{git_hash, prepare_dir, rfc3339, write_file, write_npy};
+pub use crate::outputs::short;
+pub use crate::progress::Progress;
+pub use crate::scene::{absolute, check_name, deserialize_at};
+
+/// Create run folder `out` if needed (refusing a path that is not a folder) and lock it for
+/// `what` (`"run"`, `"match"`, …) until the returned guard is dropped.
+pub fn open_run_folder(out: &Path, what: &str) -> CliResult<FolderLock> {
+    if out.exists() && !out.is_dir() {
+        return Err(CliError::input(format!("output folder {}: exists and is not a folder", out.display())));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", out.display())))?;
+    FolderLock::acquire(out, what)
+}

@@ -1,0 +1,68 @@
+//! A run of a resolved scene into its folder, as `vpm run`, `vpm resume`, each run of a
+//! sweep and the Python package's `run_scene` do it: the folder opened and locked, the time
+//! loop ([`crate::run`]), the plots, the summary line.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::CliResult;
+use crate::program::Program;
+use crate::run::{RunOpts, StepHook};
+use crate::scene::Resolved;
+
+/// Run (or resume) a resolved scene into `out`, then render its plots.
+pub fn run_resolved(
+    res: &Resolved,
+    out: PathBuf,
+    quiet: bool,
+    verbose: bool,
+    resume: bool,
+    program: Program,
+) -> CliResult<()> {
+    run_resolved_with(res, out, (quiet, verbose, resume), program, None)
+}
+
+/// [`run_resolved`] with `(quiet, verbose, resume)` and a hook called after every step
+/// ([`StepHook`]: the Python package's progress bar and Ctrl-C).
+pub fn run_resolved_with(
+    res: &Resolved,
+    out: PathBuf,
+    (quiet, verbose, resume): (bool, bool, bool),
+    program: Program,
+    on_step: Option<StepHook>,
+) -> CliResult<()> {
+    let _lock = crate::kit::open_run_folder(&out, if resume { "resume" } else { "run" })?;
+    let command_line = std::env::args().collect();
+    let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line, on_step };
+    let s = crate::run::run(res, &opts)?;
+    if !res.plots.is_empty() {
+        render_plots(&out, program)?;
+    }
+    if !quiet {
+        println!(
+            "{} steps in {:.2} s ({:.1} steps/s), {} of {} particles integrated; results in {}",
+            s.steps_done,
+            s.wall_s,
+            if s.wall_s > 0.0 { s.steps_done as f64 / s.wall_s } else { 0.0 },
+            s.particles_integrated,
+            s.particles_total,
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Render the plots of run folder `dir` (a build without the `plot` feature has none and
+/// says so).
+pub fn render_plots(dir: &Path, program: Program) -> CliResult<Vec<PathBuf>> {
+    #[cfg(feature = "plot")]
+    {
+        crate::plot::render(dir, program)
+    }
+    #[cfg(not(feature = "plot"))]
+    {
+        let _ = (dir, program);
+        Err(crate::error::CliError::input(
+            "this vpm was built without plots (cargo feature `plot` of vpm-driver)",
+        ))
+    }
+}

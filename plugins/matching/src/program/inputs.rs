@@ -1,0 +1,89 @@
+//! The files of a `[matching]` section read and checked against the domain: the template
+//! and target points, the initial guess of $P_0$.
+
+use std::path::Path;
+
+use vpm_driver::kit::read_particles;
+use vpm_driver::{CliError, CliResult, Resolved};
+
+use super::section::Matching;
+
+/// The `[matching]` inputs read from their files and checked against the domain.
+pub struct Spec {
+    /// Template and target points (flat, `n d` and `m d`).
+    pub template: Vec<f64>,
+    pub target: Vec<f64>,
+    /// Initial guess of P₀ (`n d`).
+    pub p_init: Vec<f64>,
+    pub sigma: f64,
+    pub max_iter: u64,
+    pub gtol: f64,
+    pub curves: bool,
+    pub closed: bool,
+}
+
+/// Points of `key = path`: shape (n, d), finite, inside the periodic box [0, L).
+fn points(key: &str, path: &str, res: &Resolved) -> CliResult<Vec<f64>> {
+    let d = res.dim;
+    let v = read_particles(Path::new(path), key, d)?;
+    if v.is_empty() {
+        return Err(CliError::input(format!("{key} = {path}: holds no points")));
+    }
+    let l = &res.scene.domain.length;
+    if let Some(i) = v.iter().enumerate().position(|(i, x)| !(*x >= 0.0 && *x < l[i % d])) {
+        return Err(CliError::input(format!(
+            "{key} = {path}: point {} has coordinate {} = {} outside the box [0, {}) of domain.length; the points must lie inside the domain",
+            i / d,
+            i % d,
+            v[i],
+            l[i % d]
+        )));
+    }
+    Ok(v)
+}
+
+/// Read and check the files of the scene's `[matching]` section.
+pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
+    let m = Matching::of(res)?;
+    let d = res.dim;
+    let template = points("matching.template_file", &m.template_file, res)?;
+    let target = points("matching.target_file", &m.target_file, res)?;
+    let (n, nt) = (template.len() / d, target.len() / d);
+    let curves = m.kind == "curves";
+    if !curves && n != nt {
+        return Err(CliError::input(format!(
+            "matching.target_file = {} has {nt} points but matching.template_file = {} has {n}: landmarks need one target point per template point (kind = \"curves\" matches curves of any sampling)",
+            m.target_file, m.template_file
+        )));
+    }
+    let least = if m.closed { 3 } else { 2 };
+    if curves && (n < least || nt < least) {
+        return Err(CliError::input(format!(
+            "matching: template ({n} points) and target ({nt} points) need at least {least} points each as {} polylines",
+            if m.closed { "closed" } else { "open" }
+        )));
+    }
+    let p_init = match &m.initial_p_file {
+        Some(f) => {
+            let p = read_particles(Path::new(f), "matching.initial_p_file", d)?;
+            if p.len() != template.len() {
+                return Err(CliError::input(format!(
+                    "matching.initial_p_file = {f} has {} momenta but matching.template_file has {n} points: give one per point",
+                    p.len() / d
+                )));
+            }
+            p
+        }
+        None => vec![0.0; template.len()],
+    };
+    Ok(Spec {
+        template,
+        target,
+        p_init,
+        sigma: m.sigma,
+        max_iter: m.max_iter as u64,
+        gtol: m.gtol,
+        curves,
+        closed: m.closed,
+    })
+}

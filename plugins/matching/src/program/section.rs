@@ -1,0 +1,177 @@
+//! The `[matching]` section of a scene (`vpm match`): its keys typed and checked with
+//! messages that name the key, its file paths made absolute against the scene file's
+//! folder. The files themselves are read (and checked against the domain) by
+//! [`super::inputs::load_spec`].
+
+use serde::{Deserialize, Serialize};
+use vpm_driver::kit::{absolute, check_name, deserialize_at};
+use vpm_driver::model::{non_negative, positive, KeyDoc};
+use vpm_driver::{CliError, CliResult, Resolved, SectionContext};
+
+/// The section's name in a scene.
+pub const SECTION: &str = "matching";
+
+/// Matching kinds (`matching.kind`).
+pub const KINDS: [&str; 2] = ["landmarks", "curves"];
+
+/// The keys of `[matching]`, for `vpm list`.
+pub const KEYS: [KeyDoc; 8] = [
+    KeyDoc { key: "template_file", kind: "path", default: "required", doc: "template points, NPY float64 (n, d): the shot particles" },
+    KeyDoc { key: "target_file", kind: "path", default: "required", doc: "target points, NPY float64 (m, d)" },
+    KeyDoc {
+        key: "kind",
+        kind: "landmarks | curves",
+        default: "landmarks",
+        doc: "landmarks: m = n, J = E(P0) + |Q(T) - Y|^2 / (2 sigma^2), sigma = 0 exact shooting; curves: 2D polylines of any sampling compared as currents on the grid (sigma > 0)",
+    },
+    KeyDoc { key: "sigma", kind: "float >= 0", default: "required", doc: "data-term width; 0: exact shooting (landmarks)" },
+    KeyDoc { key: "max_iter", kind: "integer >= 0", default: "200", doc: "most optimiser (Gauss-Newton) iterations; 0 evaluates J only" },
+    KeyDoc { key: "gtol", kind: "float > 0", default: "1e-6", doc: "stop when |grad J| <= gtol (exact shooting: max |Q(T) - Y|)" },
+    KeyDoc { key: "initial_p_file", kind: "path", default: "zero", doc: "initial guess of P0, NPY float64 (n, d)" },
+    KeyDoc { key: "closed", kind: "bool", default: "true", doc: "curves: template and target are closed polylines" },
+];
+
+/// A `[matching]` section: find the initial momenta $P_0$ on the template points whose
+/// geodesic carries them to the target at $T$ = `time.t_end`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Matching {
+    /// Template points, NPY float64 (n, d): the shot particles.
+    pub template_file: String,
+    /// Target points, NPY float64 (m, d).
+    pub target_file: String,
+    /// `landmarks` (m = n, point to point) or `curves` (closed polylines through currents).
+    #[serde(default = "default_kind")]
+    pub kind: String,
+    /// Data-term width σ ≥ 0; 0: exact shooting (landmarks only).
+    pub sigma: f64,
+    /// Most optimiser (or Gauss–Newton) iterations; 0 evaluates J and its gradient only.
+    #[serde(default = "default_max_iter")]
+    pub max_iter: i64,
+    /// Stop when |∇J|₂ ≤ gtol (exact shooting: when max |Q(T) − Y| ≤ gtol).
+    #[serde(default = "default_gtol")]
+    pub gtol: f64,
+    /// Initial guess of P₀, NPY float64 (n, d) (default zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_p_file: Option<String>,
+    /// Curves: whether template and target are closed polylines.
+    #[serde(default = "yes")]
+    pub closed: bool,
+}
+
+fn default_kind() -> String {
+    "landmarks".into()
+}
+fn default_max_iter() -> i64 {
+    200
+}
+fn default_gtol() -> f64 {
+    1e-6
+}
+fn yes() -> bool {
+    true
+}
+
+impl Matching {
+    /// The resolved section of a resolved scene.
+    pub fn of(res: &Resolved) -> CliResult<Self> {
+        let table = res.scene.sections.get(SECTION).ok_or_else(|| {
+            CliError::input(
+                "no [matching] section: vpm match needs matching.template_file, matching.target_file and matching.sigma",
+            )
+        })?;
+        deserialize_at(toml::Value::Table(table.clone()), SECTION)
+    }
+}
+
+/// Check the section against the scene and resolve its defaults and paths.
+pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Table> {
+    let mut m: Matching = deserialize_at(toml::Value::Table(table.clone()), SECTION)?;
+    if ctx.model.needs_mass() {
+        return Err(CliError::input(format!(
+            "model.name = {:?}: [matching] needs a model without an advected density (the discrete adjoint does not cover particle masses); use model.name = \"epdiff-h1\"",
+            ctx.model_name
+        )));
+    }
+    check_name("matching.kind", &m.kind, &KINDS)?;
+    non_negative("matching.sigma", m.sigma)?;
+    positive("matching.gtol", m.gtol)?;
+    if m.max_iter < 0 {
+        return Err(CliError::input(format!(
+            "matching.max_iter = {}: must be 0 (evaluate only) or more",
+            m.max_iter
+        )));
+    }
+    if m.kind == "curves" {
+        if m.sigma == 0.0 {
+            return Err(CliError::input(
+                "matching.sigma = 0: curves are compared as currents and need sigma > 0 (exact shooting, sigma = 0, is for landmarks)",
+            ));
+        }
+        if ctx.dim != 2 {
+            return Err(CliError::input(format!(
+                "matching.kind = \"curves\": needs a 2D domain (domain.length has {} entries)",
+                ctx.dim
+            )));
+        }
+    }
+    for f in [&mut m.template_file, &mut m.target_file].into_iter().chain(m.initial_p_file.as_mut()) {
+        absolute(ctx.base, f);
+    }
+    Ok(vpm_driver::model::to_table(&m))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::program::tests::PROGRAM;
+    use std::path::Path;
+    use vpm_driver::scene::{apply_override, from_table};
+
+    const SCENE: &str = "[model]\nalpha = 1.0\n[domain]\nlength = [1.0, 1.0]\ncells = [16, 16]\n\
+        [time]\ndt = 0.1\n[matching]\ntemplate_file = \"t.npy\"\ntarget_file = \"/data/y.npy\"\nsigma = 0.1\n";
+
+    fn resolve(sets: &[&str]) -> CliResult<Resolved> {
+        let mut t: toml::Table = SCENE.parse().unwrap();
+        for s in sets {
+            apply_override(&mut t, s)?;
+        }
+        from_table(t, "test", PROGRAM)?.resolve(Path::new("/base"), PROGRAM)
+    }
+
+    #[test]
+    fn defaults_paths_and_checks() {
+        let r = resolve(&[]).unwrap();
+        let m = Matching::of(&r).unwrap();
+        assert_eq!((m.kind.as_str(), m.max_iter, m.gtol, m.closed), ("landmarks", 200, 1e-6, true));
+        assert_eq!(m.template_file, "/base/t.npy");
+        assert_eq!(m.target_file, "/data/y.npy");
+        assert_eq!((r.steps, r.scene.time.t_end), (10, Some(1.0)), "T defaults to 1");
+        assert_eq!(resolve(&["time.steps=4"]).unwrap().steps, 4);
+        for (set, key) in [
+            ("matching.sigma=-0.5", "matching.sigma"),
+            ("matching.gtol=0", "matching.gtol"),
+            ("matching.max_iter=-1", "matching.max_iter"),
+            ("matching.kind=\"curve\"", "matching.kind"),
+            ("matching.tol=1", "did you mean \"matching.gtol\""),
+        ] {
+            let e = resolve(&[set]).unwrap_err();
+            assert!(e.msg.contains(key), "{set}: {}", e.msg);
+        }
+        let e = resolve(&["matching.kind=\"curves\"", "matching.sigma=0"]).unwrap_err();
+        assert!(e.msg.contains("matching.sigma = 0"), "{}", e.msg);
+        let e = resolve(&["matching=3"]).unwrap_err();
+        assert!(e.msg.contains("must be a table"), "{}", e.msg);
+    }
+
+    #[test]
+    fn the_resolved_section_is_written_back_into_the_scene() {
+        let r = resolve(&[]).unwrap();
+        let text = r.scene.to_toml();
+        assert!(text.contains("[matching]") && text.contains("template_file = \"/base/t.npy\""), "{text}");
+        let again: toml::Table = text.parse().unwrap();
+        let back =
+            from_table(again, "again", PROGRAM).unwrap().resolve(Path::new("/other"), PROGRAM).unwrap();
+        assert_eq!(Matching::of(&back).unwrap().template_file, "/base/t.npy");
+    }
+}
