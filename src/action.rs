@@ -83,12 +83,13 @@ pub fn check_discrete_action<const D: usize, L: FluidLagrangian<D>, X: VpmDistri
     let records = integ.take_stage_records();
     integ.record_stages(false);
     result?;
-    let m: Vec<f64> = if integ.lagrangian.uses_density() && state.has_mass() {
+    let m: Vec<f64> = if integ.lagrangian().uses_density() && state.has_mass() {
         state.m.clone().unwrap_or_default()
     } else {
         Vec::new()
     };
-    let mut ev = Evaluator { lag: &integ.lagrangian, dist: &mut integ.distribution, m: &m };
+    let (lag, dist) = integ.parts_mut();
+    let mut ev = Evaluator { lag, dist, m: &m };
     Ok(ev.check(&records))
 }
 

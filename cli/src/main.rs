@@ -7,9 +7,12 @@ fn main() {
     // Run on a worker of a rayon pool (sized by RAYON_NUM_THREADS, default: all cores), so
     // the particle passes fork their parallel regions from inside the pool (work stealing)
     // instead of injecting them from an outside thread that then blocks on each one.
-    let code = match rayon::ThreadPoolBuilder::new().build() {
+    let code = match vpm_driver::limits::build_pool() {
         Ok(pool) => pool.install(|| vpm_driver::main(program)),
-        Err(_) => vpm_driver::main(program),
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.code
+        }
     };
     std::process::exit(code);
 }

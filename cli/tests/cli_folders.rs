@@ -202,3 +202,100 @@ fn a_step_size_that_destroys_the_solution_fails_typed_never_panics_or_accepts() 
         }
     }
 }
+
+/// Issue #22: special files inside a run folder, huge inputs and a huge thread count are
+/// refused at once (exit 2, the file or variable named) instead of hanging or reading
+/// gigabytes. Each command runs under a 60 s limit: a hang fails the test instead of hanging it.
+#[test]
+fn special_files_huge_files_and_huge_thread_counts_are_refused_without_hanging() {
+    use std::os::unix::fs::symlink;
+    let t = Tmp::new("special");
+    let sp = scene_path(&t, 20);
+    let bounded = |args: &[&str], env: Option<(&str, &str)>| {
+        let mut c = Command::new("timeout");
+        c.arg("60").arg(BIN).args(args);
+        if let Some((k, v)) = env {
+            c.env(k, v);
+        }
+        c.output().unwrap()
+    };
+    // A finished run, then its run.json replaced by a FIFO, by a link to /dev/zero.
+    let out = t.path("out");
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    let info = out.join("run.json");
+    std::fs::remove_file(&info).unwrap();
+    assert!(Command::new("mkfifo").arg(&info).status().unwrap().success());
+    for args in [
+        vec!["resume", out.to_str().unwrap()],
+        vec!["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    ] {
+        let o = bounded(&args, None);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("not a vpm run folder"), "{args:?}: {}", stderr(&o));
+    }
+    std::fs::remove_file(&info).unwrap();
+    symlink("/dev/zero", &info).unwrap();
+    let o = bounded(&["resume", out.to_str().unwrap()], None);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // A checkpoint that is a FIFO or a link to /dev/zero is unreadable, never read.
+    let out2 = t.path("out2");
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out2.to_str().unwrap(), "--quiet"]));
+    let ckpts: Vec<_> =
+        std::fs::read_dir(out2.join("checkpoints")).unwrap().flatten().map(|e| e.path()).collect();
+    assert!(!ckpts.is_empty());
+    for (k, c) in ckpts.iter().enumerate() {
+        std::fs::remove_file(c).unwrap();
+        if k % 2 == 0 {
+            assert!(Command::new("mkfifo").arg(c).status().unwrap().success());
+        } else {
+            symlink("/dev/zero", c).unwrap();
+        }
+    }
+    let o = bounded(&["resume", out2.to_str().unwrap()], None);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no readable checkpoint") && stderr(&o).contains("not a regular file"),
+        "{}",
+        stderr(&o)
+    );
+    // A 2 GiB sparse scene file is refused from its size.
+    let big = t.path("big.toml");
+    std::fs::File::create(&big).unwrap().set_len(2 << 30).unwrap();
+    let o = bounded(&["check", big.to_str().unwrap()], None);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("2147483648 bytes"), "{}", stderr(&o));
+    // RAYON_NUM_THREADS beyond the pool's bound, or not a number.
+    for v in ["30000", "many"] {
+        let o = bounded(&["list"], Some(("RAYON_NUM_THREADS", v)));
+        assert_eq!(o.status.code(), Some(2), "{v}: {}", stderr(&o));
+        assert!(stderr(&o).contains("RAYON_NUM_THREADS"), "{v}: {}", stderr(&o));
+    }
+    ok(&bounded(&["list"], Some(("RAYON_NUM_THREADS", "3"))));
+}
+
+/// Issue #22: a scene in a folder whose name is not UTF-8 runs (no panic on the argument),
+/// and its relative NPY paths are found or refused by name, never silently replaced.
+#[test]
+fn paths_that_are_not_utf8_run_or_are_refused_by_name() {
+    use std::ffi::OsStr;
+    use std::os::unix::ffi::OsStrExt;
+    let t = Tmp::new("non-utf8");
+    let odd = t.path("").join(OsStr::from_bytes(b"sc\xffenes"));
+    std::fs::create_dir_all(&odd).unwrap();
+    let sp = odd.join("scene.toml");
+    std::fs::write(&sp, SCENE_1D).unwrap();
+    let out = odd.join(OsStr::from_bytes(b"out\xfe"));
+    let o = Command::new(BIN).arg("run").arg(&sp).arg("--out").arg(&out).arg("--quiet").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = Command::new(BIN).arg("resume").arg(&out).arg("--quiet").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // A relative particle file next to it cannot be written as a TOML path: refused, named.
+    let files = "[initial]\nq_file = \"q.npy\"\np_file = \"p.npy\"\n";
+    let block = "[[initial.momentum]]\nprofile = \"sech2\"\ncenter = [3.0]\nwidth = 1.0\namplitude = [1.0]\n";
+    assert!(SCENE_1D.contains(block));
+    let with_files = SCENE_1D.replace(block, files);
+    std::fs::write(&sp, with_files).unwrap();
+    let o = Command::new(BIN).arg("check").arg(&sp).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("initial.q_file") && stderr(&o).contains("not UTF-8"), "{}", stderr(&o));
+}

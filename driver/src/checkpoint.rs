@@ -298,14 +298,24 @@ pub fn list(dir: &Path) -> Vec<(u64, PathBuf)> {
     out
 }
 
-/// The newest readable checkpoint; when a newer one is unreadable (damaged), the fallback
-/// to an older one is reported on stderr.
-pub fn load_newest(dir: &Path) -> CliResult<Checkpoint> {
+/// The largest checkpoint of `n` particles in `D = dim` dimensions under a scheme of
+/// `stages` stages: the header, the particle arrays (index, Q, P, J, images), the logs' lengths
+/// and each stage's two guesses of at most 2 n D values, with 1 MiB to spare.
+pub fn max_bytes(n: usize, dim: usize, stages: usize) -> u64 {
+    let (n, d, s) = (n as u64, dim as u64, stages as u64);
+    8 * (256 + n * (1 + 3 * d + d * d) + s * (3 + 4 * n * d)) + (1 << 20)
+}
+
+/// The newest readable checkpoint, each at most `max` bytes ([`max_bytes`]; a larger file,
+/// a FIFO or a device is unreadable, never read); when a newer one is unreadable (damaged),
+/// the fallback to an older one is reported on stderr.
+pub fn load_newest(dir: &Path, max: u64) -> CliResult<Checkpoint> {
     let mut all = list(dir);
     all.sort_unstable();
     let mut why = Vec::new();
     for (_, p) in all.iter().rev() {
-        match std::fs::read(p).map_err(|e| e.to_string()).and_then(|b| decode(&b)) {
+        let read = crate::input::read_bounded(p, "checkpoint", max).map_err(|e| e.msg);
+        match read.and_then(|b| decode(&b)) {
             Ok(c) => {
                 if !why.is_empty() {
                     eprintln!(

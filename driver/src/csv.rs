@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::error::{CliError, CliResult};
+use crate::error::CliResult;
 
 /// A CSV table: header and rows of numbers (empty or unreadable cells are NaN; rows of the
 /// wrong length are skipped).
@@ -13,8 +13,7 @@ pub struct Csv {
 
 impl Csv {
     pub fn read(path: &Path) -> CliResult<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
+        let text = crate::input::read_text_bounded(path, "CSV log", crate::input::MAX_CSV_BYTES)?;
         Ok(Self::parse(&text))
     }
     fn parse(text: &str) -> Self {

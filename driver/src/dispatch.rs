@@ -23,8 +23,17 @@ pub trait Generic {
         dyn Configured: ModelFor<D>;
 }
 
-/// The dimensions the program runs.
+/// The dimensions the program runs (scenes of others are refused when they are read).
 pub const DIMENSIONS: [usize; 2] = [1, 2];
+
+/// [`DIMENSIONS`] in words: `"1 or 2"`.
+pub fn dimensions_in_words() -> String {
+    let d: Vec<String> = DIMENSIONS.iter().map(|d| d.to_string()).collect();
+    match d.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => d.join(""),
+    }
+}
 /// The B-spline degrees of `discretization.basis` (`bspline1` … `bspline4`).
 pub const DEGREES: [usize; 4] = [1, 2, 3, 4];
 

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use crate::error::{CliError, CliResult};
 
+pub use crate::input::{read_bounded, read_text_bounded, MAX_CSV_BYTES, MAX_INFO_BYTES};
 pub use crate::lock::FolderLock;
 pub use crate::npy::{read_f64, read_particles, Array};
 pub use crate::output::{git_hash, prepare_dir, rfc3339, write_file, write_npy};

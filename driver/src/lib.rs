@@ -30,7 +30,7 @@ mod error;
 mod init;
 mod input;
 pub mod kit;
-mod limits;
+pub mod limits;
 mod list;
 mod lock;
 pub mod model;

@@ -7,8 +7,8 @@ use super::error::{CliError, CliResult};
 /// are refused before anything is built from them.
 pub const MAX_KEY_DEPTH: usize = 8;
 
-/// Most points of a circulation loop, peaks per `peakons.csv` row, and plot times: each
-/// far above any useful value and small enough that the buffers they size stay small.
+/// Most points of a circulation loop and plot times: each far above any useful value and
+/// small enough that the buffers they size stay small.
 pub const MAX_LOOP_POINTS: i64 = 1_000_000;
 pub const MAX_PLOT_TIMES: usize = 64;
 
@@ -44,4 +44,34 @@ pub fn check_memory(particles: f64, nodes: f64, what: &str) -> CliResult<()> {
         )));
     }
     Ok(())
+}
+
+/// Most threads of the program's pool (`RAYON_NUM_THREADS`): results are the same bits at
+/// any count, and creating tens of thousands of threads takes minutes or never ends.
+pub const MAX_THREADS: usize = 1024;
+
+/// The thread count `RAYON_NUM_THREADS` asks for: `None` when unset, empty or 0 (one per
+/// core), else 1..=[`MAX_THREADS`]; anything else is an input error naming the variable.
+pub fn pool_threads() -> CliResult<Option<usize>> {
+    let Some(v) = std::env::var_os("RAYON_NUM_THREADS") else { return Ok(None) };
+    let text = v.to_string_lossy();
+    match text.trim().parse::<usize>() {
+        _ if text.trim().is_empty() => Ok(None),
+        Ok(0) => Ok(None),
+        Ok(n) if n <= MAX_THREADS => Ok(Some(n)),
+        _ => Err(CliError::input(format!(
+            "RAYON_NUM_THREADS={text}: must be a number of threads from 1 to {MAX_THREADS} (or 0 or unset: one per core)"
+        ))),
+    }
+}
+
+/// The program's thread pool: sized by [`pool_threads`] (one thread per core by default).
+pub fn build_pool() -> CliResult<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = pool_threads()? {
+        b = b.num_threads(n);
+    } else {
+        b = b.num_threads(std::thread::available_parallelism().map_or(1, |n| n.get()));
+    }
+    b.build().map_err(|e| CliError::run(format!("cannot start the thread pool: {e}")))
 }

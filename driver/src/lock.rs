@@ -51,7 +51,9 @@ impl FolderLock {
                     return Ok(Self { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let text = std::fs::read_to_string(&path).unwrap_or_default();
+                    let text =
+                        crate::input::read_text_bounded(&path, "lock file", crate::input::MAX_INFO_BYTES)
+                            .unwrap_or_default();
                     let (pid, program) = text.trim().split_once(' ').unwrap_or((text.trim(), ""));
                     match pid.parse::<u32>() {
                         Ok(pid) if pid == std::process::id() => {

@@ -166,7 +166,10 @@ pub fn git_hash() -> String {
 /// (or, for runs before that marker, vpm's own keys). A `scene.toml` alone does not make a
 /// run folder.
 pub fn is_run_folder(dir: &Path) -> bool {
-    let Ok(text) = std::fs::read_to_string(dir.join("run.json")) else { return false };
+    let path = dir.join("run.json");
+    let Ok(text) = crate::input::read_text_bounded(&path, "run.json", crate::input::MAX_INFO_BYTES) else {
+        return false;
+    };
     let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return false };
     v["program"] == "vpm" || (v["command_line"].is_array() && v["status"].is_string() && v["steps"].is_u64())
 }

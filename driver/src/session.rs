@@ -31,7 +31,7 @@ pub fn run_resolved_with(
     on_step: Option<StepHook>,
 ) -> CliResult<()> {
     let _lock = crate::kit::open_run_folder(&out, if resume { "resume" } else { "run" })?;
-    let command_line = std::env::args().collect();
+    let command_line = std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect();
     let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line, on_step };
     let s = crate::run::run(res, &opts)?;
     if !res.plots.is_empty() {

@@ -22,6 +22,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::{CliError, CliResult};
+use crate::input::{read_text_bounded, MAX_INFO_BYTES, MAX_SCENE_BYTES};
 use crate::output::write_file;
 use crate::outputs::num;
 use crate::program::Program;
@@ -162,8 +163,9 @@ fn describe(keys: &[(String, Vec<toml::Value>)], values: &[String]) -> String {
 
 /// A finished run with the same resolved scene is not run again.
 fn finished_same(dir: &Path, res: &Resolved) -> bool {
-    let same = std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|s| s == res.scene.to_toml());
-    let finished = std::fs::read_to_string(dir.join("run.json"))
+    let same = read_text_bounded(&dir.join("scene.toml"), "scene file", MAX_SCENE_BYTES)
+        .is_ok_and(|s| s == res.scene.to_toml());
+    let finished = read_text_bounded(&dir.join("run.json"), "run.json", MAX_INFO_BYTES)
         .ok()
         .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
         .is_some_and(|v| v["status"] == "finished");
@@ -196,7 +198,7 @@ fn result_of(name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
 
 fn wall_time(dir: &Path) -> CliResult<f64> {
     let p = dir.join("run.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| CliError::run(format!("{}: {e}", p.display())))?;
+    let text = read_text_bounded(&p, "run.json", MAX_INFO_BYTES)?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| CliError::run(format!("{}: {e}", p.display())))?;
     v["wall_time_total_s"]

@@ -28,7 +28,17 @@ pub struct Integrator {
 /// `RAYON_NUM_THREADS`).
 pub fn pool() -> Option<&'static rayon::ThreadPool> {
     static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
-    POOL.get_or_init(|| rayon::ThreadPoolBuilder::new().build().ok()).as_ref()
+    POOL.get_or_init(|| match vpm_driver::limits::build_pool() {
+        Ok(p) => Some(p),
+        Err(e) => {
+            // A bad RAYON_NUM_THREADS: one thread per core instead (rayon's own default
+            // would read the same variable).
+            eprintln!("vpm: {e}; using one thread per core");
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            rayon::ThreadPoolBuilder::new().num_threads(cores).build().ok()
+        }
+    })
+    .as_ref()
 }
 
 pub fn pool_install<T: Send>(f: impl FnOnce() -> T + Send) -> T {

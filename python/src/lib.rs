@@ -45,8 +45,11 @@ impl Grid {
     #[pyo3(signature = (cells, length=None))]
     fn new(cells: Vec<usize>, length: Option<Vec<f64>>) -> PyResult<Self> {
         let length = length.unwrap_or_else(|| vec![1.0; cells.len()]);
-        if cells.is_empty() || cells.len() > 2 {
-            return Err(errors::scene(format!("cells = {cells:?}: one or two axes (1D or 2D)")));
+        if !vpm_driver::dispatch::DIMENSIONS.contains(&cells.len()) {
+            return Err(errors::scene(format!(
+                "cells = {cells:?}: one entry per axis; the dimension must be {}",
+                vpm_driver::dispatch::dimensions_in_words()
+            )));
         }
         if length.len() != cells.len() {
             return Err(errors::scene(format!(

@@ -191,26 +191,151 @@ pub fn append_particles<const D: usize>(
 }
 
 /// For each point, the index of the nearest particle of `state` (periodic distance on a box
-/// of side `length`), with consecutive repeats removed: a loop through existing particles.
+/// of side `length`; of equally near particles the first), with consecutive repeats removed:
+/// a loop through existing particles. The particles are binned into cells of about one
+/// particle each and each point searches rings of cells outward, so a million points over
+/// a million particles take a second, not hours; the answer is the brute-force search's.
 pub fn nearest_particles<const D: usize>(
     state: &ParticleState<D>,
     points: &[[f64; D]],
     length: [f64; D],
 ) -> Vec<usize> {
+    let bins = Bins::new(&state.q, length);
     let mut out: Vec<usize> = Vec::with_capacity(points.len());
     for x in points {
-        let mut best = (f64::INFINITY, usize::MAX);
-        for (b, qb) in state.q.chunks_exact(D).enumerate() {
-            let r2: f64 = (0..D).map(|a| crate::init::min_image(qb[a], x[a], length[a]).powi(2)).sum();
-            if r2 < best.0 {
-                best = (r2, b);
+        if let Some(b) = bins.nearest(&state.q, x, length) {
+            if out.last() != Some(&b) && out.first() != Some(&b) {
+                out.push(b);
             }
-        }
-        if best.1 != usize::MAX && out.last() != Some(&best.1) && out.first() != Some(&best.1) {
-            out.push(best.1);
         }
     }
     out
+}
+
+/// Particles sorted into a periodic grid of cells (counting sort: `start[c]..start[c + 1]`
+/// of `order` are the particles of cell `c`, in index order).
+struct Bins<const D: usize> {
+    n: [usize; D],
+    h: [f64; D],
+    start: Vec<usize>,
+    order: Vec<usize>,
+}
+
+impl<const D: usize> Bins<D> {
+    fn new(q: &[f64], length: [f64; D]) -> Self {
+        let np = q.len() / D;
+        // About one particle per cell: n_a = np^(1/D) cells per axis (at least 1).
+        let per_axis = ((np.max(1) as f64).powf(1.0 / D as f64).floor() as usize).clamp(1, 1 << 20);
+        let n = [per_axis; D];
+        let h: [f64; D] = std::array::from_fn(|a| length[a] / n[a] as f64);
+        let cells: usize = n.iter().product();
+        let cell_of: Vec<usize> = q.chunks_exact(D).map(|x| Self::cell(&n, &h, length, x)).collect();
+        let mut start = vec![0usize; cells + 1];
+        for &c in &cell_of {
+            start[c + 1] += 1;
+        }
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0; np];
+        for (b, &c) in cell_of.iter().enumerate() {
+            order[fill[c]] = b;
+            fill[c] += 1;
+        }
+        Self { n, h, start, order }
+    }
+
+    /// The cell of position `x` (wrapped into the box).
+    fn cell(n: &[usize; D], h: &[f64; D], length: [f64; D], x: &[f64]) -> usize {
+        let mut c = 0;
+        for a in (0..D).rev() {
+            let i = ((x[a].rem_euclid(length[a]) / h[a]) as usize).min(n[a] - 1);
+            c = c * n[a] + i;
+        }
+        c
+    }
+
+    /// The nearest particle to `x` (the first of equals), searching rings of cells around
+    /// `x`'s cell until no unvisited cell can hold a nearer one.
+    fn nearest(&self, q: &[f64], x: &[f64; D], length: [f64; D]) -> Option<usize> {
+        let home: [i64; D] = std::array::from_fn(|a| {
+            ((x[a].rem_euclid(length[a]) / self.h[a]) as i64).min(self.n[a] as i64 - 1)
+        });
+        let h_min = self.h.iter().fold(f64::INFINITY, |m, &v| m.min(v));
+        let max_ring = self.n.iter().map(|&v| v / 2 + 1).max().unwrap_or(1) as i64;
+        let mut best = (f64::INFINITY, usize::MAX);
+        for r in 0..=max_ring {
+            self.visit_ring(&home, r, |cell| {
+                for &b in &self.order[self.start[cell]..self.start[cell + 1]] {
+                    let qb = &q[b * D..b * D + D];
+                    let r2: f64 =
+                        (0..D).map(|a| crate::init::min_image(qb[a], x[a], length[a]).powi(2)).sum();
+                    if r2 < best.0 || (r2 == best.0 && b < best.1) {
+                        best = (r2, b);
+                    }
+                }
+            });
+            // Every cell not yet visited is at least r whole cells from x along some axis;
+            // the margin keeps a particle on a cell boundary from being missed by rounding.
+            let reach = r as f64 * h_min * (1.0 - 1e-9);
+            if best.1 != usize::MAX && best.0.sqrt() < reach {
+                break;
+            }
+        }
+        (best.1 != usize::MAX).then_some(best.1)
+    }
+
+    /// Call `f` once for every cell at Chebyshev distance exactly `r` (periodically) from
+    /// `home`: the shell of offsets with max |o_a| = r, enumerated by the first axis that
+    /// reaches r (the cost is the shell's size, not the cube's). An axis with fewer than
+    /// 2r + 1 cells has offsets that wrap onto one cell: only the one of smallest |o| (its
+    /// canonical offset, in [-n/2, n/2)) is kept, so each cell is visited at exactly one r.
+    fn visit_ring(&self, home: &[i64; D], r: i64, mut f: impl FnMut(usize)) {
+        let canonical = |a: usize, o: i64| {
+            let n = self.n[a] as i64;
+            let m = o.rem_euclid(n);
+            let c = if 2 * m >= n { m - n } else { m };
+            o == c
+        };
+        let mut emit = |off: &[i64; D]| {
+            if (0..D).all(|a| canonical(a, off[a])) {
+                let mut c = 0usize;
+                for a in (0..D).rev() {
+                    c = c * self.n[a] + (home[a] + off[a]).rem_euclid(self.n[a] as i64) as usize;
+                }
+                f(c);
+            }
+        };
+        if r == 0 {
+            emit(&[0; D]);
+            return;
+        }
+        for face in 0..D {
+            for side in [-r, r] {
+                // Axes before `face` stay inside the shell (|o| < r), `face` is on it, the
+                // axes after it range over [-r, r].
+                let lo: [i64; D] = std::array::from_fn(|a| if a < face { 1 - r } else { -r });
+                let hi: [i64; D] = std::array::from_fn(|a| if a < face { r - 1 } else { r });
+                let mut off = lo;
+                off[face] = side;
+                'odometer: loop {
+                    emit(&off);
+                    for a in 0..D {
+                        if a == face {
+                            continue;
+                        }
+                        off[a] += 1;
+                        if off[a] <= hi[a] {
+                            continue 'odometer;
+                        }
+                        off[a] = lo[a];
+                    }
+                    break;
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -259,5 +384,56 @@ mod tests {
         let bad = [[0.1, 0.1], [f64::NAN, 0.2]];
         assert!(append_particles(&mut s, &bad, &[[0.0; 2]; 2]).is_err());
         assert_eq!(s, before);
+    }
+
+    /// The first of the nearest particles by looking at every one (the reference).
+    fn brute<const D: usize>(q: &[f64], x: &[f64; D], length: [f64; D]) -> usize {
+        let mut best = (f64::INFINITY, usize::MAX);
+        for (b, qb) in q.chunks_exact(D).enumerate() {
+            let r2: f64 = (0..D).map(|a| crate::init::min_image(qb[a], x[a], length[a]).powi(2)).sum();
+            if r2 < best.0 {
+                best = (r2, b);
+            }
+        }
+        best.1
+    }
+
+    fn check_against_brute<const D: usize>(q: Vec<f64>, points: &[[f64; D]], length: [f64; D]) {
+        let bins = Bins::new(&q, length);
+        for x in points {
+            assert_eq!(bins.nearest(&q, x, length), Some(brute(&q, x, length)), "point {x:?}");
+        }
+    }
+
+    #[test]
+    fn binned_nearest_particles_are_the_brute_force_ones() {
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let l2 = [1.0, 2.5];
+        // Uniform, clustered in a corner (points far away search many rings), outside the
+        // box (unwrapped positions), and on a lattice with points at equal distances (ties).
+        let uniform: Vec<f64> = (0..2 * 3000).map(|k| rnd() * l2[k % 2]).collect();
+        let cluster: Vec<f64> = (0..2 * 500).map(|_| 0.05 * rnd()).collect();
+        let outside: Vec<f64> = (0..2 * 800).map(|k| (4.0 * rnd() - 1.5) * l2[k % 2]).collect();
+        let lattice: Vec<f64> = (0..20)
+            .flat_map(|i| (0..10).flat_map(move |j| [0.05 + 0.1 * j as f64, 0.0625 + 0.125 * i as f64]))
+            .collect();
+        let pts: Vec<[f64; 2]> = (0..400).map(|_| [rnd() * 1.2 - 0.1, rnd() * 2.7 - 0.1]).collect();
+        let ties: Vec<[f64; 2]> = (0..40).map(|k| [0.1 * (k % 10) as f64, 0.125 * (k / 10) as f64]).collect();
+        for q in [uniform, cluster, outside, lattice] {
+            check_against_brute(q.clone(), &pts, l2);
+            check_against_brute(q, &ties, l2);
+        }
+        let q1: Vec<f64> = (0..100).map(|_| rnd() * 3.0).collect();
+        check_against_brute::<1>(q1, &[[0.0], [1.5], [2.999], [-0.2], [7.1]], [3.0]);
+        let q3: Vec<f64> = (0..3 * 700).map(|_| rnd()).collect();
+        let p3: Vec<[f64; 3]> = (0..100).map(|_| [rnd(), rnd(), rnd()]).collect();
+        check_against_brute(q3, &p3, [1.0; 3]);
+        check_against_brute(vec![0.5, 0.5], &[[0.0, 0.0], [0.9, 0.1]], [1.0, 1.0]);
     }
 }

@@ -20,7 +20,7 @@ pub fn coadjoint_covector<const D: usize, L: GridLagrangian<D>, X: VpmDistributi
     let n = state.len();
     let mut v = vec![0.0; n * D];
     let mut a = vec![0.0; n * D * D];
-    let dist = &mut integ.distribution;
+    let dist = integ.parts_mut().1;
     // `grid_fields` locates only the momentum carriers.
     dist.locate(&state.q);
     dist.gather(&u, Some(&mut v), Some(&mut a));

@@ -47,10 +47,8 @@ pub struct StageRecord<const D: usize> {
 /// `src/stage/` (`left.rs`, `right.rs`, `midpoint.rs`); every other stage runs the generic
 /// discrete-action stage (`generic.rs`), which agrees with them to solver tolerance.
 pub struct Integrator<const D: usize, L, X> {
-    /// The grid Lagrangian.
-    pub lagrangian: L,
-    /// The particle–grid distribution.
-    pub distribution: X,
+    lagrangian: L,
+    distribution: X,
     scheme: Scheme,
     solver: SolverParams,
     buf: StageBuffers<D>,
@@ -111,8 +109,20 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         })
     }
 
+    /// The grid Lagrangian.
+    pub fn lagrangian(&self) -> &L {
+        &self.lagrangian
+    }
+
+    /// The particle–grid distribution.
+    pub fn distribution(&self) -> &X {
+        &self.distribution
+    }
+
     /// The Lagrangian and the distribution, for code that linearises the stages (the
-    /// discrete adjoint, [`crate::adjoint`]).
+    /// discrete adjoint, [`crate::adjoint`], the discrete-action check): their passes and
+    /// solves need their scratch buffers. Replacing either would leave the integrator's
+    /// cached state (the tracer split, the predictor's history) stale.
     pub fn parts_mut(&mut self) -> (&mut L, &mut X) {
         (&mut self.lagrangian, &mut self.distribution)
     }

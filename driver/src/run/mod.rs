@@ -279,7 +279,8 @@ fn resume_into<const D: usize>(
     dir: &std::path::Path,
     start: &mut Start<D>,
 ) -> CliResult<Checkpoint> {
-    let mut c = checkpoint::load_newest(dir)?;
+    let max = checkpoint::max_bytes(start.idx.len(), D, res.scheme()?.stages().len());
+    let mut c = checkpoint::load_newest(dir, max)?;
     if c.scene_hash != scene_hash(res) {
         return Err(CliError::input(format!(
             "{}: the checkpoint was written for a different scene.toml; cannot resume",

@@ -51,11 +51,21 @@ fn check_shape(
 }
 
 /// Make a relative path absolute against the scene file's folder `base`.
-pub fn absolute(base: &Path, f: &mut String) {
+/// A folder whose name is not UTF-8 cannot stand in a TOML string: that is an input error
+/// naming `key`, never a path with its bytes replaced (a file then not found).
+pub fn absolute(base: &Path, key: &str, f: &mut String) -> CliResult<()> {
     let p = PathBuf::from(&*f);
     if p.is_relative() {
-        *f = base.join(p).to_string_lossy().into_owned();
+        let joined = base.join(p);
+        let Some(text) = joined.to_str() else {
+            return Err(CliError::input(format!(
+                "{key} = {f:?}: relative to the scene file's folder {}, whose name is not UTF-8 text; give an absolute path or move the scene",
+                base.display()
+            )));
+        };
+        *f = text.to_string();
     }
+    Ok(())
 }
 
 /// Momenta, masses and point particles: each profile and file key checked against the
@@ -79,8 +89,14 @@ pub(super) fn resolve_initial(
         }
         _ => {}
     }
-    for f in [&mut ini.q_file, &mut ini.p_file, &mut ini.m_file].into_iter().flatten() {
-        absolute(base, f);
+    for (key, f) in [
+        ("initial.q_file", &mut ini.q_file),
+        ("initial.p_file", &mut ini.p_file),
+        ("initial.m_file", &mut ini.m_file),
+    ] {
+        if let Some(f) = f {
+            absolute(base, key, f)?;
+        }
     }
     for (i, pr) in ini.momentum.iter().enumerate() {
         let k = format!("initial.momentum[{i}]");

@@ -212,9 +212,10 @@ fn configure_model(
 /// `(dimension, basis degree)`; the domain and discretization checked.
 fn resolve_domain(sc: &Scene) -> CliResult<(usize, usize)> {
     let dim = sc.domain.length.len();
-    if dim == 0 || dim > 2 {
+    if !crate::dispatch::DIMENSIONS.contains(&dim) {
         return Err(CliError::input(format!(
-            "domain.length has {dim} entries; the dimension must be 1 or 2 (one length per axis)"
+            "domain.length has {dim} entries; the dimension must be {} (one length per axis)",
+            crate::dispatch::dimensions_in_words()
         )));
     }
     if sc.domain.cells.len() != dim {
@@ -418,18 +419,14 @@ fn check_output_values(o: &Output, lengths: &[f64], model: &dyn Model) -> CliRes
 /// Which outputs need which dimension and masses.
 fn check_output_fit(o: &Output, dim: usize, masses: bool) -> CliResult<()> {
     let has = |list: &[String], n: &str| list.iter().any(|x| x == n);
-    for (name, needs2) in [
-        ("speed", true),
-        ("density", true),
-        ("loop", true),
-        ("line-elements", true),
-        ("u", false),
-        ("rho", false),
-    ] {
-        if has(&o.plots, name) && (dim == 2) != needs2 {
+    // The dimension of each plot's scenes (the time series `pj`, `circulation`, `energy`
+    // have none).
+    for (name, for_dim) in
+        [("speed", 2), ("density", 2), ("loop", 2), ("line-elements", 2), ("u", 1), ("rho", 1)]
+    {
+        if has(&o.plots, name) && dim != for_dim {
             return Err(CliError::input(format!(
-                "output.plots = {name:?}: this plot is for {}D scenes; the domain is {dim}D",
-                if needs2 { 2 } else { 1 }
+                "output.plots = {name:?}: this plot is for {for_dim}D scenes; the domain is {dim}D"
             )));
         }
     }
@@ -462,7 +459,7 @@ fn resolve_output(
     check_output_fit(&sc.output, dim, model.needs_mass())?;
     let o = &mut sc.output;
     if let Some(d) = &mut o.dir {
-        absolute(base, d);
+        absolute(base, "output.dir", d)?;
     }
     let has = |list: &[String], n: &str| list.iter().any(|x| x == n);
     let fields = Fields {

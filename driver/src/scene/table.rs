@@ -12,9 +12,7 @@ use crate::program::Program;
 
 /// Read a scene file into a TOML table (empty and binary files rejected).
 pub fn read_table(path: &Path) -> CliResult<toml::Table> {
-    crate::input::regular_file(path, "scene file")?;
-    let bytes = std::fs::read(path)
-        .map_err(|e| CliError::input(format!("scene file {}: cannot read: {e}", path.display())))?;
+    let bytes = crate::input::read_bounded(path, "scene file", crate::input::MAX_SCENE_BYTES)?;
     if bytes.contains(&0) {
         return Err(CliError::input(format!(
             "scene file {}: binary file (contains NUL bytes); expected a TOML text file",

@@ -58,12 +58,13 @@ const RESULTS: [NameDoc; 2] = [
 /// A result of [`RESULTS`] from the run folder's `peakons.csv`.
 fn peak_result(name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
     let path = dir.join("peakons.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        CliError::input(format!(
-            "result {name:?} needs the peakons diagnostic (output.diagnostics = [\"peakons\"]): {}: {e}",
-            path.display()
-        ))
-    })?;
+    let text = vpm_driver::kit::read_text_bounded(&path, "peakons.csv", vpm_driver::kit::MAX_CSV_BYTES)
+        .map_err(|e| {
+            CliError::input(format!(
+                "result {name:?} needs the peakons diagnostic (output.diagnostics = [\"peakons\"]): {}",
+                e.msg
+            ))
+        })?;
     let err = |e| CliError::run(format!("result {name:?} from {}: {e}", path.display()));
     let (t, x) = tallest_peak_track(&text).map_err(err)?;
     let period = res.scene.domain.length[0];

@@ -78,7 +78,7 @@ impl Info<'_> {
             "command": "match",
             "version": env!("CARGO_PKG_VERSION"),
             "git": kit::git_hash(),
-            "command_line": std::env::args().collect::<Vec<_>>(),
+            "command_line": std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect::<Vec<_>>(),
             "threads": rayon::current_num_threads(),
             "status": status,
             "start_time": kit::rfc3339(self.start),

@@ -115,8 +115,10 @@ pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Tab
             )));
         }
     }
-    for f in [&mut m.template_file, &mut m.target_file].into_iter().chain(m.initial_p_file.as_mut()) {
-        absolute(ctx.base, f);
+    absolute(ctx.base, "matching.template_file", &mut m.template_file)?;
+    absolute(ctx.base, "matching.target_file", &mut m.target_file)?;
+    if let Some(f) = m.initial_p_file.as_mut() {
+        absolute(ctx.base, "matching.initial_p_file", f)?;
     }
     Ok(vpm_driver::model::to_table(&m))
 }
