@@ -27,8 +27,10 @@ fn killed_and_resumed_is_bit_identical() {
     assert_eq!(info["status"], "finished");
     assert!(!info["resumed_from_step"].is_null());
 
-    // Resuming a finished run changes nothing.
-    ok(&vpm(&["resume", b.to_str().unwrap(), "--quiet"]));
+    // Resuming a finished run changes nothing and says so (issue #22: it printed "0 steps").
+    let said = ok(&vpm(&["resume", b.to_str().unwrap()]));
+    assert!(said.contains("the run was already finished (step 400 of 400"), "{said}");
+    assert!(!said.contains("0 steps in"), "{said}");
     assert!(std::fs::read(a.join("final/q.npy")).unwrap() == std::fs::read(b.join("final/q.npy")).unwrap());
 
     // A changed scene.toml is refused.

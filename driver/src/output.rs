@@ -162,16 +162,27 @@ pub fn git_hash() -> String {
     env!("VPM_GIT_HASH").to_string()
 }
 
+/// A run folder's `run.json`, parsed (`None` when it is missing, not a regular file, too
+/// large or not JSON).
+fn run_json(dir: &Path) -> Option<serde_json::Value> {
+    let path = dir.join("run.json");
+    let text = crate::input::read_text_bounded(&path, "run.json", crate::input::MAX_INFO_BYTES).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
 /// Whether `dir` holds a run written by vpm: its `run.json` carries `"program": "vpm"`
 /// (or, for runs before that marker, vpm's own keys). A `scene.toml` alone does not make a
 /// run folder.
 pub fn is_run_folder(dir: &Path) -> bool {
-    let path = dir.join("run.json");
-    let Ok(text) = crate::input::read_text_bounded(&path, "run.json", crate::input::MAX_INFO_BYTES) else {
-        return false;
-    };
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return false };
-    v["program"] == "vpm" || (v["command_line"].is_array() && v["status"].is_string() && v["steps"].is_u64())
+    run_json(dir).is_some_and(|v| {
+        v["program"] == "vpm"
+            || (v["command_line"].is_array() && v["status"].is_string() && v["steps"].is_u64())
+    })
+}
+
+/// The `status` of a run folder's `run.json` (`"finished"`, `"running"`, …), if it has one.
+pub fn run_status(dir: &Path) -> Option<String> {
+    run_json(dir)?["status"].as_str().map(str::to_string)
 }
 
 /// The files vpm writes in each sub-folder of a run (by name): only these are removed when

@@ -37,7 +37,17 @@ pub fn run_resolved_with(
     if !res.plots.is_empty() {
         render_plots(&out, program)?;
     }
-    if !quiet {
+    if !quiet && resume && s.steps_done == 0 {
+        // Nothing was left to integrate: the final outputs were written anew from the last
+        // checkpoint.
+        println!(
+            "{}: the run was already finished (step {} of {}, t = {}); its final outputs are written from its last checkpoint",
+            out.display(),
+            res.steps,
+            res.steps,
+            crate::outputs::short(res.t_end())
+        );
+    } else if !quiet {
         println!(
             "{} steps in {:.2} s ({:.1} steps/s), {} of {} particles integrated; results in {}",
             s.steps_done,

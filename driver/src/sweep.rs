@@ -165,10 +165,7 @@ fn describe(keys: &[(String, Vec<toml::Value>)], values: &[String]) -> String {
 fn finished_same(dir: &Path, res: &Resolved) -> bool {
     let same = read_text_bounded(&dir.join("scene.toml"), "scene file", MAX_SCENE_BYTES)
         .is_ok_and(|s| s == res.scene.to_toml());
-    let finished = read_text_bounded(&dir.join("run.json"), "run.json", MAX_INFO_BYTES)
-        .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-        .is_some_and(|v| v["status"] == "finished");
+    let finished = crate::output::run_status(dir).as_deref() == Some("finished");
     same && finished
 }
 
