@@ -142,7 +142,7 @@ fn run_command(command: &dyn PluginCommand, m: &ArgMatches, program: Program) ->
     let scene: &PathBuf = m.get_one("scene").expect("required");
     let set: Vec<String> = m.get_many::<String>("set").map(|v| v.cloned().collect()).unwrap_or_default();
     let res = scene::load(scene, &set, program)?;
-    if program.command_of(&res).is_none() {
+    if !res.scene.sections.contains_key(command.section()) {
         return Err(CliError::input(format!(
             "scene file {}: no [{}] section; vpm {} needs one (see vpm list for its keys)",
             scene.display(),

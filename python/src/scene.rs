@@ -142,7 +142,7 @@ pub fn match_scene_into(
 ) -> PyResult<PathBuf> {
     let res = resolve(py, scene, &overrides(set)?)?;
     let command = crate::PROGRAM.command("match").expect("the program has vpm match");
-    if crate::PROGRAM.command_of(&res).is_none() {
+    if !res.scene.sections.contains_key(command.section()) {
         return Err(errors::scene(
             "no [matching] section: vpm.match needs matching.template_file, matching.target_file and matching.sigma",
         ));
