@@ -130,12 +130,12 @@ fn breakdown(active_only: bool) {
     let mut dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
     let nodes = grid.nodes();
     let (mut b, mut u) = (GridField::<2>::zeros(nodes), GridField::<2>::zeros(nodes));
-    let mut c = state.p.clone();
-    let mut v = vec![0.0; state.p.len()];
-    let mut a = vec![0.0; 2 * state.p.len()];
+    let mut c = state.p().to_vec();
+    let mut v = vec![0.0; state.p().len()];
+    let mut a = vec![0.0; 2 * state.p().len()];
     let reps = 30;
-    let locate = median_ms(reps, || dist.locate(&state.q));
-    let spread = median_ms(reps, || dist.spread(&state.p, &mut b));
+    let locate = median_ms(reps, || dist.locate(state.q()));
+    let spread = median_ms(reps, || dist.spread(state.p(), &mut b));
     let solve = median_ms(reps, || lag.velocity(&b, &mut u).unwrap());
     let gather = median_ms(reps, || dist.gather(&u, Some(&mut v), Some(&mut a)));
     let fused = median_ms(reps, || {
@@ -144,7 +144,7 @@ fn breakdown(active_only: bool) {
             |beta, v, a, out, vb| {
                 // The Euler-A update P' = P (I + Δt A)⁻¹, keeping the velocity, as the stage.
                 vb.copy_from_slice(v);
-                vpm::linalg::small::row_solve_shifted::<2>(&state.p[2 * beta..2 * beta + 2], a, 1e-3, out);
+                vpm::linalg::small::row_solve_shifted::<2>(&state.p()[2 * beta..2 * beta + 2], a, 1e-3, out);
             },
             &mut c,
             &mut v,
@@ -154,9 +154,9 @@ fn breakdown(active_only: bool) {
     });
     // Moving the zero-momentum particles after the solve: one interpolation of v at each.
     let tq: Vec<f64> = state
-        .q
+        .q()
         .chunks_exact(2)
-        .zip(state.p.chunks_exact(2))
+        .zip(state.p().chunks_exact(2))
         .filter(|(_, p)| p.iter().all(|&x| x == 0.0))
         .flat_map(|(q, _)| q.to_vec())
         .collect();

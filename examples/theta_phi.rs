@@ -64,7 +64,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pj = state.p_dot_j().unwrap();
     let drift = pj.iter().zip(&pj0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     println!("scheme {}: {}", integ.scheme().name(), integ.scheme().describe());
-    println!("t = {:.3}: q = {:?}", state.t, state.q);
+    println!("t = {:.3}: q = {:?}", state.t(), state.q());
     println!("P·J drift {drift:.2e}, relative energy error {:.2e}", (integ.energy(&state)? - e0) / e0);
     Ok(())
 }

@@ -76,7 +76,7 @@ pub use predictor::{GuessHistory, Predictor};
 pub use quadratic::CirculantLagrangian;
 pub use scheme::{ConstraintSample, Scheme, SchemeError, Stage};
 pub use solver::{SolveError, SolveInfo, SolverKind, SolverParamError, SolverParams};
-pub use state::{ParticleState, StateError};
+pub use state::{ParticleState, StateError, StateParts};
 
 /// Everything a typical user needs.
 pub mod prelude {

@@ -15,6 +15,8 @@ pub enum StateError {
     NonFinite { particle: usize, what: &'static str, value: f64 },
     /// The position and momentum arrays do not hold `n_p * D` entries each.
     Shape { q: usize, p: usize, dim: usize },
+    /// A per-particle array has the wrong number of entries.
+    Count { what: &'static str, expected: usize, got: usize },
 }
 
 impl fmt::Display for StateError {
@@ -29,6 +31,9 @@ impl fmt::Display for StateError {
             StateError::NonFinite { particle, what, value } => {
                 write!(f, "the {what} of particle {particle} is {value}: the solution is no longer finite")
             }
+            StateError::Count { what, expected, got } => {
+                write!(f, "{got} {what} given where the particles need {expected}")
+            }
             StateError::Shape { q, p, dim } => write!(
                 f,
                 "{q} positions and {p} momenta given: both must hold n_p * {dim} entries (n_p particles in {dim}D)"
@@ -39,6 +44,20 @@ impl fmt::Display for StateError {
 
 impl std::error::Error for StateError {}
 
+/// Mutable views of a state's arrays at once ([`ParticleState::parts_mut`]): their lengths
+/// are fixed, so the per-particle arrays stay consistent.
+#[derive(Debug)]
+pub struct StateParts<'a> {
+    /// Positions.
+    pub q: &'a mut [f64],
+    /// Momenta.
+    pub p: &'a mut [f64],
+    /// Deformation gradients, when tracked.
+    pub j: Option<&'a mut [f64]>,
+    /// Masses, when the state has them (constant in time, so read-only).
+    pub m: Option<&'a [f64]>,
+}
+
 /// Particles at one time level: positions $Q$, momenta $P$ (momentum × volume, row vectors),
 /// and optionally $J_\beta = \partial x / \partial X$ (starts at the identity).
 ///
@@ -47,23 +66,23 @@ impl std::error::Error for StateError {}
 pub struct ParticleState<const D: usize> {
     /// Positions (the distribution wraps them, so they may leave the box; [`wrap`](Self::wrap)
     /// keeps them in it and counts the images in [`images`](Self::images)).
-    pub q: Vec<f64>,
+    pub(crate) q: Vec<f64>,
     /// Momenta.
-    pub p: Vec<f64>,
+    pub(crate) p: Vec<f64>,
     /// Deformation gradients, when tracked.
-    pub j: Option<Vec<f64>>,
+    pub(crate) j: Option<Vec<f64>>,
     /// Advected masses $m_\beta \ge 0$ (one per particle, constant in time), when the model
     /// has a density. Further advected scalars (e.g. buoyancy) follow the same pattern: a
     /// per-particle array spread onto the grid by
     /// [`crate::VpmDistribution::spread_scalar`].
-    pub m: Option<Vec<f64>>,
+    pub(crate) m: Option<Vec<f64>>,
     /// Time.
-    pub t: f64,
+    pub(crate) t: f64,
     /// Steps taken.
-    pub step: u64,
+    pub(crate) step: u64,
     /// Periodic image counts per particle and axis once [`wrap`](Self::wrap) has been used:
     /// the continuous (unwrapped) position is $q + n L$ ([`unwrapped`](Self::unwrapped)).
-    pub images: Option<Vec<i64>>,
+    pub(crate) images: Option<Vec<i64>>,
 }
 
 impl<const D: usize> ParticleState<D> {
@@ -83,6 +102,108 @@ impl<const D: usize> ParticleState<D> {
             return Err(StateError::Shape { q: q.len(), p: p.len(), dim: D });
         }
         Ok(Self { q, p, j: None, m: None, t: 0.0, step: 0, images: None })
+    }
+
+    /// Positions, `n_p * D` (`q[β*D + a]`).
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Momenta, `n_p * D` (`p[β*D + a]`).
+    pub fn p(&self) -> &[f64] {
+        &self.p
+    }
+
+    /// Deformation gradients, `n_p * D * D` (`j[β*D*D + i*D + j]`), when tracked.
+    pub fn j(&self) -> Option<&[f64]> {
+        self.j.as_deref()
+    }
+
+    /// Advected masses, one per particle, when the state has them.
+    pub fn m(&self) -> Option<&[f64]> {
+        self.m.as_deref()
+    }
+
+    /// Periodic image counts, `n_p * D`, once [`wrap`](Self::wrap) has been used.
+    pub fn images(&self) -> Option<&[i64]> {
+        self.images.as_deref()
+    }
+
+    /// Time.
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+
+    /// Steps taken.
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    /// Positions, to change in place (their number cannot change: use [`push`](Self::push)).
+    pub fn q_mut(&mut self) -> &mut [f64] {
+        &mut self.q
+    }
+
+    /// Momenta, to change in place.
+    pub fn p_mut(&mut self) -> &mut [f64] {
+        &mut self.p
+    }
+
+    /// Deformation gradients, to change in place, when tracked.
+    pub fn j_mut(&mut self) -> Option<&mut [f64]> {
+        self.j.as_deref_mut()
+    }
+
+    /// Every array at once, positions, momenta and $J$ mutable (masses are constant in time),
+    /// for a step that updates them together.
+    pub fn parts_mut(&mut self) -> StateParts<'_> {
+        StateParts { q: &mut self.q, p: &mut self.p, j: self.j.as_deref_mut(), m: self.m.as_deref() }
+    }
+
+    /// Set the clock: time `t` after `step` steps (a restart, or a time-reversed run).
+    pub fn set_clock(&mut self, t: f64, step: u64) {
+        self.t = t;
+        self.step = step;
+    }
+
+    /// The state with its clock set (see [`set_clock`](Self::set_clock)).
+    pub fn at(mut self, t: f64, step: u64) -> Self {
+        self.set_clock(t, step);
+        self
+    }
+
+    /// Track $J$ from the given values (`n_p * D * D`, e.g. read from a checkpoint).
+    pub fn with_deformation_values(mut self, j: Vec<f64>) -> Result<Self, StateError> {
+        if j.len() != self.len() * D * D {
+            return Err(StateError::Count {
+                what: "deformation gradient entries",
+                expected: self.len() * D * D,
+                got: j.len(),
+            });
+        }
+        self.j = Some(j);
+        Ok(self)
+    }
+
+    /// Stop tracking $J$.
+    pub fn without_deformation(mut self) -> Self {
+        self.j = None;
+        self
+    }
+
+    /// Drop the masses (a state without density).
+    pub fn without_masses(mut self) -> Self {
+        self.m = None;
+        self
+    }
+
+    /// Attach periodic image counts (`n_p * D`, e.g. read from a checkpoint).
+    pub fn with_images(mut self, n: Vec<i64>) -> Result<Self, StateError> {
+        if n.len() != self.q.len() {
+            return Err(StateError::Count { what: "image counts", expected: self.q.len(), got: n.len() });
+        }
+        self.images = Some(n);
+        Ok(self)
     }
 
     /// Append one particle at `q` with momentum `p`, keeping every per-particle array the

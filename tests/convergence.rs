@@ -33,7 +33,7 @@ fn run(
 }
 
 fn error(a: &ParticleState<1>, b: &ParticleState<1>) -> f64 {
-    max_abs_diff(&a.q, &b.q).max(max_abs_diff(&a.p, &b.p) * 10.0)
+    max_abs_diff(a.q(), b.q()).max(max_abs_diff(a.p(), b.p()) * 10.0)
 }
 
 /// Least-squares slope of log(err) against log(dt).
@@ -85,7 +85,7 @@ fn orders_match_nominal_on_smooth_problem() {
     // The reference run keeps every particle inside its cell (the premise of "smooth").
     let fine = run("composition-4", SolverKind::Newton, &state, &grid, t_end, 64);
     let h = grid.spacing()[0];
-    for (q0, q1) in state.q.iter().zip(&fine.q) {
+    for (q0, q1) in state.q().iter().zip(fine.q()) {
         assert_eq!((q0 / h).floor(), (q1 / h).floor(), "a particle crossed a cell face");
     }
 }
@@ -97,13 +97,13 @@ fn orders_match_nominal_on_smooth_problem() {
 fn orders_when_particles_cross_cells() {
     let grid = Grid::new([16], [1.0]).unwrap();
     let mut state = smooth_problem(&grid);
-    for p in state.p.iter_mut() {
+    for p in state.p_mut().iter_mut() {
         *p *= 8.0;
     }
     let t_end = 1.0;
     let fine = run("composition-4", SolverKind::Newton, &state, &grid, t_end, 256);
     let h = grid.spacing()[0];
-    let crossings: f64 = state.q.iter().zip(&fine.q).map(|(a, b)| ((b - a) / h).abs()).sum();
+    let crossings: f64 = state.q().iter().zip(fine.q()).map(|(a, b)| ((b - a) / h).abs()).sum();
     println!("total cell widths travelled by particles: {crossings:.1}");
     assert!(crossings > 4.0, "the test needs particles to cross cell faces");
     for (scheme, nominal, steps) in [

@@ -21,10 +21,10 @@ fn generic_matches_fast<const D: usize>(cells: [usize; D], n: usize) {
                 fast.step(&mut a, 2e-2).unwrap();
                 gen.step(&mut b, 2e-2).unwrap_or_else(|e| panic!("{scheme} {kind:?}: {e}"));
             }
-            let scale_p = a.p.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            let dq = max_abs_diff(&a.q, &b.q);
-            let dp = max_abs_diff(&a.p, &b.p) / scale_p;
-            let dj = max_abs_diff(a.j.as_ref().unwrap(), b.j.as_ref().unwrap());
+            let scale_p = a.p().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let dq = max_abs_diff(a.q(), b.q());
+            let dp = max_abs_diff(a.p(), b.p()) / scale_p;
+            let dj = max_abs_diff(a.j().unwrap(), b.j().unwrap());
             println!("{scheme:20} {kind:?}: |Δq| {dq:.1e}, |Δp|/|p| {dp:.1e}, |ΔJ| {dj:.1e}");
             assert!(
                 dq <= 1e-13 && dp <= 1e-13 && dj <= 1e-12,

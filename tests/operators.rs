@@ -85,16 +85,16 @@ fn adjoint_and_derivatives<const D: usize, K: Basis1d>(cells: [usize; D]) {
     let grid = Grid::new(cells, [1.0; D]).unwrap();
     let state = random_state(&grid, 37, 1.0, 11);
     let mut dist = BSplineDistribution::<D, K>::new(grid.clone());
-    dist.locate(&state.q);
+    dist.locate(state.q());
     let mut rng = Rng(5);
     let u = GridField::<D>::from_vec(grid.nodes(), (0..D * grid.nodes()).map(|_| rng.next() - 0.5).collect());
     let mut b = GridField::zeros(grid.nodes());
-    dist.spread(&state.p, &mut b);
-    let mut v = vec![0.0; state.q.len()];
+    dist.spread(state.p(), &mut b);
+    let mut v = vec![0.0; state.q().len()];
     let mut a = vec![0.0; state.len() * D * D];
     dist.gather(&u, Some(&mut v), Some(&mut a));
     let lhs = b.dot(&u);
-    let rhs: f64 = state.p.iter().zip(&v).map(|(x, y)| x * y).sum();
+    let rhs: f64 = state.p().iter().zip(&v).map(|(x, y)| x * y).sum();
     assert!((lhs - rhs).abs() < 1e-12 * lhs.abs().max(1.0), "adjointness {lhs} {rhs}");
     // Total spread equals total momentum (partition of unity).
     let tot = b.sum();
@@ -103,10 +103,10 @@ fn adjoint_and_derivatives<const D: usize, K: Basis1d>(cells: [usize; D]) {
         assert!((tot[c] - pm[c]).abs() < 1e-12);
     }
     // Position derivatives by central differences.
-    let dq: Vec<f64> = (0..state.q.len()).map(|_| rng.next() - 0.5).collect();
+    let dq: Vec<f64> = (0..state.q().len()).map(|_| rng.next() - 0.5).collect();
     let e = 1e-6;
-    let qp: Vec<f64> = state.q.iter().zip(&dq).map(|(q, d)| q + e * d).collect();
-    let qm: Vec<f64> = state.q.iter().zip(&dq).map(|(q, d)| q - e * d).collect();
+    let qp: Vec<f64> = state.q().iter().zip(&dq).map(|(q, d)| q + e * d).collect();
+    let qm: Vec<f64> = state.q().iter().zip(&dq).map(|(q, d)| q - e * d).collect();
     let mut bp = GridField::zeros(grid.nodes());
     let mut bm = GridField::zeros(grid.nodes());
     let mut ap = vec![0.0; a.len()];
@@ -114,14 +114,14 @@ fn adjoint_and_derivatives<const D: usize, K: Basis1d>(cells: [usize; D]) {
     let mut vp = vec![0.0; v.len()];
     let mut vm = vec![0.0; v.len()];
     dist.locate(&qp);
-    dist.spread(&state.p, &mut bp);
+    dist.spread(state.p(), &mut bp);
     dist.gather(&u, Some(&mut vp), Some(&mut ap));
     dist.locate(&qm);
-    dist.spread(&state.p, &mut bm);
+    dist.spread(state.p(), &mut bm);
     dist.gather(&u, Some(&mut vm), Some(&mut am));
-    dist.locate(&state.q);
+    dist.locate(state.q());
     let mut db = GridField::zeros(grid.nodes());
-    dist.spread_position_derivative(&state.p, &dq, &mut db);
+    dist.spread_position_derivative(state.p(), &dq, &mut db);
     let fd: Vec<f64> = bp.as_slice().iter().zip(bm.as_slice()).map(|(x, y)| (x - y) / (2.0 * e)).collect();
     let scale = db.max_abs().max(1.0);
     assert!(max_abs_diff(&fd, db.as_slice()) < 1e-5 * scale, "spread derivative {}", K::NAME);
@@ -161,16 +161,16 @@ fn many_particles_use_several_scatter_chunks_consistently() {
     let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
     let state = random_state(&grid, 40_000, 1.0, 2);
     let mut dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
-    dist.locate(&state.q);
+    dist.locate(state.q());
     let mut b = GridField::zeros(grid.nodes());
-    dist.spread(&state.p, &mut b);
+    dist.spread(state.p(), &mut b);
     let mut reference = GridField::<2>::zeros(grid.nodes());
     let mut one = BSplineDistribution::<2, BSpline3>::new(grid.clone());
     let mut tmp = GridField::zeros(grid.nodes());
     for chunk in 0..40 {
         let r = chunk * 1000 * 2..(chunk + 1) * 1000 * 2;
-        one.locate(&state.q[r.clone()]);
-        one.spread(&state.p[r], &mut tmp);
+        one.locate(&state.q()[r.clone()]);
+        one.spread(&state.p()[r], &mut tmp);
         for (x, y) in reference.as_mut_slice().iter_mut().zip(tmp.as_slice()) {
             *x += y;
         }
@@ -271,18 +271,18 @@ fn advect_points_matches<const D: usize, K: Basis1d>(cells: [usize; D]) {
     let idx: Vec<usize> = (0..n).filter(|b| b % 3 != 1 && b % 7 != 0).collect();
     let mut fast = BSplineDistribution::<D, K>::new(grid.clone());
     let mut plain = Plain(BSplineDistribution::<D, K>::new(grid.clone()));
-    let located: Vec<f64> = st.q.iter().map(|x| (x + 0.123) % 1.0).collect();
+    let located: Vec<f64> = st.q().iter().map(|x| (x + 0.123) % 1.0).collect();
     fast.locate(&located);
     plain.locate(&located);
     let mut before = vec![0.0; n * D];
     fast.gather(&u, Some(&mut before), None);
     let (mut a, mut b) = (vec![-7.0; n * D], vec![-7.0; n * D]);
-    fast.advect_points(&u, 1e-2, &idx, &st.q, &mut a);
-    plain.advect_points(&u, 1e-2, &idx, &st.q, &mut b);
+    fast.advect_points(&u, 1e-2, &idx, st.q(), &mut a);
+    plain.advect_points(&u, 1e-2, &idx, st.q(), &mut b);
     assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{D}D {}: not bit for bit", K::NAME);
     let moved = (0..n).filter(|beta| a[beta * D] != -7.0).count();
     assert_eq!(moved, idx.len(), "{D}D {}: only the listed points move", K::NAME);
-    assert!(idx.iter().any(|&beta| (a[beta * D] - st.q[beta * D]).abs() > 1e-6));
+    assert!(idx.iter().any(|&beta| (a[beta * D] - st.q()[beta * D]).abs() > 1e-6));
     let mut after = vec![0.0; n * D];
     fast.gather(&u, Some(&mut after), None);
     assert_eq!(before, after, "{D}D {}: the located particles changed", K::NAME);

@@ -50,9 +50,9 @@ fn same_trajectory_in_fewer_iterations() {
             let (base, it_none) = run(scheme, with_predictor(kind, Predictor::None), 30);
             for predictor in [Predictor::Linear, Predictor::Quadratic] {
                 let (s, it) = run(scheme, with_predictor(kind, predictor), 30);
-                let scale = max_abs_diff(&base.p, &vec![0.0; base.p.len()]);
-                let dq = max_abs_diff(&s.q, &base.q);
-                let dp = max_abs_diff(&s.p, &base.p) / scale;
+                let scale = max_abs_diff(base.p(), &vec![0.0; base.p().len()]);
+                let dq = max_abs_diff(s.q(), base.q());
+                let dp = max_abs_diff(s.p(), base.p()) / scale;
                 assert!(dq < 1e-12 && dp < 1e-11, "{scheme} {kind:?} {predictor:?}: dq {dq:e} dp {dp:e}");
                 println!(
                     "{scheme:>20} {:>12} {:>10}: {it_none} -> {it} iterations",
@@ -61,7 +61,7 @@ fn same_trajectory_in_fewer_iterations() {
                 );
                 assert!(it <= it_none, "{scheme} {kind:?} {predictor:?}: {it} iterations, {it_none} without");
                 // P·J stays conserved to round-off: the guess never enters the update formulas.
-                let pj0 = random_state(&Grid::new([16, 16], [1.0, 1.0]).unwrap(), 256, 0.05, 5).p;
+                let pj0 = random_state(&Grid::new([16, 16], [1.0, 1.0]).unwrap(), 256, 0.05, 5).p().to_vec();
                 let pj = s.p_dot_j().unwrap();
                 let drift = max_abs_diff(&pj, &pj0) / scale;
                 assert!(drift < 1e-13, "{scheme} {kind:?} {predictor:?}: P·J drift {drift:e}");
@@ -88,7 +88,7 @@ fn history_applies_only_to_the_continuing_state_and_step() {
     // The extrapolated guess is closer: the first residual drops (14× on this rough random
     // state at Δt = 0.01; ≈ 1.5e4× on the smooth Fig 8 flow, see benches/fig8_step.rs).
     assert!(warm.initial_residual < 0.2 * cold.initial_residual, "warm start {warm:?}, cold {cold:?}");
-    assert_eq!(integ.guess_history().step, state.step);
+    assert_eq!(integ.guess_history().step, state.step());
 
     // A fresh integrator with the same history continues identically (a resumed run)...
     let mut resumed = integrator::<2, BSpline3>(&grid, 0.2, "symplectic-euler-a", params.clone());
@@ -97,8 +97,8 @@ fn history_applies_only_to_the_continuing_state_and_step() {
     let a = integ.step(&mut state, 0.01).unwrap();
     let b = resumed.step(&mut copy, 0.01).unwrap();
     assert_eq!(a.iterations, b.iterations);
-    assert!(bit_identical(&state.q, &copy.q));
-    assert!(bit_identical(&state.p, &copy.p));
+    assert!(bit_identical(state.q(), copy.q()));
+    assert!(bit_identical(state.p(), copy.p()));
 
     // ...while a state that does not continue it (another start) or another step size
     // starts from the stage's own guess, exactly as an integrator without history does.
@@ -108,7 +108,7 @@ fn history_applies_only_to_the_continuing_state_and_step() {
         let i1 = integ.step(&mut s1, dt).unwrap();
         let i2 = fresh.step(&mut s2, dt).unwrap();
         assert_eq!(i1.iterations, i2.iterations, "dt {dt}");
-        assert!(bit_identical(&s1.p, &s2.p), "dt {dt}");
+        assert!(bit_identical(s1.p(), s2.p()), "dt {dt}");
     }
 }
 
@@ -133,8 +133,8 @@ fn a_solve_that_fails_from_the_predicted_guess_is_retried_from_the_stage_guess()
     // the failed attempt's completed iterations, here none.)
     assert!(retried.iterations >= cold.iterations, "retried {retried:?}, cold {cold:?}");
     assert_eq!(retried.residual.to_bits(), cold.residual.to_bits());
-    assert!(bit_identical(&state.q, &copy.q));
-    assert!(bit_identical(&state.p, &copy.p));
+    assert!(bit_identical(state.q(), copy.q()));
+    assert!(bit_identical(state.p(), copy.p()));
     // The history recorded after the retry is clean again.
     assert!(integ.guess_history().stages[0].newest.iter().all(|d| d.is_finite()));
 }

@@ -65,12 +65,12 @@ fn one_step_maps_are_symplectic() {
     // Control: the measurement detects a non-symplectic map. Scaling the momenta of the
     // step's output by 1.01 multiplies the symplectic form by 1.01.
     let mut integ = integrator::<1, BSpline3>(&grid1, 0.15, "stormer-verlet", tight(SolverKind::Newton));
-    let n = s1.q.len();
-    let z0: Vec<f64> = s1.q.iter().chain(&s1.p).copied().collect();
+    let n = s1.q().len();
+    let z0: Vec<f64> = s1.q().iter().chain(s1.p()).copied().collect();
     let defect = vpm::symplectic::map_defect(&z0, 1e-6, |z| {
         let mut s = ParticleState::<1>::new(z[..n].to_vec(), z[n..].to_vec());
         integ.step(&mut s, 0.05)?;
-        Ok::<_, vpm::StepError>(s.q.iter().copied().chain(s.p.iter().map(|p| 1.01 * p)).collect())
+        Ok::<_, vpm::StepError>(s.q().iter().copied().chain(s.p().iter().map(|p| 1.01 * p)).collect())
     })
     .unwrap();
     assert!(defect > 1e-3, "the symplecticity measurement cannot see a scaled map: {defect:e}");
@@ -91,13 +91,13 @@ fn symmetric_schemes_are_time_reversible() {
             for _ in 0..10 {
                 integ.step(&mut s, -0.02).unwrap();
             }
-            let e1 = max_abs_diff(&s.q, &s0.q).max(max_abs_diff(&s.p, &s0.p));
+            let e1 = max_abs_diff(s.q(), s0.q()).max(max_abs_diff(s.p(), s0.p()));
             let s0 = random_state(&grid2, 10, 0.01, 4);
             let mut integ = integrator::<2, BSpline3>(&grid2, 0.1, scheme, tight(kind));
             let mut s = s0.clone();
             integ.step(&mut s, 0.02).unwrap();
             integ.step(&mut s, -0.02).unwrap();
-            let e2 = max_abs_diff(&s.q, &s0.q).max(max_abs_diff(&s.p, &s0.p));
+            let e2 = max_abs_diff(s.q(), s0.q()).max(max_abs_diff(s.p(), s0.p()));
             println!("{scheme:20} {kind:?}: reversibility error 1D {e1:.2e} 2D {e2:.2e}");
             assert!(e1 <= 1e-12 && e2 <= 1e-12, "{scheme} {kind:?}: {e1:e} {e2:e}");
         }
@@ -108,7 +108,7 @@ fn symmetric_schemes_are_time_reversible() {
     let mut s = s0.clone();
     integ.step(&mut s, 0.02).unwrap();
     integ.step(&mut s, -0.02).unwrap();
-    assert!(max_abs_diff(&s.q, &s0.q).max(max_abs_diff(&s.p, &s0.p)) > 1e-9);
+    assert!(max_abs_diff(s.q(), s0.q()).max(max_abs_diff(s.p(), s0.p())) > 1e-9);
 }
 
 #[test]
@@ -119,7 +119,7 @@ fn energy_error_is_bounded_without_drift() {
             integrator::<1, BSpline3>(&grid, 0.1, scheme, SolverParams { tol: 1e-13, ..Default::default() });
         // Positive momenta: overtaking only, no peakon–antipeakon collisions.
         let mut s = random_state(&grid, 16, 0.01, 9);
-        s.p.iter_mut().for_each(|p| *p = p.abs());
+        s.p_mut().iter_mut().for_each(|p| *p = p.abs());
         let e0 = integ.energy(&s).unwrap();
         let steps = 10_000;
         let (mut first, mut second) = (0.0f64, 0.0f64);
@@ -150,7 +150,7 @@ fn newton_and_fixed_point_agree() {
             a.step(&mut sa, 0.01).unwrap();
             b.step(&mut sb, 0.01).unwrap();
         }
-        let d = max_abs_diff(&sa.q, &sb.q).max(max_abs_diff(&sa.p, &sb.p));
+        let d = max_abs_diff(sa.q(), sb.q()).max(max_abs_diff(sa.p(), sb.p()));
         assert!(d <= 1e-10, "{scheme}: Newton and fixed point differ by {d:e}");
     }
 }
@@ -246,7 +246,7 @@ fn forced_non_convergence_returns_typed_error_and_keeps_state() {
             let before = s.clone();
             let err = integ.step(&mut s, 0.5).expect_err("one iteration cannot reach 1e-15");
             assert_eq!(s, before, "{scheme} {kind:?}: failed step changed the state");
-            assert_eq!(err.step, before.step);
+            assert_eq!(err.step, before.step());
             assert!(
                 matches!(err.source, SolveError::NotConverged { .. } | SolveError::Diverged { .. }),
                 "{err}"

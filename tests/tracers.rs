@@ -10,7 +10,7 @@ use vpm::prelude::*;
 /// A random 2D state of `n` particles whose odd particles carry zero momentum, with J tracked.
 fn mixed_state(grid: &Grid<2>, n: usize) -> ParticleState<2> {
     let mut s = random_state(grid, n, 0.05 * 300.0 / n as f64, 11);
-    for (beta, pb) in s.p.chunks_exact_mut(2).enumerate() {
+    for (beta, pb) in s.p_mut().chunks_exact_mut(2).enumerate() {
         if beta % 2 == 1 {
             pb.fill(0.0);
         }
@@ -23,9 +23,11 @@ fn active_part(s: &ParticleState<2>) -> ParticleState<2> {
     let keep = |v: &[f64], w: usize| -> Vec<f64> {
         v.chunks_exact(w).enumerate().filter(|(b, _)| b % 2 == 0).flat_map(|(_, c)| c.to_vec()).collect()
     };
-    let mut a = ParticleState::new(keep(&s.q, 2), keep(&s.p, 2));
-    a.j = s.j.as_ref().map(|j| keep(j, 4));
-    a
+    let a = ParticleState::new(keep(s.q(), 2), keep(s.p(), 2));
+    match s.j() {
+        Some(j) => a.with_deformation_values(keep(j, 4)).unwrap(),
+        None => a,
+    }
 }
 
 #[test]
@@ -49,17 +51,17 @@ fn tracers_do_not_change_the_active_trajectory() {
                 ij.step(&mut joint, 0.01).unwrap();
             }
             let back = active_part(&mixed);
-            assert_eq!(back.q, alone.q, "{scheme} {kind:?}: tracers changed the active positions");
-            assert_eq!(back.p, alone.p, "{scheme} {kind:?}: tracers changed the active momenta");
-            assert_eq!(back.j, alone.j, "{scheme} {kind:?}: tracers changed the active J");
+            assert_eq!(back.q(), alone.q(), "{scheme} {kind:?}: tracers changed the active positions");
+            assert_eq!(back.p(), alone.p(), "{scheme} {kind:?}: tracers changed the active momenta");
+            assert_eq!(back.j(), alone.j(), "{scheme} {kind:?}: tracers changed the active J");
             // Tracers keep exactly zero momentum and move as in the joint solve.
-            for (beta, pb) in mixed.p.chunks_exact(2).enumerate() {
+            for (beta, pb) in mixed.p().chunks_exact(2).enumerate() {
                 if beta % 2 == 1 {
                     assert!(pb.iter().all(|&x| x == 0.0), "{scheme}: tracer {beta} gained momentum {pb:?}");
                 }
             }
-            let dq = max_abs_diff(&mixed.q, &joint.q);
-            let dj = max_abs_diff(mixed.j.as_ref().unwrap(), joint.j.as_ref().unwrap());
+            let dq = max_abs_diff(mixed.q(), joint.q());
+            let dj = max_abs_diff(mixed.j().unwrap(), joint.j().unwrap());
             println!("{scheme:20} {kind:?}: tracers vs joint solve |Δq| {dq:.1e}, |ΔJ| {dj:.1e}");
             assert!(dq < 1e-13 && dj < 1e-12, "{scheme} {kind:?}: dq {dq:e} dj {dj:e}");
         }
@@ -80,20 +82,20 @@ fn tracers_move_with_the_converged_velocity() {
     let mut lag = h1(&grid, 0.2);
     let mut dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
     let (mut b, mut u) = (GridField::<2>::zeros(grid.nodes()), GridField::<2>::zeros(grid.nodes()));
-    dist.locate(&before.q);
-    dist.spread(&after.p, &mut b);
+    dist.locate(before.q());
+    dist.spread(after.p(), &mut b);
     lag.velocity(&b, &mut u).unwrap();
     let n = before.len();
     let (mut v, mut a) = (vec![0.0; 2 * n], vec![0.0; 4 * n]);
     dist.gather(&u, Some(&mut v), Some(&mut a));
-    let (j0, j1) = (before.j.as_ref().unwrap(), after.j.as_ref().unwrap());
+    let (j0, j1) = (before.j().unwrap(), after.j().unwrap());
     let mut worst: f64 = 0.0;
     let vmax = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(vmax > 1e-3, "the test needs a moving flow (max |v| = {vmax:e})");
     for beta in (1..n).step_by(2) {
         for c in 0..2 {
-            let expect = before.q[2 * beta + c] + dt * v[2 * beta + c];
-            worst = worst.max((after.q[2 * beta + c] - expect).abs());
+            let expect = before.q()[2 * beta + c] + dt * v[2 * beta + c];
+            worst = worst.max((after.q()[2 * beta + c] - expect).abs());
             for k in 0..2 {
                 let mut e = j0[4 * beta + 2 * c + k];
                 for l in 0..2 {

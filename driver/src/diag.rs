@@ -32,7 +32,7 @@ pub fn build_loops<const D: usize>(res: &Resolved, all: &ParticleState<D>) -> Cl
         let points = circle_points(center, l.radius, l.points as usize).map_err(err)?;
         let input = nearest_particles(all, &points, length);
         let mut path = MaterialLoop::periodic(all, input.clone(), length).map_err(err)?;
-        if let Some(m) = &all.m {
+        if let Some(m) = all.m() {
             if let Some(&b) = input.iter().find(|&&b| m[b] <= 0.0) {
                 return Err(CliError::input(format!(
                     "output.loops[{k}]: particle {b} on the loop has no mass, so its velocity P/m is undefined; move the loop into the fluid"

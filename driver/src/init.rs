@@ -13,7 +13,7 @@ use vpm::{Grid, ParticleState};
 
 use crate::error::{CliError, CliResult};
 use crate::npy;
-use crate::scene::{DensityProfile, Profile, Resolved};
+use crate::scene::{DensitySpec, MomentumSpec, Resolved, Shape};
 
 fn init_err(e: InitError) -> CliError {
     CliError::input(format!("initial condition: {e}"))
@@ -24,21 +24,12 @@ pub fn build<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Partic
     let sc = &res.scene;
     let mut state = match (&sc.initial.q_file, &sc.initial.p_file) {
         (Some(qf), Some(pf)) => from_files(res, qf, pf)?,
-        _ if !sc.initial.momentum.is_empty() || !sc.initial.density.is_empty() => lattice(res, grid)?,
+        _ if !res.initial.momentum.is_empty() || !res.initial.density.is_empty() => lattice(res, grid)?,
         _ => ParticleState::new(Vec::new(), Vec::new()),
     };
     let arr = |v: &[f64]| -> [f64; D] { std::array::from_fn(|a| v[a]) };
-    let positions: Vec<[f64; D]> = sc.initial.peakons.iter().map(|pk| arr(&pk.position)).collect();
-    let momenta: Vec<[f64; D]> = sc
-        .initial
-        .peakons
-        .iter()
-        .map(|pk| match (&pk.momentum, pk.height) {
-            (Some(m), _) => arr(m),
-            (None, Some(h)) => [res.model.height_momentum(h).expect("validated"); D],
-            _ => unreachable!("validated"),
-        })
-        .collect();
+    let positions: Vec<[f64; D]> = res.initial.peakons.iter().map(|pk| arr(&pk.position)).collect();
+    let momenta: Vec<[f64; D]> = res.initial.peakons.iter().map(|pk| arr(&pk.momentum)).collect();
     init::place_peakons(grid, &mut state, &positions, &momenta, PeakonPlacement::Dedicated)
         .map_err(init_err)?;
     if state.is_empty() {
@@ -80,49 +71,45 @@ fn from_files<const D: usize>(res: &Resolved, qf: &str, pf: &str) -> CliResult<P
     }
 }
 
-/// A `[[initial.momentum]]` table as a library profile (validated by the scene loader).
-fn profile<const D: usize>(pr: &Profile) -> MomentumProfile<D> {
-    let amplitude: [f64; D] = std::array::from_fn(|a| pr.amplitude[a]);
-    shape(&pr.profile, amplitude, &pr.center, pr.width, &pr.lower, &pr.upper)
+/// A checked `[[initial.momentum]]` profile as a library profile.
+fn profile<const D: usize>(pr: &MomentumSpec) -> MomentumProfile<D> {
+    shape(&pr.shape, std::array::from_fn(|a| pr.amplitude[a]))
 }
 
-fn shape<const D: usize>(
-    name: &str,
-    amplitude: [f64; D],
-    center: &Option<Vec<f64>>,
-    width: Option<f64>,
-    lower: &Option<Vec<f64>>,
-    upper: &Option<Vec<f64>>,
-) -> MomentumProfile<D> {
-    let arr = |v: &Option<Vec<f64>>| -> [f64; D] {
-        let v = v.as_ref().expect("validated");
-        std::array::from_fn(|a| v[a])
-    };
-    match name {
-        "constant" => MomentumProfile::Constant { value: amplitude },
-        "tophat" => MomentumProfile::TopHat { lo: arr(lower), hi: arr(upper), value: amplitude },
-        "sech2" => {
-            MomentumProfile::RadialSech2 { center: arr(center), width: width.expect("validated"), amplitude }
+fn shape<const D: usize>(shape: &Shape, amplitude: [f64; D]) -> MomentumProfile<D> {
+    let arr = |v: &[f64]| -> [f64; D] { std::array::from_fn(|a| v[a]) };
+    match shape {
+        Shape::Constant => MomentumProfile::Constant { value: amplitude },
+        Shape::TopHat { lower, upper } => {
+            MomentumProfile::TopHat { lo: arr(lower), hi: arr(upper), value: amplitude }
         }
-        _ => MomentumProfile::Gaussian { center: arr(center), width: width.expect("validated"), amplitude },
+        Shape::Sech2 { center, width } => {
+            MomentumProfile::RadialSech2 { center: arr(center), width: *width, amplitude }
+        }
+        Shape::Gaussian { center, width } => {
+            MomentumProfile::Gaussian { center: arr(center), width: *width, amplitude }
+        }
     }
 }
 
-/// $\rho(x)$ of one `[[initial.density]]` table.
-fn density_at<const D: usize>(pr: &DensityProfile, grid: &Grid<D>, x: [f64; D]) -> f64 {
-    if pr.profile == "wave" {
-        let n = pr.mode.as_ref().expect("validated");
-        let arg: f64 =
-            (0..D).map(|a| 2.0 * std::f64::consts::PI * n[a] as f64 * x[a] / grid.length()[a]).sum();
-        return pr.amplitude * (arg + pr.phase.unwrap_or(0.0)).cos();
+/// $\rho(x)$ of one checked `[[initial.density]]` profile.
+fn density_at<const D: usize>(pr: &DensitySpec, grid: &Grid<D>, x: [f64; D]) -> f64 {
+    match pr {
+        DensitySpec::Wave { amplitude, mode, phase } => {
+            let arg: f64 =
+                (0..D).map(|a| 2.0 * std::f64::consts::PI * mode[a] as f64 * x[a] / grid.length()[a]).sum();
+            amplitude * (arg + phase).cos()
+        }
+        DensitySpec::Step { amplitude, position, axis } => {
+            let xa = x[*axis].rem_euclid(grid.length()[*axis]);
+            if xa < *position {
+                *amplitude
+            } else {
+                0.0
+            }
+        }
+        DensitySpec::Shape { amplitude, shape: s } => shape(s, [*amplitude; D]).eval(grid, x)[0],
     }
-    if pr.profile == "step" {
-        let axis = pr.axis.unwrap_or(0) as usize;
-        let l = grid.length()[axis];
-        let xa = x[axis].rem_euclid(l);
-        return if xa < pr.position.expect("validated") { pr.amplitude } else { 0.0 };
-    }
-    shape(&pr.profile, [pr.amplitude; D], &pr.center, pr.width, &pr.lower, &pr.upper).eval(grid, x)[0]
 }
 
 /// The `particles` lattice with P = m(Q)·V and, with density profiles, m = ρ(Q)·V.
@@ -136,25 +123,25 @@ fn lattice<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Particle
     let jitter = if pa.layout == "jittered" { pa.jitter } else { 0.0 };
     let q = init::box_lattice(grid.length(), per, pa.offset, jitter, pa.seed).map_err(init_err)?;
     let volume: f64 = (0..D).map(|a| grid.length()[a] / per[a] as f64).product();
-    let m = MomentumProfile::Sum(sc.initial.momentum.iter().map(profile).collect());
+    let m = MomentumProfile::Sum(res.initial.momentum.iter().map(profile).collect());
     let p = init::momenta_from_profile(grid, &q, &m, volume).map_err(init_err)?;
     let state = ParticleState::new(q, p);
-    if sc.initial.density.is_empty() {
+    if res.initial.density.is_empty() {
         return Ok(state);
     }
     let masses: Vec<f64> = state
-        .q
+        .q()
         .chunks_exact(D)
         .map(|x| {
             let x: [f64; D] = std::array::from_fn(|a| x[a]);
-            volume * sc.initial.density.iter().map(|pr| density_at(pr, grid, x)).sum::<f64>()
+            volume * res.initial.density.iter().map(|pr| density_at(pr, grid, x)).sum::<f64>()
         })
         .collect();
     if let Some((b, &mb)) = masses.iter().enumerate().find(|(_, &m)| m.is_nan() || m < 0.0) {
         return Err(CliError::input(format!(
             "[[initial.density]]: the summed density is {} at particle {b} (x = {:?}); it must be >= 0 everywhere",
             mb / volume,
-            &state.q[b * D..b * D + D]
+            &state.q()[b * D..b * D + D]
         )));
     }
     state.with_masses(masses).map_err(|e| CliError::input(format!("[[initial.density]]: {e}")))

@@ -109,6 +109,9 @@ pub fn list(program: Program) {
         for k in m.keys() {
             println!("      {:<18} {} (default {}): {}", k.key, k.kind, k.default, k.doc);
         }
+        for k in m.point_keys() {
+            println!("      {:<18} {}: {}", format!("[[initial.peakons]] {}", k.key), k.kind, k.doc);
+        }
     }
     println!("particle layouts:");
     println!("  {:<22} particles.per_axis on a regular lattice (offset in the cell)", "lattice");
@@ -118,7 +121,7 @@ pub fn list(program: Program) {
     println!("  {:<22} amplitude * exp(-|x - center|^2 / (2 width^2))", "gaussian");
     println!("  {:<22} amplitude inside lower < x < upper", "tophat");
     println!("  {:<22} amplitude everywhere", "constant");
-    println!("  {:<22} [[initial.peakons]]: one particle at position with momentum (or 1D height c, P = 2 alpha c)", "peakons");
+    println!("  {:<22} [[initial.peakons]]: one particle at position with momentum (or the model's own keys, above)", "peakons");
     println!("  {:<22} initial.q_file / initial.p_file: NPY float64 arrays of shape (n_p, d)", "files");
     println!("density profiles ([[initial.density]], rho(x), m = rho(Q) * volume; models with masses):");
     println!(

@@ -78,6 +78,12 @@ pub trait Model: Sync + fmt::Debug {
     fn results(&self) -> &'static [NameDoc] {
         &[]
     }
+    /// Keys of a `[[initial.peakons]]` table, besides `position` and `momentum`, by which
+    /// this model gives a point particle's momentum in its own terms (EPDiff's `height`);
+    /// [`Configured::point_momentum`] converts them.
+    fn point_keys(&self) -> &'static [KeyDoc] {
+        &[]
+    }
 }
 
 /// A model with its keys resolved: what a run is built from. Its per-dimension part is
@@ -92,10 +98,13 @@ pub trait Configured: ModelFor<1> + ModelFor<2> + Send + Sync + fmt::Debug {
     fn needs_mass(&self) -> bool {
         false
     }
-    /// The momentum of a 1D point particle given by its height `c` (`[[initial.peakons]]`
-    /// `height = c`), or `None` when the model has no such notion.
-    fn height_momentum(&self, _height: f64) -> Option<f64> {
-        None
+    /// The momentum (length `dim`) of the point particle `at` (`initial.peakons[i]`) given by
+    /// the model's own keys: `keys` is non-empty and holds only [`Model::point_keys`]. Errors
+    /// name the key as `{at}.<key>`.
+    fn point_momentum(&self, _keys: &toml::Table, _dim: usize, at: &str) -> CliResult<Vec<f64>> {
+        Err(CliError::input(format!(
+            "{at}: this model reads no keys of its own here; give {at}.momentum = [..]"
+        )))
     }
     /// Check that a diagnostic of [`Model::diagnostics`] fits the scene (e.g. its dimension).
     fn check_diagnostic(&self, _name: &str, _dim: usize) -> CliResult<()> {
@@ -177,6 +186,21 @@ pub fn non_negative(key: &str, v: f64) -> CliResult<()> {
     }
 }
 
+/// The finite number `table[key]` (an integer is taken as a float); errors name it as
+/// `{at}.{key}`.
+pub fn finite_key(table: &toml::Table, key: &str, at: &str) -> CliResult<f64> {
+    let v = match table.get(key) {
+        Some(toml::Value::Float(x)) => *x,
+        Some(toml::Value::Integer(i)) => *i as f64,
+        Some(v) => return Err(CliError::input(format!("{at}.{key} = {v}: must be a number"))),
+        None => return Err(CliError::input(format!("{at}.{key} is missing"))),
+    };
+    if !v.is_finite() {
+        return Err(CliError::input(format!("{at}.{key} = {v}: must be finite")));
+    }
+    Ok(v)
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     //! A stand-in EPDiff-H¹ model for the driver's own tests.
@@ -205,6 +229,9 @@ pub(crate) mod tests {
         fn keys(&self) -> &'static [KeyDoc] {
             &[]
         }
+        fn point_keys(&self) -> &'static [KeyDoc] {
+            &[KeyDoc { key: "height", kind: "float", default: "-", doc: "P = 2 alpha height" }]
+        }
         fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>> {
             let k: Keys = section(table)?;
             positive("model.alpha", k.alpha)?;
@@ -222,8 +249,8 @@ pub(crate) mod tests {
         fn table(&self) -> toml::Table {
             to_table(self)
         }
-        fn height_momentum(&self, height: f64) -> Option<f64> {
-            Some(2.0 * self.alpha * height)
+        fn point_momentum(&self, keys: &toml::Table, _dim: usize, at: &str) -> CliResult<Vec<f64>> {
+            Ok(vec![2.0 * self.alpha * finite_key(keys, "height", at)?])
         }
     }
     impl<const D: usize> ModelFor<D> for Keys {

@@ -111,7 +111,7 @@ impl<const D: usize> Outputs<D> {
     ) -> CliResult<f64> {
         let (b, u, rho) = integ
             .grid_state(state)
-            .map_err(|e| CliError::run(format!("step {}: inverse Legendre map failed: {e}", state.step)))?;
+            .map_err(|e| CliError::run(format!("step {}: inverse Legendre map failed: {e}", state.step())))?;
         self.b.as_mut_slice().copy_from_slice(b.as_slice());
         self.u.as_mut_slice().copy_from_slice(u.as_slice());
         self.rho.clear();
@@ -130,8 +130,8 @@ impl<const D: usize> Outputs<D> {
         let energy = self.fields(integ, state)?;
         self.energy_guard(state, energy)?;
         let r = self.diag.row();
-        let _ = write!(r, "{},", state.step);
-        num(r, state.t);
+        let _ = write!(r, "{},", state.step());
+        num(r, state.t());
         r.push(',');
         num(r, energy);
         for x in state.total_momentum() {
@@ -157,8 +157,8 @@ impl<const D: usize> Outputs<D> {
         self.diag.commit()?;
         if let Some(log) = &mut self.pj {
             let r = log.row();
-            let _ = write!(r, "{},", state.step);
-            num(r, state.t);
+            let _ = write!(r, "{},", state.step());
+            num(r, state.t());
             for &b in &self.pj_sample {
                 for x in diagnostics::p_dot_j_of(state, b).map_err(diag_err)? {
                     r.push(',');
@@ -170,8 +170,8 @@ impl<const D: usize> Outputs<D> {
         let view = View { state, grid: &self.grid, b: &self.b, u: &self.u, rho: &self.rho };
         for ml in &mut self.model_logs {
             let r = ml.log.row();
-            let _ = write!(r, "{},", state.step);
-            num(r, state.t);
+            let _ = write!(r, "{},", state.step());
+            num(r, state.t());
             ml.diag.row(&view, r)?;
             ml.log.commit()?;
         }
@@ -188,8 +188,8 @@ impl<const D: usize> Outputs<D> {
         if bad {
             return Err(CliError::run(format!(
                 "step {} (t = {}): the energy is {energy:e}, against {:e} at the start (more than {}% apart): the time step destroyed the solution; reduce time.dt",
-                state.step,
-                short(state.t),
+                state.step(),
+                short(state.t()),
                 self.e0,
                 ENERGY_GUARD * 100.0
             )));
@@ -210,8 +210,8 @@ impl<const D: usize> Outputs<D> {
         self.energy_guard(state, e)?;
         let log = self.energy.as_mut().expect("checked");
         let r = log.row();
-        let _ = write!(r, "{},", state.step);
-        num(r, state.t);
+        let _ = write!(r, "{},", state.step());
+        num(r, state.t());
         r.push(',');
         num(r, e);
         log.commit()
@@ -251,15 +251,15 @@ impl<const D: usize> Outputs<D> {
         let [q, p, j, m] = which;
         let n = state.len();
         if q {
-            write_npy(&dir.join(format!("q{tag}.npy")), &[n, D], &state.q)?;
+            write_npy(&dir.join(format!("q{tag}.npy")), &[n, D], state.q())?;
         }
         if p {
-            write_npy(&dir.join(format!("p{tag}.npy")), &[n, D], &state.p)?;
+            write_npy(&dir.join(format!("p{tag}.npy")), &[n, D], state.p())?;
         }
-        if let (true, Some(jj)) = (j, &state.j) {
+        if let (true, Some(jj)) = (j, state.j()) {
             write_npy(&dir.join(format!("j{tag}.npy")), &[n, D, D], jj)?;
         }
-        if let (true, Some(mm)) = (m, &state.m) {
+        if let (true, Some(mm)) = (m, state.m()) {
             write_npy(&dir.join(format!("m{tag}.npy")), &[n], mm)?;
         }
         Ok(())
@@ -268,7 +268,7 @@ impl<const D: usize> Outputs<D> {
     /// Snapshot files of `output.fields` (the grid fields must be current).
     pub fn snapshot(&mut self, res: &Resolved, state: &ParticleState<D>) -> CliResult<()> {
         let dir = self.dir.join("snapshots");
-        let tag = format!("_{}", step_tag(state.step));
+        let tag = format!("_{}", step_tag(state.step()));
         let f = res.fields;
         self.write_particles(&dir, &tag, state, [f.q, f.p, f.j, false])?;
         if f.u {
@@ -296,13 +296,13 @@ impl<const D: usize> Outputs<D> {
             // Continuous positions: a loop crossing the boundary stays one curve.
             self.loop_q.clear();
             for &b in &lp.path.indices {
-                let n = state.images.as_ref().map_or([0; D], |im| std::array::from_fn(|a| im[b * D + a]));
-                self.loop_q.extend((0..D).map(|a| state.q[b * D + a] + n[a] as f64 * length[a]));
+                let n = state.images().map_or([0; D], |im| std::array::from_fn(|a| im[b * D + a]));
+                self.loop_q.extend((0..D).map(|a| state.q()[b * D + a] + n[a] as f64 * length[a]));
             }
             self.loop_dx.clear();
             self.loop_dx.extend(lp.path.line_elements(state).map_err(diag_err)?.iter().flatten());
             let m = lp.path.len();
-            let tag = step_tag(state.step);
+            let tag = step_tag(state.step());
             write_npy(&dir.join(format!("loop{k}_q_{tag}.npy")), &[m, D], &self.loop_q)?;
             write_npy(&dir.join(format!("loop{k}_dx_{tag}.npy")), &[m, D], &self.loop_dx)?;
         }
@@ -312,18 +312,15 @@ impl<const D: usize> Outputs<D> {
     pub fn vtk(&mut self, state: &ParticleState<D>) -> CliResult<()> {
         let dir = self.dir.join("vtk");
         std::fs::create_dir_all(&dir).map_err(|e| output::write_err(&dir, e))?;
-        let tag = step_tag(state.step);
+        let tag = step_tag(state.step());
         let grid_name = format!("u_{tag}.vti");
         let part_name = format!("particles_{tag}.vtp");
         let h: Vec<f64> = (0..D).map(|a| self.grid.spacing()[a]).collect();
         let cells = self.grid.cells().to_vec();
         write_file(&dir.join(&grid_name), &vtk::image_data::<D>(&cells, &h, &self.u))?;
-        write_file(
-            &dir.join(&part_name),
-            &vtk::poly_data::<D>(&state.q, &state.p, state.j.as_deref(), &self.idx),
-        )?;
-        self.vtk_steps.retain(|&(s, _)| s < state.step);
-        self.vtk_steps.push((state.step, state.t));
+        write_file(&dir.join(&part_name), &vtk::poly_data::<D>(state.q(), state.p(), state.j(), &self.idx))?;
+        self.vtk_steps.retain(|&(s, _)| s < state.step());
+        self.vtk_steps.push((state.step(), state.t()));
         write_file(&dir.join("run.pvd"), vtk::collection(&self.vtk_steps).as_bytes())
     }
 
@@ -336,7 +333,7 @@ impl<const D: usize> Outputs<D> {
             let idx: Vec<i64> = self.idx.iter().map(|&i| i as i64).collect();
             write_file(&dir.join("index.npy"), &npy::i64_bytes(&[idx.len()], &idx))?;
         }
-        if let Some(images) = &state.images {
+        if let Some(images) = state.images() {
             write_file(&dir.join("images.npy"), &npy::i64_bytes(&[state.len(), D], images))?;
         }
         self.write_u(&dir.join("u.npy"))?;
@@ -360,16 +357,16 @@ impl<const D: usize> Outputs<D> {
         let c = CheckpointRef {
             scene_hash: hash,
             dim: D,
-            step: state.step,
-            t: state.t,
+            step: state.step(),
+            t: state.t(),
             idx: &self.idx,
-            q: &state.q,
-            p: &state.p,
-            j: state.j.as_deref(),
+            q: state.q(),
+            p: state.p(),
+            j: state.j(),
             logs: &logs,
             wall_s,
             guess,
-            images: state.images.as_deref(),
+            images: state.images(),
         };
         checkpoint::save(&self.dir, &c)
     }

@@ -61,7 +61,7 @@ pub trait Engine: Send {
     fn state(&self) -> StateRef<'_>;
     /// Replace positions and momenta (same particle count); the predictor restarts.
     fn set_qp(&mut self, q: Option<Vec<f64>>, p: Option<Vec<f64>>) -> Result<(), EngineError>;
-    fn set_j(&mut self, j: Option<Vec<f64>>);
+    fn set_j(&mut self, j: Option<Vec<f64>>) -> Result<(), EngineError>;
     fn set_m(&mut self, m: Option<Vec<f64>>) -> Result<(), EngineError>;
     fn set_time(&mut self, t: f64, step: u64);
     /// Grid momentum b and velocity u of the state (component-major).
@@ -161,37 +161,42 @@ where
     }
     fn state(&self) -> StateRef<'_> {
         let s = &self.state;
-        StateRef {
-            q: &s.q,
-            p: &s.p,
-            j: s.j.as_deref(),
-            m: s.m.as_deref(),
-            images: s.images.as_deref(),
-            t: s.t,
-            step: s.step,
-        }
+        StateRef { q: s.q(), p: s.p(), j: s.j(), m: s.m(), images: s.images(), t: s.t(), step: s.step() }
     }
     fn set_qp(&mut self, q: Option<Vec<f64>>, p: Option<Vec<f64>>) -> Result<(), EngineError> {
         let mut next = self.state.clone();
+        let n = next.q().len();
+        for (what, v) in [("positions", &q), ("momenta", &p)] {
+            if let Some(v) = v.as_ref().filter(|v| v.len() != n) {
+                return Err(EngineError::Input(format!(
+                    "{} {what} given where the particles need {n}",
+                    v.len()
+                )));
+            }
+        }
         if let Some(q) = q {
-            next.q = q;
-            next.images = None;
+            next.q_mut().copy_from_slice(&q);
+            next = next.with_images(vec![0; n]).map_err(EngineError::State)?;
         }
         if let Some(p) = p {
-            next.p = p;
+            next.p_mut().copy_from_slice(&p);
         }
         next.wrap(self.grid.length()).map_err(EngineError::State)?;
         self.state = next;
         self.integ.set_guess_history(GuessHistory::default());
         Ok(())
     }
-    fn set_j(&mut self, j: Option<Vec<f64>>) {
-        self.state.j = j;
+    fn set_j(&mut self, j: Option<Vec<f64>>) -> Result<(), EngineError> {
+        let mut s = self.state.clone().without_deformation();
+        if let Some(j) = j {
+            s = s.with_deformation_values(j).map_err(EngineError::State)?;
+        }
+        self.state = s;
         self.integ.set_guess_history(GuessHistory::default());
+        Ok(())
     }
     fn set_m(&mut self, m: Option<Vec<f64>>) -> Result<(), EngineError> {
-        let mut s = self.state.clone();
-        s.m = None;
+        let mut s = self.state.clone().without_masses();
         if let Some(m) = m {
             s = s.with_masses(m).map_err(EngineError::State)?;
         }
@@ -200,8 +205,7 @@ where
         Ok(())
     }
     fn set_time(&mut self, t: f64, step: u64) {
-        self.state.t = t;
-        self.state.step = step;
+        self.state.set_clock(t, step);
         self.integ.set_guess_history(GuessHistory::default());
     }
     fn grid_fields(&mut self) -> Result<(Vec<f64>, Vec<f64>), EngineError> {

@@ -229,12 +229,11 @@ impl Integrator {
     }
     /// Set J (shape (n, d, d)); None stops tracking it.
     #[setter]
-    fn set_j(&self, v: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    fn set_j(&self, py: Python<'_>, v: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
         let mut g = self.lock()?;
         let d = self.grid.dim();
         let j = v.map(|v| arrays::exact(v, "j", &[g.len(), d, d])).transpose()?;
-        g.set_j(j);
-        Ok(())
+        g.set_j(j).map_err(|e| errors::engine(py, e))
     }
     /// Masses, shape (n,), or None.
     #[getter]

@@ -47,7 +47,7 @@ fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
     info: &SolveInfo,
     (verbose, hash, elapsed): (bool, u64, f64),
 ) -> CliResult<()> {
-    let s = state.step;
+    let s = state.step();
     let is_out = s % res.every == 0 || s == res.steps;
     out.energy_row(integ, state)?;
     if is_out {
@@ -57,7 +57,12 @@ fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
             out.vtk(state)?;
         }
         if verbose {
-            eprintln!("step {s} t={} iterations={} residual={:.3e}", state.t, info.iterations, info.residual);
+            eprintln!(
+                "step {s} t={} iterations={} residual={:.3e}",
+                state.t(),
+                info.iterations,
+                info.residual
+            );
         }
     }
     let fields_current = is_out || out.energy.is_some();
@@ -121,7 +126,7 @@ impl<const D: usize, K: Basis1d> Live<D, K> {
         if checkpoint {
             self.out.checkpoint(&self.state, self.integ.guess_history(), self.hash, total)?;
         }
-        self.info.write(&self.dir, status, self.state.step - self.first_step, wall, total)?;
+        self.info.write(&self.dir, status, self.state.step() - self.first_step, wall, total)?;
         Ok(wall)
     }
 }
@@ -132,14 +137,14 @@ where
     dyn Configured: ModelFor<D>,
 {
     let mut live = begin::<D, K>(res, opts)?;
-    while live.state.step < res.steps {
+    while live.state.step() < res.steps {
         step_once(res, opts, &mut live)?;
     }
     let Live { state, progress, .. } = &mut live;
-    progress.update(state.step, state.t, 0, true);
+    progress.update(state.step(), state.t(), 0, true);
     let wall = live.stop("finished", false)?;
     Ok(Summary {
-        steps_done: live.state.step - live.first_step,
+        steps_done: live.state.step() - live.first_step,
         wall_s: wall,
         particles_total: live.info.particles_total,
         particles_integrated: live.out.idx.len(),
@@ -154,8 +159,8 @@ where
 {
     let (grid, mut integ, mut start) = setup::<D, K>(res).map_err(|e| res.in_scene(e))?;
     // P₀ is kept only for the P·J drift (J₀ = I); the collision hint needs its largest entry.
-    let p0 = if res.diag.pj { start.state.p.clone() } else { Vec::new() };
-    let p0_max = max_abs(&start.state.p);
+    let p0 = if res.diag.pj { start.state.p().to_vec() } else { Vec::new() };
+    let p0_max = max_abs(start.state.p());
     let nodes = grid.nodes();
     let dir = opts.out.clone();
     let hash = scene_hash(res);
@@ -218,7 +223,7 @@ where
     if res.scene.output.vtk {
         // Rebuild the time-series index up to the resume point.
         let mut s = 0;
-        while s < state.step {
+        while s < state.step() {
             out.vtk_steps.push((s, s as f64 * res.scene.time.dt));
             s += res.every;
         }
@@ -237,8 +242,8 @@ where
             (opts.verbose, hash, 0.0),
         )?,
     }
-    let progress = Progress::new(res.steps, state.step, opts.quiet);
-    let first_step = state.step;
+    let progress = Progress::new(res.steps, state.step(), opts.quiet);
+    let first_step = state.step();
     Ok(Live { integ, state, out, info, cadence, dir, hash, wall_before, first_step, p0_max, t0, progress })
 }
 
@@ -257,8 +262,8 @@ fn step_once<const D: usize, K: Basis1d>(
             live.stop("failed", true)?;
             return Err(CliError::run(format!(
                 "solver failure at {e}{}; diagnostics are flushed and a checkpoint of step {} is in {}",
-                collision_hint(live.p0_max, &live.state.p),
-                live.state.step,
+                collision_hint(live.p0_max, live.state.p()),
+                live.state.step(),
                 live.dir.join("checkpoints").display()
             )));
         }
@@ -269,8 +274,8 @@ fn step_once<const D: usize, K: Basis1d>(
         live.stop("failed", false)?;
         return Err(CliError::run(format!(
             "step {} (t = {}): {e}; diagnostics are flushed and the last checkpoint (of a finite state) is in {}",
-            live.state.step - 1,
-            crate::outputs::short(live.state.t - dt),
+            live.state.step() - 1,
+            crate::outputs::short(live.state.t() - dt),
             live.dir.join("checkpoints").display()
         )));
     }
@@ -280,14 +285,14 @@ fn step_once<const D: usize, K: Basis1d>(
         live.stop("failed", false)?;
         return Err(e);
     }
-    live.progress.update(live.state.step, live.state.t, step_info.iterations, false);
-    if opts.on_step.as_ref().is_some_and(|h| !h(live.state.step, res.steps)) {
+    live.progress.update(live.state.step(), live.state.t(), step_info.iterations, false);
+    if opts.on_step.as_ref().is_some_and(|h| !h(live.state.step(), res.steps)) {
         live.stop("interrupted", true)?;
         return Err(CliError::run(format!(
             "interrupted at step {} (t = {}); a checkpoint of step {} is in {} (vpm resume continues)",
-            live.state.step,
-            crate::outputs::short(live.state.t),
-            live.state.step,
+            live.state.step(),
+            crate::outputs::short(live.state.t()),
+            live.state.step(),
             live.dir.join("checkpoints").display()
         )));
     }

@@ -11,7 +11,6 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use vpm::prelude::*;
-use vpm::SolverKind;
 
 use crate::checkpoint::{self, Checkpoint};
 use crate::diag::{self, Loop};
@@ -73,21 +72,6 @@ impl Resolved {
         BSplineDistribution::<D, K>::check_grid(grid)
             .map_err(|e| CliError::input(format!("domain.cells = {:?}: {e}", self.scene.domain.cells)))
     }
-    /// The stage solver's parameters (`[solver]`).
-    pub fn solver_params(&self) -> CliResult<SolverParams> {
-        let s = &self.scene.solver;
-        let kind = SolverKind::from_name(&s.kind).expect("validated");
-        let params = SolverParams {
-            kind,
-            tol: s.tol,
-            max_iter: s.max_iter as usize,
-            anderson_depth: s.anderson_depth as usize,
-            predictor: Predictor::from_name(&s.predictor).expect("validated"),
-            ..SolverParams::default()
-        };
-        params.validate().map_err(|e| CliError::input(format!("solver.{} {}", e.field(), e.reason())))?;
-        Ok(params)
-    }
     /// The scheme (`time.scheme`).
     pub fn scheme(&self) -> CliResult<Scheme> {
         Scheme::by_name(&self.scene.time.scheme).map_err(|e| CliError::input(format!("time.scheme: {e}")))
@@ -126,7 +110,7 @@ pub fn integrated_set<const D: usize>(
     if res.needs_all_particles() {
         return (0..n).collect();
     }
-    let mut keep: Vec<bool> = (0..n).map(|b| all.p[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
+    let mut keep: Vec<bool> = (0..n).map(|b| all.p()[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
     for lp in loops {
         for &b in &lp.input {
             keep[b] = true;
@@ -160,8 +144,8 @@ fn start_state<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Star
     diag::localize(&mut loops, &idx);
     let pick =
         |v: &[f64]| -> Vec<f64> { idx.iter().flat_map(|&b| v[b * D..b * D + D].iter().copied()).collect() };
-    let mut state = ParticleState::<D>::new(pick(&all.q), pick(&all.p));
-    if let Some(m) = &all.m {
+    let mut state = ParticleState::<D>::new(pick(all.q()), pick(all.p()));
+    if let Some(m) = all.m() {
         let m: Vec<f64> = idx.iter().map(|&b| m[b]).collect();
         state = state.with_masses(m).map_err(|e| CliError::input(format!("initial masses: {e}")))?;
     }
@@ -172,7 +156,7 @@ fn start_state<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Star
     // image counts keep the continuous positions.
     state.wrap(grid.length()).map_err(|e| CliError::input(format!("initial condition: {e}")))?;
     let carriers: Vec<usize> =
-        (0..idx.len()).filter(|&b| state.p[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
+        (0..idx.len()).filter(|&b| state.p()[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
     let ns = (res.scene.output.pj_sample as usize).min(carriers.len());
     let pj_sample: Vec<usize> = (0..ns).map(|k| carriers[k * carriers.len() / ns.max(1)]).collect();
     Ok(Start { state, n_all, idx, loops, pj_sample })
@@ -218,7 +202,7 @@ where
     res.check_grid::<D, K>(&grid)?;
     let lag: DynLagrangian<D> = res.lagrangian(&grid)?;
     let scheme = res.scheme()?;
-    let params = res.solver_params()?;
+    let params = res.solver.clone();
     let start = start_state::<D>(res, &grid)?;
     let dist = BSplineDistribution::<D, K>::try_new(grid.clone())
         .map_err(|e| CliError::input(format!("domain.cells: {e}")))?;
@@ -291,19 +275,27 @@ fn resume_into<const D: usize>(
     let ok = c.dim == D
         && c.idx.len() == start.idx.len()
         && c.idx == start.idx
-        && c.j.is_some() == state.j.is_some();
+        && c.j.is_some() == state.j().is_some();
     if !ok {
         return Err(CliError::input(format!(
             "{}: the checkpoint's particles do not match the scene's initial condition",
             dir.display()
         )));
     }
-    state.q = std::mem::take(&mut c.q);
-    state.p = std::mem::take(&mut c.p);
-    state.j = c.j.take();
-    state.images = c.images.take();
-    state.t = c.t;
-    state.step = c.step;
+    let bad =
+        |e: vpm::StateError| CliError::input(format!("{}: the checkpoint's particles: {e}", dir.display()));
+    let mut restored =
+        ParticleState::<D>::try_new(std::mem::take(&mut c.q), std::mem::take(&mut c.p)).map_err(bad)?;
+    if let Some(j) = c.j.take() {
+        restored = restored.with_deformation_values(j).map_err(bad)?;
+    }
+    if let Some(n) = c.images.take() {
+        restored = restored.with_images(n).map_err(bad)?;
+    }
+    if let Some(m) = state.m() {
+        restored = restored.with_masses(m.to_vec()).map_err(bad)?;
+    }
+    *state = restored.at(c.t, c.step);
     output::remove_temporaries(dir);
     for sub in ["snapshots", "final", "checkpoints", "vtk"] {
         output::remove_temporaries(&dir.join(sub));

@@ -13,7 +13,7 @@ mod resolve;
 mod table;
 
 pub use checks::check_name;
-pub use initial::{absolute, has_initial};
+pub use initial::{absolute, has_initial, DensitySpec, InitialSpec, MomentumSpec, PointSpec, Shape};
 pub use resolve::{Diags, Fields, Resolved};
 pub use table::{apply_override, deserialize_at, from_table, load, read_table, set_key};
 
@@ -192,16 +192,18 @@ pub struct DensityProfile {
     pub phase: Option<f64>,
 }
 
+/// A `[[initial.peakons]]` table: one point particle at `position`, its momentum given as
+/// `momentum` or by the model's own keys ([`crate::Model::point_keys`], e.g. EPDiff's
+/// `height`), which the model checks and converts.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Peakon {
     pub position: Vec<f64>,
-    /// Particle momentum P (length d); or give `height`.
+    /// Particle momentum P (length d); or the model's own keys.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub momentum: Option<Vec<f64>>,
-    /// 1D: peak velocity c of the line peakon; P = 2 α c.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub height: Option<f64>,
+    /// The other keys: the model's ([`crate::Model::point_keys`]); any other is an error.
+    #[serde(flatten)]
+    pub model_keys: toml::Table,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -386,9 +388,25 @@ mod tests {
     }
 
     #[test]
+    fn point_particles_take_the_models_own_keys_and_no_other() {
+        let e = scene(MIN, &["initial.peakons[0].heigth=2"]).unwrap_err();
+        assert!(e.msg.contains("initial.peakons[0].heigth: unknown key"), "{}", e.msg);
+        assert!(e.msg.contains("did you mean \"height\""), "{}", e.msg);
+        let e = scene(MIN, &["initial.peakons[0].momentum=[1.0]"]).unwrap_err();
+        assert!(e.msg.contains("give the momentum once"), "{}", e.msg);
+        let e = scene(MIN, &["initial.peakons[0].height=inf"]).unwrap_err();
+        assert!(e.msg.contains("initial.peakons[0].height = inf: must be finite"), "{}", e.msg);
+        let e = scene(MIN, &["initial.peakons[0].height=\"tall\""]).unwrap_err();
+        assert!(e.msg.contains("must be a number"), "{}", e.msg);
+        let r = scene(MIN, &["initial.peakons[0].height=-1"]).unwrap();
+        assert_eq!(r.initial.peakons[0], PointSpec { position: vec![2.0], momentum: vec![-2.0] });
+    }
+
+    #[test]
     fn overrides_index_arrays_of_tables() {
         let r = scene(MIN, &["initial.peakons[0].height=2.5"]).unwrap();
-        assert_eq!(r.scene.initial.peakons[0].height, Some(2.5));
+        assert_eq!(r.scene.initial.peakons[0].model_keys["height"].as_float(), Some(2.5));
+        assert_eq!(r.initial.peakons[0].momentum, vec![2.0 * 1.0 * 2.5]);
         let e = scene(MIN, &["initial.peakons[3].height=1"]).unwrap_err();
         assert!(e.msg.contains("has 1 entries, so index 3 does not exist"), "{}", e.msg);
         let e = scene(MIN, &["time[0].dt=1"]).unwrap_err();

@@ -12,15 +12,19 @@ use crate::limits::{check_memory, MAX_LOOP_POINTS, MAX_PLOT_TIMES};
 use crate::model::{positive, Configured, DynLagrangian, Model, ModelFor};
 use crate::outputs::short;
 use crate::program::{Program, SceneRules, SectionContext};
-use vpm::Grid;
+use vpm::{Grid, Predictor, SolverKind, SolverParams};
 
 use super::checks::{check_len, check_name, check_names, positive_int};
-use super::initial::{absolute, resolve_initial};
+use super::initial::{absolute, resolve_initial, InitialSpec};
 
 /// Quantities every part of the program derives from a validated scene.
 #[derive(Clone, Debug)]
 pub struct Resolved {
     pub scene: Scene,
+    /// The initial condition's profiles and point particles, checked and typed.
+    pub initial: InitialSpec,
+    /// The stage solver's parameters (`[solver]`), checked.
+    pub solver: SolverParams,
     /// The model (its name, diagnostics and results).
     pub kind: &'static dyn Model,
     /// The configured model.
@@ -138,20 +142,23 @@ impl Scene {
             *table = command.resolve_section(table, &ctx)?;
             rules = command.rules();
         }
-        resolve_initial(&mut self, base, dim, kind.name(), model.as_ref(), rules.needs_initial)?;
+        let initial =
+            resolve_initial(&mut self, base, dim, kind.name(), (kind, model.as_ref()), rules.needs_initial)?;
         if let Some(t) =
             rules.default_t_end.filter(|_| self.time.steps.is_none() && self.time.t_end.is_none())
         {
             self.time.t_end = Some(t);
         }
         let steps = resolve_steps(&self)?;
-        check_solver(&self)?;
+        let solver = resolve_solver(&self)?;
         let out = resolve_output(&mut self, base, dim, steps, kind, model.as_ref())?;
         let every = self.output.every as u64;
         let checkpoint_every = self.output.checkpoint_every.map_or(every, |c| c as u64);
         let masses = model.needs_mass();
         Ok(Resolved {
             scene: self,
+            initial,
+            solver,
             kind,
             model,
             dim,
@@ -330,19 +337,35 @@ fn resolve_steps(sc: &Scene) -> CliResult<u64> {
     Ok(steps)
 }
 
-fn check_solver(sc: &Scene) -> CliResult<()> {
-    check_name("solver.kind", &sc.solver.kind, &SOLVERS)?;
-    check_name("solver.predictor", &sc.solver.predictor, &PREDICTORS)?;
-    positive("solver.tol", sc.solver.tol)?;
-    positive_int("solver.max_iter", sc.solver.max_iter)?;
-    if sc.solver.anderson_depth < 0 {
+/// The stage solver's parameters (`[solver]`), checked.
+fn resolve_solver(sc: &Scene) -> CliResult<SolverParams> {
+    let s = &sc.solver;
+    let unknown = |key: &str, v: &str, allowed: &[&str]| {
+        check_name(key, v, allowed).err().unwrap_or_else(|| {
+            CliError::input(format!("{key} = {v:?}: not known to this build of the library"))
+        })
+    };
+    let kind = SolverKind::from_name(&s.kind).ok_or_else(|| unknown("solver.kind", &s.kind, &SOLVERS))?;
+    let predictor = Predictor::from_name(&s.predictor)
+        .ok_or_else(|| unknown("solver.predictor", &s.predictor, &PREDICTORS))?;
+    positive("solver.tol", s.tol)?;
+    positive_int("solver.max_iter", s.max_iter)?;
+    if s.anderson_depth < 0 {
         return Err(CliError::input(format!(
             "solver.anderson_depth = {}: must be 0 or more",
-            sc.solver.anderson_depth
+            s.anderson_depth
         )));
     }
-
-    Ok(())
+    let params = SolverParams {
+        kind,
+        tol: s.tol,
+        max_iter: s.max_iter as usize,
+        anderson_depth: s.anderson_depth as usize,
+        predictor,
+        ..SolverParams::default()
+    };
+    params.validate().map_err(|e| CliError::input(format!("solver.{} {}", e.field(), e.reason())))?;
+    Ok(params)
 }
 
 /// Check a scheme name.

@@ -74,9 +74,9 @@ fn case<const D: usize>(
         return None;
     }
     let (qf, pf) = (read_npy(&dir.join("qf.npy")), read_npy(&dir.join("pf.npy")));
-    let dq = s.q.iter().zip(&qf).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    let dp = s.p.iter().zip(&pf).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    let pmax = s.p.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let dq = s.q().iter().zip(&qf).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let dp = s.p().iter().zip(&pf).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let pmax = s.p().iter().fold(0.0f64, |m, x| m.max(x.abs()));
     Some((dq, dp, pmax))
 }
 

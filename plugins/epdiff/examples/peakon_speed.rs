@@ -33,7 +33,7 @@ fn main() {
                 let pk = find_peaks(u, h, 0.0, *r)[0];
                 tr.push(t, pk.position, pk.height, length);
             }
-            particle.push(t, s.q[0], 0.0, length);
+            particle.push(t, s.q()[0], 0.0, length);
         })
         .unwrap();
         let w = (1.0, t_end);

@@ -111,7 +111,7 @@ fn peakon_case(scheme: &str, kind: SolverKind, n: usize) -> Result<f64, String> 
     for _ in 0..steps {
         integ.step(&mut s, dt).map_err(|e| e.to_string())?;
     }
-    Ok(s.q[0] - (q0 + c * t_end))
+    Ok(s.q()[0] - (q0 + c * t_end))
 }
 
 fn fig7_case(scheme: &str, kind: SolverKind, r: usize, t_star: f64) -> Result<f64, String> {
@@ -151,7 +151,7 @@ fn smooth2d_run(scheme: &str, kind: SolverKind, dt: f64) -> Result<Vec<f64>, Str
     for _ in 0..steps {
         integ.step(&mut s, dt).map_err(|e| e.to_string())?;
     }
-    Ok(s.q)
+    Ok(s.q().to_vec())
 }
 
 fn run_peer(script: &str, out: &Path, quick: bool) -> Option<PathBuf> {

@@ -17,7 +17,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use vpm::Grid;
-use vpm_driver::model::{non_negative, positive, section, to_table, SMOOTHING_KEY};
+use vpm_driver::model::{finite_key, non_negative, positive, section, to_table, SMOOTHING_KEY};
 use vpm_driver::{
     CliError, CliResult, Configured, DynLagrangian, KeyDoc, Model, ModelFor, NameDoc, Resolved, RunLog, View,
 };
@@ -147,7 +147,18 @@ impl Model for EpdiffH1 {
     fn results(&self) -> &'static [NameDoc] {
         &RESULTS
     }
+    fn point_keys(&self) -> &'static [KeyDoc] {
+        &[HEIGHT]
+    }
 }
+
+/// `[[initial.peakons]] height = c`: a 1D line peakon of peak velocity c.
+const HEIGHT: KeyDoc = KeyDoc {
+    key: "height",
+    kind: "float",
+    default: "-",
+    doc: "1D only: peak velocity c of a line peakon, P = 2 alpha c (instead of momentum)",
+};
 
 impl Model for EpdiffH1Potential {
     fn name(&self) -> &'static str {
@@ -206,9 +217,15 @@ impl Configured for H1Keys {
     fn table(&self) -> toml::Table {
         to_table(self)
     }
-    fn height_momentum(&self, height: f64) -> Option<f64> {
+    fn point_momentum(&self, keys: &toml::Table, dim: usize, at: &str) -> CliResult<Vec<f64>> {
+        let c = finite_key(keys, "height", at)?;
+        if dim != 1 {
+            return Err(CliError::input(format!(
+                "{at}.height: only for 1D scenes; give {at}.momentum = [..] in {dim}D"
+            )));
+        }
         // A line peakon of speed c carries P = 2αc.
-        Some(2.0 * self.alpha * height)
+        Ok(vec![2.0 * self.alpha * c])
     }
     fn check_diagnostic(&self, name: &str, dim: usize) -> CliResult<()> {
         check_peakons(name, dim)

@@ -30,7 +30,7 @@ fn reduced_fig8_filaments_form_and_invariants_hold() {
     let (g0, g1) = (rep.max_grad_u[0], *rep.max_grad_u.last().unwrap());
     assert!(m1 > 1.5 * m0, "max|m| {m0} -> {m1}");
     assert!(g1 > 1.1 * g0, "max|∇u| {g0} -> {g1}");
-    assert!(state.q.iter().all(|x| x.is_finite()));
+    assert!(state.q().iter().all(|x| x.is_finite()));
 }
 
 #[test]
@@ -47,7 +47,7 @@ fn loops_of_appended_particles() {
     // differences this is the discrete sum.
     let c = lp.circulation(&s).unwrap();
     assert!((c + 2.0 * std::f64::consts::PI * 0.04).abs() < 2e-3, "{c}");
-    let no_j = ParticleState::<2>::new(s.q.clone(), s.p.clone());
+    let no_j = ParticleState::<2>::new(s.q().to_vec(), s.p().to_vec());
     assert_eq!(lp.circulation(&no_j), Err(DiagnosticsError::NoDeformation));
     assert!(circle_points::<1>([0.0], 1.0, 8).is_err());
     assert!(MaterialLoop::new(&s, vec![0, 1]).is_err());

@@ -141,9 +141,9 @@ fn lattices_peakons_and_errors() {
     let mut s = vpm::ParticleState::<1>::new(lattice(&g1, 1).unwrap(), vec![0.0; 10]).with_deformation();
     let idx = place_peakons(&g1, &mut s, &[[3.4]], &[[2.0]], PeakonPlacement::Nearest).unwrap();
     assert_eq!(idx, vec![3]);
-    assert_eq!(s.p[3], 2.0);
+    assert_eq!(s.p()[3], 2.0);
     let idx = place_peakons(&g1, &mut s, &[[7.25]], &[[1.0]], PeakonPlacement::Dedicated).unwrap();
-    assert_eq!((idx[0], s.len(), s.j.as_ref().unwrap().len()), (10, 11, 11));
+    assert_eq!((idx[0], s.len(), s.j().unwrap().len()), (10, 11, 11));
     assert!(from_arrays::<1>(vec![0.0, f64::NAN], vec![0.0, 0.0]).is_err());
     assert!(from_arrays::<2>(vec![0.0; 3], vec![0.0; 3]).is_err());
     let bad = MomentumProfile::TopHat { lo: [0.5], hi: [0.2], value: [1.0] };

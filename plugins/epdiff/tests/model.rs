@@ -68,7 +68,7 @@ fn sparse_path_drives_the_integrator_like_the_fft_path() {
         a.step(&mut sa, 5e-3).unwrap();
         b.step(&mut sb, 5e-3).unwrap();
     }
-    let d = sa.q.iter().zip(&sb.q).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    let d = sa.q().iter().zip(sb.q()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
     assert!(d < 1e-12, "trajectories differ by {d:e}");
 }
 

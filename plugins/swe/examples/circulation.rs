@@ -123,12 +123,12 @@ fn material_loop(q0: &[f64], spacing: f64) -> Vec<usize> {
 
 /// $C = \sum_\beta (P_\beta/m_\beta) J_\beta \Delta X^0_\beta$ over the loop.
 fn circulation(state: &ParticleState<2>, lp: &[usize], dx0: &[[f64; 2]]) -> f64 {
-    let j = state.j.as_ref().expect("J is tracked");
-    let m = state.m.as_ref().expect("masses");
+    let j = state.j().expect("J is tracked");
+    let m = state.m().expect("masses");
     lp.iter()
         .zip(dx0)
         .map(|(&b, dx)| {
-            let p = [state.p[2 * b] / m[b], state.p[2 * b + 1] / m[b]];
+            let p = [state.p()[2 * b] / m[b], state.p()[2 * b + 1] / m[b]];
             let jb = &j[4 * b..4 * b + 4];
             (0..2).map(|jj| (p[0] * jb[jj] + p[1] * jb[2 + jj]) * dx[jj]).sum::<f64>()
         })
@@ -149,12 +149,12 @@ fn run<L: FluidLagrangian<2>>(make: impl Fn(&Grid<2>) -> L, n: usize, o: &Option
     let state = lattice_state(&grid, 2, density, |x, m| velocity(x).map(|u| m * u)).unwrap();
     let mut state = state.with_deformation();
     let h = grid.min_spacing();
-    let lp = material_loop(&state.q, h / 2.0);
+    let lp = material_loop(state.q(), h / 2.0);
     let len = lp.len();
     let dx0: Vec<[f64; 2]> = (0..len)
         .map(|i| {
             let (a, b) = (lp[(i + 1) % len], lp[(i + len - 1) % len]);
-            [0.5 * (state.q[2 * a] - state.q[2 * b]), 0.5 * (state.q[2 * a + 1] - state.q[2 * b + 1])]
+            [0.5 * (state.q()[2 * a] - state.q()[2 * b]), 0.5 * (state.q()[2 * a + 1] - state.q()[2 * b + 1])]
         })
         .collect();
     let dt0 = o.fixed_dt.unwrap_or(o.dt_factor * h / G.sqrt());

@@ -16,6 +16,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use vpm::Grid;
 use vpm_driver::model::{non_negative, positive, section, to_table, SMOOTHING_KEY};
+use vpm_driver::scene::{DensitySpec, Shape};
 use vpm_driver::{
     CliError, CliResult, Configured, Csv, DynLagrangian, KeyDoc, Model, ModelFor, NameDoc, Resolved, RunLog,
     View,
@@ -66,27 +67,46 @@ impl Model for ShallowWaterModel {
 /// The mode $n$ of the scene's `wave` density profile and the still depth $\rho_0$ (the sum
 /// of its `constant` profiles).
 fn wave_of(res: &Resolved) -> CliResult<(Vec<i64>, f64)> {
-    let ini = &res.scene.initial;
-    let wave = ini.density.iter().find(|p| p.profile == "wave").ok_or_else(|| {
-        CliError::input(
-            "the mode diagnostic and the wave results need a [[initial.density]] profile = \"wave\"",
-        )
-    })?;
-    let rho0 = ini.density.iter().filter(|p| p.profile == "constant").map(|p| p.amplitude).sum();
-    Ok((wave.mode.clone().unwrap_or_default(), rho0))
+    let d = &res.initial.density;
+    let mode = d
+        .iter()
+        .find_map(|p| match p {
+            DensitySpec::Wave { mode, .. } => Some(mode.clone()),
+            _ => None,
+        })
+        .ok_or_else(|| {
+            CliError::input(
+                "the mode diagnostic and the wave results need a [[initial.density]] profile = \"wave\"",
+            )
+        })?;
+    let rho0 = d
+        .iter()
+        .map(|p| match p {
+            DensitySpec::Shape { amplitude, shape: Shape::Constant } => *amplitude,
+            _ => 0.0,
+        })
+        .sum();
+    Ok((mode, rho0))
 }
 
 /// A 1D dam break: depth `h_r` (a `constant` profile) plus `h_l − h_r` (a `tophat`) on
 /// `(lo, hi)`; returns `((lo, hi), h_l, h_r)`.
 fn two_dams(res: &Resolved) -> Option<((f64, f64), f64, f64)> {
-    let d = &res.scene.initial.density;
+    let d = &res.initial.density;
     if res.dim != 1 || d.len() != 2 {
         return None;
     }
-    let base = d.iter().find(|p| p.profile == "constant")?;
-    let hat = d.iter().find(|p| p.profile == "tophat")?;
-    let (lo, hi) = (hat.lower.as_ref()?[0], hat.upper.as_ref()?[0]);
-    let (h_l, h_r) = (base.amplitude + hat.amplitude, base.amplitude);
+    let base = d.iter().find_map(|p| match p {
+        DensitySpec::Shape { amplitude, shape: Shape::Constant } => Some(*amplitude),
+        _ => None,
+    })?;
+    let (lo, hi, hat) = d.iter().find_map(|p| match p {
+        DensitySpec::Shape { amplitude, shape: Shape::TopHat { lower, upper } } => {
+            Some((lower[0], upper[0], *amplitude))
+        }
+        _ => None,
+    })?;
+    let (h_l, h_r) = (base + hat, base);
     (h_r > 0.0 && h_l > h_r && lo >= 0.0 && hi <= res.scene.domain.length[0]).then_some(((lo, hi), h_l, h_r))
 }
 

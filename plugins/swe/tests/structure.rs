@@ -80,7 +80,7 @@ fn orders<L: FluidLagrangian<1>>(make: impl Fn(&Grid<1>) -> L, label: &str) {
             .iter()
             .map(|&dt| {
                 let s = run(scheme, dt);
-                s.q.iter().zip(&reference.q).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+                s.q().iter().zip(reference.q()).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
             })
             .collect();
         let order = (errs[1] / errs[2]).log2();
@@ -156,8 +156,7 @@ fn epdiff_limits_are_bitwise_epdiff() {
     let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
     let with_mass = wavy(&grid, 2);
     let zero_mass = with_mass.clone().with_masses(vec![0.0; with_mass.len()]).unwrap();
-    let mut no_mass = with_mass.clone();
-    no_mass.m = None;
+    let no_mass = with_mass.clone().without_masses();
     for scheme in ["symplectic-euler-a", "stormer-verlet", "implicit-midpoint"] {
         let solver = SolverParams::default();
         let mut plain = integ(epdiff::h1_lagrangian(&grid, 0.2).unwrap(), &grid, scheme, solver.clone());
@@ -173,8 +172,8 @@ fn epdiff_limits_are_bitwise_epdiff() {
             for _ in 0..5 {
                 it.step(&mut s, 1e-2).unwrap();
             }
-            assert_eq!(s.q, reference.q, "{scheme}, g = {g}: positions differ from EPDiff");
-            assert_eq!(s.p, reference.p, "{scheme}, g = {g}: momenta differ from EPDiff");
+            assert_eq!(s.q(), reference.q(), "{scheme}, g = {g}: positions differ from EPDiff");
+            assert_eq!(s.p(), reference.p(), "{scheme}, g = {g}: momenta differ from EPDiff");
         }
     }
 }

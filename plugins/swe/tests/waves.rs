@@ -131,7 +131,7 @@ fn measured_frequency<L: FluidLagrangian<1>>(
     let (mut ts, mut ys) = (vec![0.0], vec![mode(integ.grid_density(&state))]);
     for _ in 0..steps {
         integ.step(&mut state, dt).unwrap();
-        ts.push(state.t);
+        ts.push(state.t());
         ys.push(mode(integ.grid_density(&state)));
     }
     fit_frequency(&ts, &ys, 0.8 * omega_exact, 1.2 * omega_exact)
@@ -235,8 +235,8 @@ fn lake_at_rest<const D: usize>(cells: [usize; D], ell: f64) -> (f64, f64) {
     let g: f64 = 1.0;
     let grid = Grid::new(cells, [1.0; D]).unwrap();
     let mut state = lattice_state(&grid, 2, |_| 1.0, |_, _| [0.0; D]).unwrap();
-    let q0 = state.q.clone();
-    let m = state.m.as_ref().unwrap()[0];
+    let q0 = state.q().to_vec();
+    let m = state.m().unwrap()[0];
     let h = grid.min_spacing();
     let mut integ = integrator(
         ShallowWater::new(&grid, g, ell).unwrap(),
@@ -248,8 +248,8 @@ fn lake_at_rest<const D: usize>(cells: [usize; D], ell: f64) -> (f64, f64) {
     for _ in 0..200 {
         integ.step(&mut state, dt).unwrap();
     }
-    let pmax = state.p.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    let qmax = state.q.iter().zip(&q0).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    let pmax = state.p().iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let qmax = state.q().iter().zip(&q0).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
     (pmax / (m * g.sqrt()), qmax / h)
 }
 
@@ -278,7 +278,7 @@ fn jittered_lake_energy_stays_bounded() {
     let mut state = lattice_state(&grid, 2, |_| 1.0, |_, _| [0.0; 2]).unwrap();
     let spacing = grid.min_spacing() / 2.0;
     let mut rng = SplitMix(12345);
-    for q in state.q.iter_mut() {
+    for q in state.q_mut().iter_mut() {
         *q += 0.2 * spacing * (2.0 * rng.next() - 1.0);
     }
     let h = grid.min_spacing();
@@ -352,16 +352,16 @@ fn total_mass_is_exact_on_the_grid() {
         "stormer-verlet",
         SolverKind::FixedPoint,
     );
-    let q0 = state.q.clone();
+    let q0 = state.q().to_vec();
     let mut worst = 0.0f64;
     for _ in 0..100 {
         integ.step(&mut state, 0.01).unwrap();
         let on_grid: f64 = integ.grid_density(&state).iter().sum::<f64>() * vol;
         let rel = (on_grid - total).abs() / total;
         worst = worst.max(rel);
-        assert!(rel <= 1e-13, "t = {}: Σρ V = {on_grid}, Σm = {total}", state.t);
+        assert!(rel <= 1e-13, "t = {}: Σρ V = {on_grid}, Σm = {total}", state.t());
     }
-    let moved = state.q.iter().zip(&q0).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    let moved = state.q().iter().zip(&q0).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
     println!("total mass 12×12: max relative |ΣρV − Σm|/Σm = {worst:.2e} over 100 steps; max displacement {moved:.3}");
     assert!(moved > 0.05 * grid.min_spacing(), "the fluid did not move: {moved}");
 }

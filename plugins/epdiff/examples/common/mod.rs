@@ -91,11 +91,11 @@ pub fn failed(e: &StepError) -> Outcome {
 }
 
 pub fn finite<const D: usize>(s: &ParticleState<D>) -> bool {
-    let j_ok = match &s.j {
+    let j_ok = match s.j() {
         Some(j) => j.iter().all(|x| x.is_finite()),
         None => true,
     };
-    j_ok && s.q.iter().chain(&s.p).all(|x| x.is_finite())
+    j_ok && s.q().iter().chain(s.p()).all(|x| x.is_finite())
 }
 
 /// $\max_\beta |P_\beta J_\beta - P^0_\beta| / \max_\beta |P^0_\beta|$.
@@ -115,7 +115,7 @@ pub fn run<const D: usize>(
     steps: u64,
     every: u64,
 ) -> Outcome {
-    let p0 = state.p.clone();
+    let p0 = state.p().to_vec();
     let e0 = match integ.energy(state) {
         Ok(e) => e,
         Err(e) => return Outcome::Failed { step: 0, t: 0.0, residual: f64::NAN, reason: e.to_string() },

@@ -130,7 +130,7 @@ pub fn filament_2d(scene: &FilamentScene) -> Result<(FilamentReport, ParticleSta
         let d = pj.iter().zip(&pj0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         rep.pj_error.push(d / pj_scale);
         rep.circulation_error.push((kelvin.circulation(state)? - circ0).abs() / circ_scale);
-        rep.t.push(state.t);
+        rep.t.push(state.t());
         Ok::<(), RunError>(())
     };
     record(&mut integ, &state, &mut rep)?;

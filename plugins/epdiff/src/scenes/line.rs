@@ -67,7 +67,7 @@ where
     let mut sample = |integ: &mut Integrator<1, _, _>, state: &ParticleState<1>, report: &mut Run1dReport| {
         let (_, u) = integ.grid_fields(state).map_err(crate::diagnostics::DiagnosticsError::from)?;
         let u = u.component(0).to_vec();
-        observe(state.t, &u, state);
+        observe(state.t(), &u, state);
         let en = integ.energy(state).map_err(crate::diagnostics::DiagnosticsError::from)?;
         let rel = ((en - report.energy0) / report.energy0).abs();
         report.energy_drift = report.energy_drift.max(rel);

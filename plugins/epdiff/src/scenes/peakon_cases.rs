@@ -182,16 +182,16 @@ pub fn head_on(per_alpha: usize, scheme: &str, tol: f64) -> Result<HeadOn, RunEr
     let (mut stuck_t, mut stuck_ln) = (Vec::new(), Vec::new());
     let mut centre = 15.0;
     let res = run_1d(&cfg, &mut state, |t, u, s| {
-        let d = (s.q[1] - s.q[0]).abs();
+        let d = (s.q()[1] - s.q()[0]).abs();
         out.min_separation = out.min_separation.min(d);
         out.final_separation = d;
-        out.max_momentum = out.max_momentum.max(s.p[0].abs()).max(s.p[1].abs());
+        out.max_momentum = out.max_momentum.max(s.p()[0].abs()).max(s.p()[1].abs());
         out.final_max_u = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        out.total_momentum = s.p[0] + s.p[1];
+        out.total_momentum = s.p()[0] + s.p()[1];
         out.t_reached = t;
-        out.dipole = s.p[0] * (s.q[1] - s.q[0]);
-        centre = 0.5 * (s.q[0] + s.q[1]);
-        if d < h / 4.0 && d > 1e3 * f64::EPSILON * s.q[0].abs() {
+        out.dipole = s.p()[0] * (s.q()[1] - s.q()[0]);
+        centre = 0.5 * (s.q()[0] + s.q()[1]);
+        if d < h / 4.0 && d > 1e3 * f64::EPSILON * s.q()[0].abs() {
             stuck_t.push(t);
             stuck_ln.push(d.ln());
         }

@@ -63,7 +63,7 @@ where
     let lag = res.lagrangian(grid)?;
     let scheme = res.scheme()?;
     let integ =
-        Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, res.solver_params()?)
+        Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, res.solver.clone())
             .map_err(|e| CliError::input(e.to_string()))?;
     Shooting::new(integ, AdjointParams::default()).map_err(|e| CliError::input(format!("matching: {e}")))
 }
