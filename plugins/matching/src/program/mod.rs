@@ -77,50 +77,12 @@ impl Command for MatchCommand {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    //! A stand-in EPDiff-H¹ model (the plugins do not depend on each other) and a program
-    //! with it and `vpm match`.
-    use serde::{Deserialize, Serialize};
-    use vpm::Grid;
-    use vpm_driver::model::{section, to_table};
-    use vpm_driver::{CliError, CliResult, Configured, DynLagrangian, Model, ModelFor, Program};
+    //! A program with the real EPDiff-H¹ model (a dev-dependency) and `vpm match`.
+    use vpm_driver::Program;
 
-    #[derive(Debug, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct Keys {
-        alpha: f64,
-    }
-
-    #[derive(Debug)]
-    struct H1;
-    impl Model for H1 {
-        fn name(&self) -> &'static str {
-            "epdiff-h1"
-        }
-        fn about(&self) -> &'static str {
-            "test stand-in"
-        }
-        fn keys(&self) -> &'static [vpm_driver::KeyDoc] {
-            &[]
-        }
-        fn configure(&self, table: &toml::Table) -> CliResult<Box<dyn Configured>> {
-            Ok(Box::new(section::<Keys>(table)?))
-        }
-    }
-    impl Configured for Keys {
-        fn table(&self) -> toml::Table {
-            to_table(self)
-        }
-    }
-    impl<const D: usize> ModelFor<D> for Keys {
-        fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
-            let mut terms = vpm::linalg::fe::mass(grid, 1.0);
-            terms.extend(vpm::linalg::fe::stiffness(grid, self.alpha * self.alpha));
-            let lag = vpm::CirculantLagrangian::new(grid.clone(), terms)
-                .map_err(|e| CliError::input(e.to_string()))?;
-            Ok(Box::new(lag))
-        }
-    }
-
-    pub(crate) const PROGRAM: Program =
-        Program { models: &[&H1], commands: &[&super::MATCH], default_model: Some("epdiff-h1") };
+    pub(crate) const PROGRAM: Program = Program {
+        models: &[&epdiff::program::EPDIFF_H1],
+        commands: &[&super::MATCH],
+        default_model: Some("epdiff-h1"),
+    };
 }
