@@ -82,6 +82,79 @@ fn only_vpm_run_folders_are_reused_and_only_vpm_files_removed() {
     ok(&vpm(&["run", sp.to_str().unwrap(), "--out", early.to_str().unwrap(), "--quiet"]));
 }
 
+/// The run-folder contract (README, "The run folder"): a fresh run removes exactly the files
+/// the earlier run listed in `manifest.txt`, never a file of the user's (in vpm's own
+/// sub-folders too), never through a symbolic link, and a refused run changes nothing.
+#[test]
+fn a_fresh_run_removes_only_the_files_the_earlier_run_listed() {
+    let t = Tmp::new("contract");
+    let long = scene_path(&t, 20);
+    let short = t.write("short.toml", &SCENE_1D.replace("steps = 20", "steps = 5"));
+    let out = t.path("out");
+    let o = out.to_str().unwrap();
+    ok(&vpm(&["run", long.to_str().unwrap(), "--out", o, "--quiet"]));
+    let manifest = std::fs::read_to_string(out.join("manifest.txt")).unwrap();
+    let listed: Vec<&str> = manifest.lines().collect();
+    assert!(listed.contains(&"final/q.npy") && listed.contains(&"diagnostics.csv"), "{manifest}");
+    // Every file vpm wrote is listed (the manifest itself, run.json and the lock aside).
+    for f in files_under(&out) {
+        assert!(f == "manifest.txt" || f == "run.json" || listed.contains(&f.as_str()), "{f} not listed");
+    }
+    let late = listed.iter().copied().rfind(|f| f.starts_with("snapshots/")).unwrap().to_string();
+    // A sub-folder replaced by a link to the user's folder: nothing behind it is removed.
+    let theirs = t.path("theirs");
+    std::fs::create_dir_all(&theirs).unwrap();
+    std::fs::write(theirs.join("measurements.npy"), b"mine").unwrap();
+    std::fs::write(theirs.join("ckpt_999999999.bin"), b"mine").unwrap();
+    std::fs::rename(out.join("checkpoints"), t.path("old-checkpoints")).unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&theirs, out.join("checkpoints")).unwrap();
+    // The user's own files, with names vpm's sub-folders might hold by pattern.
+    let mine = [
+        "final/my_analysis.npy",
+        "snapshots/my_field.npy",
+        "plots/annotated_by_hand.png",
+        "checkpoints/ckpt_notes.bin",
+    ];
+    for f in mine {
+        std::fs::create_dir_all(out.join(f).parent().unwrap()).unwrap();
+        std::fs::write(out.join(f), b"mine").unwrap();
+    }
+    ok(&vpm(&["run", short.to_str().unwrap(), "--out", o, "--quiet"]));
+    for f in mine {
+        assert_eq!(std::fs::read(out.join(f)).unwrap(), b"mine", "{f} was touched");
+    }
+    assert_eq!(std::fs::read(theirs.join("measurements.npy")).unwrap(), b"mine");
+    assert_eq!(std::fs::read(theirs.join("ckpt_999999999.bin")).unwrap(), b"mine");
+    assert!(!out.join(&late).exists(), "the earlier run's {late} is left behind");
+
+    // A run refused for a folder it cannot use changes nothing: `final` made a file.
+    let before = files_under(&out);
+    let status = std::fs::read_to_string(out.join("run.json")).unwrap();
+    std::fs::rename(out.join("final"), t.path("final-away")).unwrap();
+    std::fs::write(out.join("final"), b"not a folder").unwrap();
+    let r = vpm(&["run", long.to_str().unwrap(), "--out", o, "--quiet"]);
+    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
+    assert!(stderr(&r).contains("final exists and is not a folder; nothing was changed"), "{}", stderr(&r));
+    let mut after = files_under(&out);
+    after.retain(|f| f != "final");
+    let mut expected = before.clone();
+    expected.retain(|f| !f.starts_with("final/"));
+    assert_eq!(after, expected);
+    assert_eq!(std::fs::read_to_string(out.join("run.json")).unwrap(), status);
+
+    // A run folder of a vpm before the manifest: refused, nothing removed.
+    let old = t.path("old");
+    std::fs::create_dir_all(old.join("final")).unwrap();
+    std::fs::write(old.join("final/q.npy"), b"old").unwrap();
+    let info = r#"{"program": "vpm", "status": "finished", "command_line": [], "steps": 5}"#;
+    std::fs::write(old.join("run.json"), info).unwrap();
+    let r = vpm(&["run", short.to_str().unwrap(), "--out", old.to_str().unwrap(), "--quiet"]);
+    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
+    assert!(stderr(&r).contains("without a manifest.txt"), "{}", stderr(&r));
+    assert_eq!(std::fs::read(old.join("final/q.npy")).unwrap(), b"old");
+}
+
 #[test]
 fn resume_recreates_folders_and_reports_a_checkpoint_fallback() {
     let t = Tmp::new("resume-folders");

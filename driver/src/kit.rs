@@ -8,8 +8,15 @@ use crate::error::{CliError, CliResult};
 
 pub use crate::input::{read_bounded, read_text_bounded, MAX_CSV_BYTES, MAX_INFO_BYTES};
 pub use crate::lock::FolderLock;
+pub use crate::manifest::{Tracked, MANIFEST};
 pub use crate::npy::{read_f64, read_particles, Array};
 pub use crate::output::{git_hash, prepare_dir, rfc3339, write_file, write_npy};
+
+/// List `path` in its run folder's manifest before writing it by other means than this
+/// kit's writers (which list their files themselves), e.g. a log a library writes.
+pub fn record_file(path: &std::path::Path) -> CliResult<()> {
+    crate::manifest::record(path).map_err(|e| crate::output::write_err(path, e))
+}
 pub use crate::outputs::short;
 pub use crate::progress::Progress;
 pub use crate::scene::{absolute, check_name, deserialize_at};

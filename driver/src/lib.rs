@@ -33,6 +33,7 @@ pub mod kit;
 pub mod limits;
 mod list;
 mod lock;
+mod manifest;
 pub mod model;
 mod npy;
 mod output;

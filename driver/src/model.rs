@@ -88,7 +88,7 @@ pub trait Model: Sync + fmt::Debug {
 
 /// A model with its keys resolved: what a run is built from. Its per-dimension part is
 /// [`ModelFor`], implemented once generically over `D`; the supertraits list the dimensions
-/// the program runs (the one other place that names them is [`crate::dispatch`]).
+/// the program runs (the one other place that names them is [`crate::dispatch`](mod@crate::dispatch)).
 pub trait Configured: ModelFor<1> + ModelFor<2> + Send + Sync + fmt::Debug {
     /// The resolved `[model]` keys (defaults filled; without `name`), as written to the run's
     /// `scene.toml`.

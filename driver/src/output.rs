@@ -27,6 +27,7 @@ pub fn atomic_write_stream(
     durable: bool,
     write: impl FnOnce(&mut File) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
+    crate::manifest::record(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
@@ -51,7 +52,7 @@ pub fn write_err(path: &Path, e: std::io::Error) -> CliError {
     CliError::run(format!("cannot write {}: {e}", path.display()))
 }
 
-/// [`atomic_write`] with the program's error.
+/// `atomic_write` with the program's error.
 pub fn write_file(path: &Path, bytes: &[u8]) -> CliResult<()> {
     atomic_write(path, bytes).map_err(|e| write_err(path, e))
 }
@@ -88,6 +89,7 @@ pub struct CsvLog {
 impl CsvLog {
     /// Create with a header row.
     pub fn create(path: PathBuf, header: &str) -> CliResult<Self> {
+        crate::manifest::record(&path).map_err(|e| write_err(&path, e))?;
         let mut file = File::create(&path).map_err(|e| write_err(&path, e))?;
         let h = format!("{header}\n");
         file.write_all(h.as_bytes()).map_err(|e| write_err(&path, e))?;
@@ -185,83 +187,94 @@ pub fn run_status(dir: &Path) -> Option<String> {
     run_json(dir)?["status"].as_str().map(str::to_string)
 }
 
-/// The files vpm writes in each sub-folder of a run (by name): only these are removed when
-/// a fresh run reuses the folder.
-fn written_by_vpm(sub: &str, name: &str) -> bool {
-    let ext = |e: &str| name.ends_with(e);
-    match sub {
-        "snapshots" | "final" => ext(".npy"),
-        "checkpoints" => name.starts_with("ckpt_") && ext(".bin"),
-        "vtk" => ext(".vti") || ext(".vtp") || name == "run.pvd",
-        "plots" => ext(".png") || ext(".svg"),
-        _ => false,
-    }
-}
+/// The sub-folders every run writes into.
+const SUBFOLDERS: [&str; 3] = ["snapshots", "final", "checkpoints"];
 
-/// Remove vpm's files (and its temporaries) from sub-folder `sub` of `dir`; the folder goes
-/// too when nothing else is left in it.
-fn clear_sub(dir: &Path, sub: &str) -> CliResult<()> {
-    let p = dir.join(sub);
-    let Ok(rd) = std::fs::read_dir(&p) else { return Ok(()) };
-    for e in rd.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let temp = name.starts_with('.') && name.contains(".tmp");
-        if e.path().is_file() && (written_by_vpm(sub, &name) || temp) {
-            std::fs::remove_file(e.path()).map_err(|err| {
-                CliError::input(format!("output folder {}: cannot clear {sub}/{name}: {err}", dir.display()))
-            })?;
-        }
-    }
-    let _ = std::fs::remove_dir(&p); // only if empty
-    Ok(())
-}
-
-/// Make sure `dir` can be used as a run folder: create it, refuse a non-empty folder that
-/// is not a vpm run, check that it is writable, and mark it (`run.json` with status
-/// `starting`) before anything else is written, so that a run killed in its first
-/// milliseconds still leaves a folder vpm recognises. A fresh run into an earlier run's
-/// folder removes only that run's outputs: vpm's files in its sub-folders, the generic
-/// logs and the model logs `logs`; anything else the folder holds is kept.
-pub fn prepare_dir(dir: &Path, fresh: bool, logs: &[&str]) -> CliResult<()> {
+/// Make sure `dir` can be used as a run folder and track its files
+/// (`manifest.txt`, see the README's run-folder contract): create it, refuse a non-empty folder that is not a vpm run, and
+/// mark it (an empty `manifest.txt`, then `run.json` with status `starting`) before anything
+/// else is written, so that a run killed in its first milliseconds still leaves a folder vpm
+/// recognises. A fresh run into an earlier run's folder first checks that it can write there
+/// (so a refused run changes nothing), then removes exactly the files that run's
+/// `manifest.txt` lists; anything else the folder holds is kept, in vpm's sub-folders too.
+pub fn prepare_dir(dir: &Path) -> CliResult<crate::manifest::Tracked> {
     if dir.exists() && !dir.is_dir() {
         return Err(CliError::input(format!("output folder {}: exists and is not a folder", dir.display())));
     }
-    if fresh && dir.is_dir() {
-        let nonempty = std::fs::read_dir(dir)
-            .map(|r| r.flatten().any(|e| e.file_name() != crate::lock::LOCK_FILE))
-            .unwrap_or(false);
-        if nonempty && !is_run_folder(dir) {
+    let nonempty = std::fs::read_dir(dir)
+        .map(|r| r.flatten().any(|e| e.file_name() != crate::lock::LOCK_FILE))
+        .unwrap_or(false);
+    let earlier = if nonempty { Some(earlier_files(dir)?) } else { None };
+    std::fs::create_dir_all(dir)
+        .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", dir.display())))?;
+    check_writable(dir)?;
+    let marker = "{\n  \"program\": \"vpm\",\n  \"status\": \"starting\"\n}\n";
+    let not_writable =
+        |e: std::io::Error| CliError::input(format!("output folder {}: not writable: {e}", dir.display()));
+    atomic_write(&dir.join("run.json"), marker.as_bytes()).map_err(not_writable)?;
+    if let Some(listed) = &earlier {
+        crate::manifest::remove_listed(dir, listed)?;
+    }
+    atomic_write(&dir.join(crate::manifest::MANIFEST), b"").map_err(not_writable)?;
+    let tracked = crate::manifest::Tracked::new(dir)?;
+    ensure_subfolders(dir)?;
+    Ok(tracked)
+}
+
+/// The files an earlier run in `dir` listed; an error when `dir` is not a vpm run folder or
+/// has no manifest (a run of a vpm before the manifest: its files cannot be told from the
+/// user's, so none is removed).
+fn earlier_files(dir: &Path) -> CliResult<std::collections::BTreeSet<String>> {
+    if !is_run_folder(dir) {
+        return Err(CliError::input(format!(
+            "output folder {}: not empty and not a vpm run folder (no run.json written by vpm); choose another --out",
+            dir.display()
+        )));
+    }
+    for sub in SUBFOLDERS {
+        let p = dir.join(sub);
+        if p.exists() && !p.is_dir() {
             return Err(CliError::input(format!(
-                "output folder {}: not empty and not a vpm run folder (no run.json written by vpm); choose another --out",
+                "output folder {}: {sub} exists and is not a folder; nothing was changed",
                 dir.display()
             )));
         }
-        if nonempty {
-            for sub in ["snapshots", "final", "checkpoints", "vtk", "plots"] {
-                clear_sub(dir, sub)?;
-            }
-            let generic = ["diagnostics.csv", "pj.csv", "energy.csv", "loops.json", "scene.toml"];
-            for f in generic.iter().chain(logs) {
-                let _ = std::fs::remove_file(dir.join(f));
-            }
-        }
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", dir.display())))?;
-    let marker = "{\n  \"program\": \"vpm\",\n  \"status\": \"starting\"\n}\n";
-    atomic_write(&dir.join("run.json"), marker.as_bytes())
-        .map_err(|e| CliError::input(format!("output folder {}: not writable: {e}", dir.display())))?;
-    for sub in ["snapshots", "final", "checkpoints"] {
-        let p = dir.join(sub);
-        std::fs::create_dir_all(&p)
-            .map_err(|e| CliError::input(format!("output folder {}: cannot create: {e}", p.display())))?;
+    let listed = crate::manifest::read(dir)?;
+    if listed.is_none() && run_status(dir).as_deref() == Some("starting") {
+        // Killed between its marker and its (empty) manifest: it wrote nothing else.
+        return Ok(Default::default());
+    }
+    listed.ok_or_else(|| {
+        CliError::input(format!(
+            "output folder {}: an earlier run without a {} (written by an older vpm): vpm cannot tell its files from yours there and removes none; move the folder away or choose another --out",
+            dir.display(),
+            crate::manifest::MANIFEST
+        ))
+    })
+}
+
+/// Create and remove a probe file in `dir` and in each of its existing run sub-folders, so
+/// that a folder vpm cannot write is refused before anything in it changes.
+fn check_writable(dir: &Path) -> CliResult<()> {
+    let subs = SUBFOLDERS.iter().map(|s| dir.join(s)).filter(|p| p.is_dir());
+    for p in std::iter::once(dir.to_path_buf()).chain(subs) {
+        let probe = p.join(format!(".vpm-probe.tmp{}", std::process::id()));
+        std::fs::OpenOptions::new().write(true).create_new(true).open(&probe).map_err(|e| {
+            CliError::input(format!(
+                "output folder {}: cannot write in {}: {e}; nothing was changed",
+                dir.display(),
+                p.display()
+            ))
+        })?;
+        let _ = std::fs::remove_file(&probe);
     }
     Ok(())
 }
 
 /// The sub-folders a resumed run writes into, recreated if they were deleted.
 pub fn ensure_subfolders(dir: &Path) -> CliResult<()> {
-    for sub in ["snapshots", "final", "checkpoints"] {
+    for sub in SUBFOLDERS {
         let p = dir.join(sub);
         std::fs::create_dir_all(&p).map_err(|e| {
             CliError::input(format!("run folder {}: cannot recreate {sub}/: {e}", dir.display()))

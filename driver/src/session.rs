@@ -66,6 +66,7 @@ pub fn run_resolved_with(
 pub fn render_plots(dir: &Path, program: Program) -> CliResult<Vec<PathBuf>> {
     #[cfg(feature = "plot")]
     {
+        let _files = crate::manifest::Tracked::new(dir)?;
         crate::plot::render(dir, program)
     }
     #[cfg(not(feature = "plot"))]

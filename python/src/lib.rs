@@ -6,11 +6,12 @@
 //!   plugin's own `configure` (the same typed errors as a scene);
 //! - [`integ::Integrator`]: a scheme and a solver stepping NumPy particles with a model or a
 //!   Lagrangian written in Python ([`pylag`]);
-//! - [`scene::run_scene_into`]: a scene run by the driver's own code path (`vpm run`);
-//! - [`scene::match_scene_into`]: a scene's `[matching]` run as `vpm match` runs it;
+//! - `scene::run_scene_into`: a scene run by the driver's own code path (`vpm run`);
+//! - `scene::match_scene_into`: a scene's `[matching]` run as `vpm match` runs it;
 //! - `names()`: the scene names of models, bases, schemes, solvers and predictors.
 //!
 //! Errors are the classes of `vpm/_errors.py` ([`errors`]).
+#![allow(rustdoc::private_intra_doc_links)]
 #![deny(unsafe_code)]
 
 use std::sync::Arc;

@@ -371,7 +371,7 @@ pub(crate) fn at_round_off_floor<P: FixedPointProblem>(
 
 /// The largest residual, as a multiple of the tolerance, accepted as a round-off floor.
 /// Well-conditioned stages stall within 20 times the default 1e-12; a shallow-water stage
-/// whose node masses have thinned (u = [P]^G/[m]^G sensitive) stalls at 1.4e-8
+/// whose node masses have thinned (u = `[P]^G/[m]^G` sensitive) stalls at 1.4e-8
 /// (`plugins/swe/tests/structure.rs`); the diverging steps this cap exists for stall at
 /// 1e28 and beyond.
 pub const FLOOR_CAP: f64 = 1e6;

@@ -105,6 +105,8 @@ pub fn save<F: Figure>(path: &Path, fig: &F) -> CliResult<Vec<PathBuf>> {
 
 /// Render into a temporary file beside `path` (same extension) then rename.
 fn atomic(path: &Path, draw: impl FnOnce(&Path) -> PlotResult) -> CliResult<()> {
+    crate::manifest::record(path)
+        .map_err(|e| CliError::run(format!("cannot write {}: {e}", path.display())))?;
     let ext = path.extension().unwrap_or_default().to_string_lossy().into_owned();
     let tmp = path.with_file_name(format!(
         ".{}.tmp{}.{ext}",

@@ -109,6 +109,8 @@ struct Live<const D: usize, K: Basis1d> {
     p0_max: f64,
     t0: Instant,
     progress: Progress,
+    /// The folder's manifest records files while the run lives.
+    _files: crate::manifest::Tracked,
 }
 
 impl<const D: usize, K: Basis1d> Live<D, K> {
@@ -175,13 +177,14 @@ where
         .energy(&start.state)
         .map_err(|e| res.in_scene(CliError::input(format!("initial state: {e}"))))?;
     let started = SystemTime::now();
-    let resumed = if opts.resume {
-        Some(resume_into(res, &dir, &mut start)?)
+    // Every file written from here on is listed in the folder's manifest.
+    let (resumed, files) = if opts.resume {
+        let files = crate::manifest::Tracked::new(&dir)?;
+        (Some(resume_into(res, &dir, &mut start)?), files)
     } else {
-        let logs: Vec<&str> = model_diags.iter().map(|d| d.file_name()).collect();
-        output::prepare_dir(&dir, true, &logs)?;
+        let files = output::prepare_dir(&dir)?;
         write_file(&dir.join("scene.toml"), res.scene.to_toml().as_bytes())?;
-        None
+        (None, files)
     };
     let logs = open_logs(res, &dir, &start, resumed.as_ref(), model_diags)?;
     let wall_before = resumed.as_ref().map_or(0.0, |c| c.wall_s);
@@ -244,7 +247,21 @@ where
     }
     let progress = Progress::new(res.steps, state.step(), opts.quiet);
     let first_step = state.step();
-    Ok(Live { integ, state, out, info, cadence, dir, hash, wall_before, first_step, p0_max, t0, progress })
+    Ok(Live {
+        integ,
+        state,
+        out,
+        info,
+        cadence,
+        dir,
+        hash,
+        wall_before,
+        first_step,
+        p0_max,
+        t0,
+        progress,
+        _files: files,
+    })
 }
 
 /// One step and the outputs due after it. A failure (of the solver, of the state, of an

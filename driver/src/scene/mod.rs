@@ -50,7 +50,7 @@ pub struct Scene {
     pub solver: Solver,
     #[serde(default)]
     pub output: Output,
-    /// `vpm sweep`: runs of this scene over values of some keys ([`crate::sweep`]).
+    /// `vpm sweep`: runs of this scene over values of some keys (the `sweep` command).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<Sweep>,
     /// The sections of plugin commands ([`crate::Command::section`]: `[matching]` for
@@ -163,7 +163,7 @@ pub struct Profile {
 }
 
 /// A `[[initial.density]]` table: the momentum profiles' shapes with a scalar amplitude,
-/// plus `step` (amplitude where x[axis] < position: a dam on [0, position)) and `wave`
+/// plus `step` (amplitude where `x[axis] < position`: a dam on `[0, position)`) and `wave`
 /// (amplitude · cos(2π n·x/L + phase), a linear wave of mode n).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

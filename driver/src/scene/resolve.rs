@@ -112,7 +112,7 @@ impl Resolved {
     pub fn t_end(&self) -> f64 {
         self.steps as f64 * self.scene.time.dt
     }
-    /// Run `g` for this scene's dimension and basis ([`crate::dispatch`]).
+    /// Run `g` for this scene's dimension and basis ([`crate::dispatch()`]).
     pub fn dispatch<G: Generic>(&self, g: G) -> CliResult<G::Output> {
         crate::dispatch::dispatch(self.dim, self.degree, g)
             .map_err(|e| CliError::input(format!("domain / discretization.basis: {e}")))

@@ -1,16 +1,16 @@
 //! `vpm match`: the matching plugin's command of the `vpm` program ([`vpm_driver::Command`]),
 //! behind the cargo feature `program`.
 //!
-//! A scene with a `[matching]` section ([`section`]) and no `[initial]`: the template's
+//! A scene with a `[matching]` section (`section.rs`) and no `[initial]`: the template's
 //! points are the shot particles; the scene's `model` (without density), `domain`,
 //! `discretization`, `time` (T = `time.t_end`, default 1) and `solver` give the shooting map
 //! exactly as `vpm run` integrates it.
 //!
-//! - [`section`]: the `[matching]` keys, checked and resolved;
-//! - [`inputs`]: the section's files read and checked against the domain;
-//! - [`run`]: the run folder, `run.json`, the outputs, the summary;
-//! - [`solve`]: the problem built for the scene's dimension and basis and optimised;
-//! - [`plot`]: the shapes and the convergence.
+//! - `section.rs`: the `[matching]` keys, checked and resolved;
+//! - `inputs.rs`: the section's files read and checked against the domain;
+//! - `run.rs`: the run folder, `run.json`, the outputs, the summary;
+//! - `solve.rs`: the problem built for the scene's dimension and basis and optimised;
+//! - `plot.rs`: the shapes and the convergence.
 
 pub mod inputs;
 pub mod plot;

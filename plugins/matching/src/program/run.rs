@@ -143,7 +143,7 @@ pub fn match_resolved_with(
 ) -> CliResult<MatchSummary> {
     let spec = load_spec(res).map_err(|e| res.in_scene(e))?;
     let _lock = kit::open_run_folder(&out, "match")?;
-    kit::prepare_dir(&out, true, &["matching.csv"])?;
+    let _files = kit::prepare_dir(&out)?;
     write_file(&out.join("scene.toml"), res.scene.to_toml().as_bytes())?;
     let info = Info { res, spec: &spec, start: SystemTime::now() };
     info.write(&out, "running", 0.0, None, None)?;
@@ -164,6 +164,7 @@ pub fn match_resolved_with(
         })
     };
     let csv = out.join("matching.csv");
+    kit::record_file(&csv)?;
     let result = dispatch(res, &spec, solve::Log { csv: &csv, hook: Some(hook) });
     bar.finish();
     let outcome = match result.map_err(|e| res.in_scene(e)) {
