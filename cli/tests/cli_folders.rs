@@ -238,40 +238,140 @@ fn positions_stay_in_the_box_with_their_image_counts() {
     }
 }
 
+/// Issue #22: SIGINT or SIGTERM during a run stops it as an interruption: a checkpoint,
+/// `run.json` at "interrupted" with its end time, the lock released, a message, exit status
+/// 128 + the signal; `resume` then continues from the checkpoint.
+#[test]
+fn a_signal_stops_a_run_with_a_checkpoint_a_record_and_the_lock_released() {
+    let t = Tmp::new("signal");
+    let sp = scene_path(&t, 200_000);
+    for (sig, code, name) in [("-INT", 130, "SIGINT"), ("-TERM", 143, "SIGTERM")] {
+        let out = t.path(&format!("out{sig}"));
+        let child = Command::new(BIN)
+            .args(["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait until the run is stepping (its diagnostics have rows beyond the header).
+        let diag = out.join("diagnostics.csv");
+        for _ in 0..500 {
+            if std::fs::read_to_string(&diag).is_ok_and(|d| d.lines().count() > 3) {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        let k = Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap();
+        assert!(k.success());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(code), "{name}: {err}");
+        assert!(
+            err.contains(&format!("interrupted by {name}")) && err.contains("vpm resume continues"),
+            "{err}"
+        );
+        let info = std::fs::read_to_string(out.join("run.json")).unwrap();
+        assert!(info.contains("\"status\": \"interrupted\""), "{info}");
+        assert!(!info.contains("\"end_time\": null"), "{info}");
+        assert!(!out.join(".vpm.lock").exists(), "{name}: the lock is released");
+        let ckpts = std::fs::read_dir(out.join("checkpoints")).unwrap().count();
+        assert!(ckpts >= 1, "{name}: a checkpoint is written");
+    }
+}
+
 #[test]
 fn a_step_size_that_destroys_the_solution_fails_typed_never_panics_or_accepts() {
     // Iterates at 1e100 used to index outside the grid (panic) or be accepted at a
-    // "round-off floor" of 1e28 (exit 0 with garbage).
+    // "round-off floor" of 1e28 (exit 0 with garbage). Issue #22: symplectic Euler B at
+    // Δt = 1e100 then exited 0 with meaningless positions; a step that carries a particle
+    // across half the box is now refused before the run (exit 2, naming time.dt), and a
+    // step just inside that bound (8 here: max |u₀| = 0.566, half the box 5) fails typed.
     let t = Tmp::new("huge-dt");
     let sp = scene_path(&t, 3);
     for (scheme, solver) in
         [("stormer-verlet", "newton"), ("symplectic-euler-b", "fixed-point"), ("stormer-verlet", "auto")]
     {
-        let out = t.path(&format!("{scheme}-{solver}"));
-        let o = vpm(&[
-            "run",
-            sp.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--set",
-            &format!("time.scheme={scheme}"),
-            "--set",
-            &format!("solver.kind={solver}"),
-            "--set",
-            "time.dt=1e100",
-            "--set",
-            "output.every=1",
-        ]);
-        let err = stderr(&o);
-        assert!(!err.contains("panicked"), "{scheme}/{solver}: {err}");
-        assert_eq!(o.status.code(), Some(3), "{scheme}/{solver}: {err}");
-        assert!(!err.contains("0000000000"), "numbers in short form: {err}");
-        let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
-        for line in diag.lines().skip(1) {
-            let residual: f64 = line.split(',').nth(4).unwrap().parse().unwrap();
-            // At most the round-off floor cap, 1e6 × tol (vpm::solver::FLOOR_CAP).
-            assert!(residual <= 1e-6, "{scheme}/{solver}: a step was accepted at residual {residual}");
+        for dt in ["1e100", "8"] {
+            let out = t.path(&format!("{scheme}-{solver}-{dt}"));
+            let args = |cmd: &'static str| {
+                let mut a = vec![cmd.to_string(), sp.to_str().unwrap().to_string()];
+                if cmd == "run" {
+                    a.extend(["--out".into(), out.to_str().unwrap().into(), "--quiet".into()]);
+                }
+                for s in [
+                    format!("time.scheme={scheme}"),
+                    format!("solver.kind={solver}"),
+                    format!("time.dt={dt}"),
+                ] {
+                    a.extend(["--set".into(), s]);
+                }
+                a.extend(["--set".into(), "output.every=1".into()]);
+                a
+            };
+            let run_args = args("run");
+            let o = vpm(&run_args.iter().map(String::as_str).collect::<Vec<_>>());
+            let err = stderr(&o);
+            assert!(!err.contains("panicked"), "{scheme}/{solver}: {err}");
+            assert!(!err.contains("0000000000"), "numbers in short form: {err}");
+            if dt == "1e100" {
+                assert_eq!(o.status.code(), Some(2), "{scheme}/{solver}: {err}");
+                assert!(err.contains("time.dt = 1e100") && err.contains("more than half the box"), "{err}");
+                let check_args = args("check");
+                let c = vpm(&check_args.iter().map(String::as_str).collect::<Vec<_>>());
+                assert_eq!(c.status.code(), Some(2), "check refuses what run refuses: {}", stderr(&c));
+                continue;
+            }
+            assert_eq!(o.status.code(), Some(3), "{scheme}/{solver}: {err}");
+            // The reason is recorded with the status, not on stderr alone.
+            let info = std::fs::read_to_string(out.join("run.json")).unwrap();
+            assert!(
+                info.contains("\"status\": \"failed\"") && info.contains("\"error\": \"solver failure at"),
+                "{info}"
+            );
+            let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+            let col = diag.lines().next().unwrap().split(',').position(|h| h == "residual").unwrap();
+            assert!(diag.lines().count() >= 2, "{diag}");
+            for line in diag.lines().skip(1) {
+                let residual: f64 = line.split(',').nth(col).unwrap().parse().unwrap();
+                // At most the round-off floor cap, 1e6 × tol (vpm::solver::FLOOR_CAP).
+                assert!(residual <= 1e-6, "{scheme}/{solver}: a step was accepted at residual {residual}");
+            }
+        }
+    }
+}
+
+/// Issue #22: an initial condition that overflows double precision, or masses below its
+/// normal range, are the scene's fault: `check` and `run` refuse them (exit 2) naming the
+/// keys, instead of `run` failing at the first step (exit 3) blaming the time step.
+#[test]
+fn an_initial_condition_out_of_double_precision_is_refused_naming_its_keys() {
+    let t = Tmp::new("overflow");
+    let sp = scene_path(&t, 3);
+    let swe = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/swe-dam-break.toml");
+    let cases: [(&std::path::Path, &[&str], &str); 4] = [
+        (&sp, &["initial.momentum[0].amplitude=[1e200]"], "scale down initial.momentum[].amplitude"),
+        (&swe, &["initial.density[0].amplitude=1e300"], "scale down initial.density[].amplitude"),
+        (
+            &swe,
+            &["initial.density[0].amplitude=1e-310", "initial.density[1].amplitude=1e-310"],
+            "below double precision's normal range",
+        ),
+        (&swe, &["initial.density[1].amplitude=1e300"], "the initial energy is inf"),
+    ];
+    for (k, (scene, sets, needle)) in cases.iter().enumerate() {
+        for cmd in ["check", "run"] {
+            let out = t.path(&format!("o{k}-{cmd}"));
+            let mut a = vec![cmd, scene.to_str().unwrap()];
+            if cmd == "run" {
+                a.extend(["--out", out.to_str().unwrap(), "--quiet"]);
+            }
+            for s in sets.iter() {
+                a.extend(["--set", s]);
+            }
+            let o = vpm(&a);
+            assert_eq!(o.status.code(), Some(2), "{cmd} {sets:?}: {}", stderr(&o));
+            assert!(stderr(&o).contains(needle), "{cmd} {sets:?}: {}", stderr(&o));
+            assert!(!out.exists() || !out.join("diagnostics.csv").exists(), "nothing run");
         }
     }
 }

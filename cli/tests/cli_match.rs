@@ -278,3 +278,46 @@ fn a_solver_failure_exits_3() {
     assert!(stderr(&o).contains("matching failed"), "{}", stderr(&o));
     assert_eq!(json(&out.join("run.json"))["status"], "failed");
 }
+
+/// Issue #22: SIGINT during `vpm match` keeps the result so far: `final/` holds the last
+/// iterate and its shot, `run.json` says "interrupted" with the iteration, the lock is
+/// released, exit status 130.
+#[test]
+fn a_signal_keeps_the_last_iterate() {
+    let t = Tmp::new("match-signal");
+    let sp = setup(&t, &circle(0.2, 0.3), "sigma = 0.05\ngtol = 1e-300\nmax_iter = 1000000");
+    let out = t.path("out");
+    let child = std::process::Command::new(BIN)
+        .args(["match", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = out.join("matching.csv");
+    for _ in 0..3000 {
+        if std::fs::read_to_string(&csv).is_ok_and(|c| c.lines().count() > 5) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted by SIGINT"), "{err}");
+    let info = json(&out.join("run.json"));
+    assert_eq!(info["status"], "interrupted", "{info}");
+    assert_eq!(info["converged"], false, "{info}");
+    let iterations = info["iterations"].as_u64().unwrap();
+    assert!(iterations >= 4, "{info}");
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count() as u64;
+    assert_eq!(rows, iterations + 2, "header, the initial guess and one row per iteration");
+    for f in ["final/p0.npy", "final/q.npy", "final/gradient.npy"] {
+        assert!(out.join(f).exists(), "missing {f}");
+    }
+    assert!(!out.join(".vpm.lock").exists());
+}

@@ -80,6 +80,9 @@ enum Command {
 /// Entry point of a program: its built-in commands plus `program`'s plugin commands;
 /// returns the exit status.
 pub fn main(program: Program) -> i32 {
+    if let Err(e) = crate::signals::install() {
+        eprintln!("warning: cannot install the SIGINT/SIGTERM handlers ({e}): a signal ends vpm without a checkpoint");
+    }
     let cli = program.commands.iter().fold(Cli::command(), |cli, c| cli.subcommand(scene_command(*c)));
     let matches = match cli.try_get_matches() {
         Ok(m) => m,

@@ -12,6 +12,18 @@ pub use crate::manifest::{Tracked, MANIFEST};
 pub use crate::npy::{read_f64, read_particles, Array};
 pub use crate::output::{git_hash, prepare_dir, rfc3339, write_file, write_npy};
 
+/// The signal (SIGINT, SIGTERM) that asked the `vpm` binary to stop, if one did: a command
+/// stops at its next step or iteration, records `"interrupted"` and exits with
+/// `128 + signal` ([`interrupted_by`]).
+pub fn signal_received() -> Option<i32> {
+    crate::signals::received()
+}
+
+/// The error of a command stopped by signal `s`: exit status `128 + s`, `what` happened.
+pub fn interrupted_by(s: i32, what: &str) -> CliError {
+    CliError { code: 128 + s, msg: format!("interrupted by {}: {what}", crate::signals::name(s)) }
+}
+
 /// List `path` in its run folder's manifest before writing it by other means than this
 /// kit's writers (which list their files themselves), e.g. a log a library writes.
 pub fn record_file(path: &std::path::Path) -> CliResult<()> {

@@ -45,6 +45,7 @@ mod progress;
 mod run;
 pub mod scene;
 mod session;
+mod signals;
 mod sweep;
 mod vtk;
 

@@ -67,6 +67,29 @@ pub fn short(x: f64) -> String {
     s
 }
 
+/// `x` to four significant digits, for messages about magnitudes (`0.5699`, `52.64`,
+/// `5.699e99`): not for values a user copies back into a scene (use [`short`]).
+pub fn approx(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    let trim = |t: String| -> String {
+        if t.contains('.') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        }
+    };
+    if (-3..6).contains(&e) {
+        trim(format!("{:.*}", (3 - e).max(0) as usize, x))
+    } else {
+        let t = format!("{x:.3e}");
+        let (m, ex) = t.split_once('e').unwrap_or((&t, "0"));
+        format!("{}e{ex}", trim(m.to_string()))
+    }
+}
+
 /// Append `x` exactly (shortest round-trip form), in exponent notation when tiny or huge.
 pub fn num(s: &mut String, x: f64) {
     let a = x.abs();
@@ -369,5 +392,21 @@ impl<const D: usize> Outputs<D> {
             images: state.images(),
         };
         checkpoint::save(&self.dir, &c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::approx;
+
+    #[test]
+    fn approx_keeps_four_significant_digits() {
+        assert_eq!(approx(0.5698844974071624), "0.5699");
+        assert_eq!(approx(52.64224616828988), "52.64");
+        assert_eq!(approx(30.0), "30");
+        assert_eq!(approx(5.698844974071624e99), "5.699e99");
+        assert_eq!(approx(-2.5e-7), "-2.5e-7");
+        assert_eq!(approx(123456.0), "123456");
+        assert_eq!(approx(f64::INFINITY), "inf");
     }
 }

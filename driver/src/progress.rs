@@ -61,13 +61,14 @@ pub struct RunInfo {
 }
 
 impl RunInfo {
+    /// `run.json` with `status`, `(steps done, wall s, wall s of all the runs)` and, for a
+    /// failure or an interruption, its message as `"error"`.
     pub fn write(
         &self,
         dir: &Path,
         status: &str,
-        steps_done: u64,
-        wall_s: f64,
-        wall_total: f64,
+        (steps_done, wall_s, wall_total): (u64, f64, f64),
+        error: Option<&str>,
     ) -> CliResult<()> {
         let end = SystemTime::now();
         let v = serde_json::json!({
@@ -89,6 +90,10 @@ impl RunInfo {
             "particles_integrated": self.particles_integrated,
             "grid_nodes": self.nodes,
         });
+        let mut v = v;
+        if let Some(e) = error {
+            v["error"] = e.into();
+        }
         let text = serde_json::to_string_pretty(&v).expect("json") + "\n";
         write_file(&dir.join("run.json"), text.as_bytes())
     }

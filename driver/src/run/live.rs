@@ -123,12 +123,24 @@ impl<const D: usize, K: Basis1d> Live<D, K> {
     /// End the run with `status` in `run.json`, after a checkpoint of the current state if
     /// `checkpoint`; the wall seconds of this run.
     fn stop(&mut self, status: &str, checkpoint: bool) -> CliResult<f64> {
+        self.stop_with(status, checkpoint, None)
+    }
+
+    /// [`stop`](Self::stop) recording why in `run.json` (`"error"`); returns the error.
+    fn fail(&mut self, status: &str, checkpoint: bool, e: CliError) -> CliError {
+        match self.stop_with(status, checkpoint, Some(&e.msg)) {
+            Ok(_) => e,
+            Err(write) => CliError { code: e.code, msg: format!("{}; and {}", e.msg, write.msg) },
+        }
+    }
+
+    fn stop_with(&mut self, status: &str, checkpoint: bool, error: Option<&str>) -> CliResult<f64> {
         self.progress.finish();
         let (wall, total) = self.walls();
         if checkpoint {
             self.out.checkpoint(&self.state, self.integ.guess_history(), self.hash, total)?;
         }
-        self.info.write(&self.dir, status, self.state.step() - self.first_step, wall, total)?;
+        self.info.write(&self.dir, status, (self.state.step() - self.first_step, wall, total), error)?;
         Ok(wall)
     }
 }
@@ -173,9 +185,8 @@ where
         .map(|name| ModelFor::<D>::log(res.model.as_ref(), name, res))
         .collect::<CliResult<_>>()?;
     // The initial energy, for the energy guard (before a resume replaces the state).
-    let e0 = integ
-        .energy(&start.state)
-        .map_err(|e| res.in_scene(CliError::input(format!("initial state: {e}"))))?;
+    let e0 =
+        super::start_check::initial_energy(res, &mut integ, &start.state).map_err(|e| res.in_scene(e))?;
     let started = SystemTime::now();
     // Every file written from here on is listed in the folder's manifest.
     let (resumed, files) = if opts.resume {
@@ -197,7 +208,7 @@ where
         nodes,
         steps: res.steps,
     };
-    info.write(&dir, "running", 0, 0.0, wall_before)?;
+    info.write(&dir, "running", (0, 0.0, wall_before), None)?;
     write_loops(&dir, &start.loops)?;
 
     let Start { state, n_all, idx, loops, pj_sample } = start;
@@ -276,42 +287,47 @@ fn step_once<const D: usize, K: Basis1d>(
     let step_info = match live.integ.step(&mut live.state, dt) {
         Ok(i) => i,
         Err(e) => {
-            live.stop("failed", true)?;
-            return Err(CliError::run(format!(
+            let e = CliError::run(format!(
                 "solver failure at {e}{}; diagnostics are flushed and a checkpoint of step {} is in {}",
                 collision_hint(live.p0_max, live.state.p()),
                 live.state.step(),
                 live.dir.join("checkpoints").display()
-            )));
+            ));
+            return Err(live.fail("failed", true, e));
         }
     };
     // Keep positions in the box; a step that made the solution non-finite is a failure
     // (the last checkpoint, of a finite state, is kept).
     if let Err(e) = live.state.wrap(live.out.grid.length()) {
-        live.stop("failed", false)?;
-        return Err(CliError::run(format!(
+        let e = CliError::run(format!(
             "step {} (t = {}): {e}; diagnostics are flushed and the last checkpoint (of a finite state) is in {}",
             live.state.step() - 1,
             crate::outputs::short(live.state.t() - dt),
             live.dir.join("checkpoints").display()
-        )));
+        ));
+        return Err(live.fail("failed", false, e));
     }
     let elapsed = live.walls().1;
     let Live { integ, state, out, cadence, hash, .. } = &mut *live;
     if let Err(e) = emit(res, cadence, out, integ, state, &step_info, (opts.verbose, *hash, elapsed)) {
-        live.stop("failed", false)?;
-        return Err(e);
+        return Err(live.fail("failed", false, e));
     }
     live.progress.update(live.state.step(), live.state.t(), step_info.iterations, false);
-    if opts.on_step.as_ref().is_some_and(|h| !h(live.state.step(), res.steps)) {
-        live.stop("interrupted", true)?;
-        return Err(CliError::run(format!(
-            "interrupted at step {} (t = {}); a checkpoint of step {} is in {} (vpm resume continues)",
+    let signal = crate::signals::received();
+    if signal.is_some() || opts.on_step.as_ref().is_some_and(|h| !h(live.state.step(), res.steps)) {
+        let msg = format!(
+            "interrupted{} at step {} (t = {}); a checkpoint of step {} is in {} (vpm resume continues)",
+            signal.map_or(String::new(), |s| format!(" by {}", crate::signals::name(s))),
             live.state.step(),
             crate::outputs::short(live.state.t()),
             live.state.step(),
             live.dir.join("checkpoints").display()
-        )));
+        );
+        let e = match signal {
+            Some(s) => CliError { code: 128 + s, msg },
+            None => CliError::run(msg),
+        };
+        return Err(live.fail("interrupted", true, e));
     }
     Ok(())
 }

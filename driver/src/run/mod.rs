@@ -4,6 +4,7 @@
 //! builds a run (grid, integrator, the integrated particles, logs, resume); `live.rs` runs it.
 
 mod live;
+mod start_check;
 
 pub use live::run_typed;
 
@@ -89,12 +90,9 @@ pub fn particle_counts<const D: usize, K: Basis1d>(res: &Resolved) -> CliResult<
 where
     dyn Configured: ModelFor<D>,
 {
-    let grid = res.grid::<D>()?;
-    res.check_grid::<D, K>(&grid)?;
-    res.lagrangian(&grid)?;
-    let all = init::build(res, &grid)?;
-    let loops = diag::build_loops(res, &all)?;
-    Ok((all.len(), integrated_set(res, &all, &loops).len()))
+    let (_, mut integ, start) = setup::<D, K>(res)?;
+    start_check::initial_energy(res, &mut integ, &start.state)?;
+    Ok((start.n_all, start.idx.len()))
 }
 
 /// Which particles are integrated: those with momentum, loop members, or all when an

@@ -106,6 +106,9 @@ pub struct MatchResult {
     pub wall_s: f64,
     /// One row per iteration, after the row of the initial guess (iteration 0).
     pub history: Vec<IterRow>,
+    /// The iteration hook asked to stop: [`Self::p0`] is the last iterate it saw, not a
+    /// minimiser (`converged` says whether it happens to pass the gradient test).
+    pub interrupted: bool,
 }
 
 struct Shared<P> {
@@ -114,6 +117,8 @@ struct Shared<P> {
     evaluations: usize,
     error: Option<MatchError>,
     history: Vec<IterRow>,
+    /// The last logged iterate $x$ (the hook saw it), kept for an interrupted run's result.
+    last: Option<Vec<f64>>,
     /// $c$ in $P_0 = c\,x$.
     scale: f64,
     csv: Option<std::io::BufWriter<std::fs::File>>,
@@ -202,6 +207,7 @@ impl<P: MatchingProblem> Observer<P> {
             None => true,
         };
         sh.history.push(row);
+        sh.last = Some(x.to_vec());
         if !go_on {
             sh.error = Some(MatchError::Interrupted { iteration });
             return Err(Error::msg("interrupted"));
@@ -283,6 +289,7 @@ pub fn minimize_observed<P: MatchingProblem + 'static>(
         evaluations: 0,
         error: None,
         history: Vec::new(),
+        last: None,
         scale,
         csv,
         hook,
@@ -297,24 +304,33 @@ pub fn minimize_observed<P: MatchingProblem + 'static>(
         .configure(|s| s.param(p_init.iter().map(|v| v / scale).collect()).max_iters(params.max_iter))
         .add_observer(Observer(shared.clone()), ObserverMode::Always)
         .run();
-    let state = match run {
-        Ok(r) => r.state,
+    // The last iterate (the one argmin's gradient test saw; L-BFGS with a Wolfe line search
+    // decreases J, so it is also the best up to round-off), or the one the hook stopped at.
+    let (x, reason, interrupted) = match run {
+        Ok(r) => {
+            let reason = r
+                .state
+                .get_termination_reason()
+                .cloned()
+                .unwrap_or(TerminationReason::SolverExit("none".into()));
+            (r.state.get_param().or(r.state.get_best_param()).cloned(), reason.text().to_string(), false)
+        }
         Err(e) => {
-            let stored = shared.borrow_mut().error.take();
-            return Err(stored.unwrap_or_else(|| opt(e)));
+            let mut sh = shared.borrow_mut();
+            match (sh.error.take(), sh.last.take()) {
+                (Some(MatchError::Interrupted { iteration }), Some(x)) => {
+                    (Some(x), format!("interrupted by the caller after iteration {iteration}"), true)
+                }
+                (stored, _) => return Err(stored.unwrap_or_else(|| opt(e))),
+            }
         }
     };
-    let reason =
-        state.get_termination_reason().cloned().unwrap_or(TerminationReason::SolverExit("none".into()));
-    // The last iterate (the one argmin's gradient test saw; L-BFGS with a Wolfe line search
-    // decreases J, so it is also the best up to round-off).
-    let p0: Vec<f64> = match state.get_param().or(state.get_best_param()) {
+    let p0: Vec<f64> = match x {
         Some(x) => x.iter().map(|v| scale * v).collect(),
         None => p_init.to_vec(),
     };
     let best = shared.borrow_mut().eval(&p0).map_err(opt)?;
     let converged = best.gradient.iter().map(|g| g * g).sum::<f64>().sqrt() <= params.gtol;
-    drop(state);
     let sh = Rc::try_unwrap(shared)
         .map_err(|_| MatchError::Optimizer { reason: "problem still shared after the run".into() })?
         .into_inner();
@@ -324,9 +340,10 @@ pub fn minimize_observed<P: MatchingProblem + 'static>(
         iterations: sh.history.last().map_or(0, |r| r.iteration),
         evaluations: sh.evaluations,
         converged,
-        reason: reason.text().to_string(),
+        reason,
         wall_s: start.elapsed().as_secs_f64(),
         history: sh.history,
+        interrupted,
     };
     Ok((result, sh.problem))
 }

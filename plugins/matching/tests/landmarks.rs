@@ -7,9 +7,7 @@ use std::sync::{Arc, Mutex};
 use vpm::adjoint::{AdjointParams, Shooting};
 use vpm::prelude::*;
 
-use vpm_matching::{
-    match_landmarks, minimize, minimize_observed, ExactParams, Landmarks, MatchError, MatchParams,
-};
+use vpm_matching::{match_landmarks, minimize, minimize_observed, ExactParams, Landmarks, MatchParams};
 
 type Lm<const D: usize> = Landmarks<D, CirculantLagrangian<D>, BSplineDistribution<D, BSpline3>>;
 
@@ -170,7 +168,8 @@ fn lbfgs_matching_converges_2d() {
 }
 
 /// The iteration hook sees every logged row, in order; one that always goes on changes
-/// nothing; one that says stop ends the run after that row with `Interrupted`.
+/// nothing; one that says stop ends the run after that row, with that row's iterate as the
+/// result (`interrupted`).
 #[test]
 fn the_iteration_hook_observes_and_can_stop_the_optimiser() {
     let params = MatchParams { gtol: 1e-7, max_iter: 500, ..Default::default() };
@@ -192,9 +191,12 @@ fn the_iteration_hook_observes_and_can_stop_the_optimiser() {
     assert_eq!(*seen.lock().unwrap(), rows);
     assert!(plain.iterations > 3, "too few iterations to test stopping: {}", plain.iterations);
     let stop = Box::new(|r: &vpm_matching::IterRow| r.iteration < 2);
-    match minimize_observed(lm, &start, &params, Some(stop)) {
-        Err(MatchError::Interrupted { iteration: 2 }) => {}
-        Err(e) => panic!("expected an interruption after iteration 2, got: {e}"),
-        Ok((r, _)) => panic!("expected an interruption, the run finished after {} iterations", r.iterations),
-    }
+    // The stopped run keeps its last iterate: the one the hook saw after iteration 2.
+    let (stopped, _) = minimize_observed(lm, &start, &params, Some(stop)).unwrap();
+    assert!(stopped.interrupted && !stopped.converged, "{}", stopped.reason);
+    assert_eq!(stopped.iterations, 2);
+    assert!(stopped.reason.contains("interrupted"), "{}", stopped.reason);
+    assert_eq!(stopped.best.objective, stopped.history[2].objective);
+    let first: Vec<(u64, f64)> = stopped.history.iter().map(|r| (r.iteration, r.objective)).collect();
+    assert_eq!(first, rows[..3]);
 }

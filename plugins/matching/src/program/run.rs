@@ -133,7 +133,8 @@ pub fn match_resolved(res: &Resolved, out: PathBuf, quiet: bool) -> CliResult<Ma
 
 /// [`match_resolved`], with `on_iter(iteration, max_iter)` called after each L-BFGS
 /// iteration (and at the initial guess); `false` stops the run with an error naming the
-/// iteration, after `matching.csv` has its rows and `run.json` says "interrupted". A
+/// iteration, after `final/` has that iteration's P₀ and shot, `matching.csv` its rows and
+/// `run.json` says "interrupted" (as for SIGINT/SIGTERM in the binary). A
 /// progress bar shows on a terminal unless `quiet`.
 pub fn match_resolved_with(
     res: &Resolved,
@@ -158,7 +159,7 @@ pub fn match_resolved_with(
             let go_on = match &on_iter {
                 Some(h) => h(row.iteration, max_iter),
                 None => true,
-            };
+            } && kit::signal_received().is_none();
             interrupted.store(!go_on, Ordering::Relaxed);
             go_on
         })
@@ -172,13 +173,28 @@ pub fn match_resolved_with(
         Err(e) => {
             let status = if interrupted.load(Ordering::Relaxed) { "interrupted" } else { "failed" };
             info.write(&out, status, t0.elapsed().as_secs_f64(), None, Some(&e.msg))?;
-            return Err(e);
+            return Err(match kit::signal_received() {
+                Some(s) => kit::interrupted_by(s, &e.msg),
+                None => e,
+            });
         }
     };
     let wall_s = t0.elapsed().as_secs_f64();
     write_outputs(&out, res.dim, &outcome)?;
-    info.write(&out, "finished", wall_s, Some(&outcome), None)?;
+    let stopped = interrupted.load(Ordering::Relaxed);
+    info.write(&out, if stopped { "interrupted" } else { "finished" }, wall_s, Some(&outcome), None)?;
     super::plot::render(&out, res)?;
+    if stopped {
+        let what = format!(
+            "stopped after iteration {}; its iterate (not a minimiser) is in {}",
+            outcome.iterations,
+            out.join("final").display()
+        );
+        return Err(match kit::signal_received() {
+            Some(s) => kit::interrupted_by(s, &what),
+            None => vpm_driver::CliError::run(format!("interrupted: {what}")),
+        });
+    }
     for sub in ["snapshots", "checkpoints"] {
         let _ = std::fs::remove_dir(out.join(sub)); // only if empty
     }
