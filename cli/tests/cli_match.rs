@@ -237,6 +237,8 @@ fn bad_matching_input_exits_2_naming_the_key_or_file() {
         (&["matching.target_file=five.npy"], "matching.target_file"),
         (&["matching.initial_p_file=five.npy"], "matching.initial_p_file"),
         (&["matching.sigma=-1"], "matching.sigma"),
+        // Issue #22: it failed at run time as "linearised stage solve reached relative residual NaN".
+        (&["matching.sigma=1e-100"], "matching.sigma = 1e-100: below 1e-12"),
         (&["matching.gtol=0"], "matching.gtol"),
         (&["matching.max_iter=-3"], "matching.max_iter"),
         (&["matching.kind=\"curvs\""], "did you mean \"curves\""),

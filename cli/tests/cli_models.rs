@@ -319,4 +319,24 @@ fn sweep_writes_its_table_and_plot() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("one value per run"), "{}", stderr(&o));
     assert!(!t.path("bad").exists());
+
+    // Issue #22: a rerun reuses only whole runs: one whose diagnostics.csv was cut short is
+    // run again, and the table then holds its whole result again.
+    let log = out.join("run01/diagnostics.csv");
+    let whole = std::fs::read_to_string(&log).unwrap();
+    let cut: String = whole.lines().take(3).map(|l| format!("{l}\n")).collect();
+    std::fs::write(&log, &cut).unwrap();
+    let sp = t.write("sweep.toml", &scene);
+    ok(&vpm(&["sweep", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    assert_eq!(std::fs::read_to_string(&log).unwrap(), whole, "the cut run was run again");
+    assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap().lines().count(), 3);
+    // The user's own sweep.csv in a sweep folder is never overwritten: refused, untouched.
+    let mine = t.path("mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("sweep.csv"), "my table\n").unwrap();
+    let o = vpm(&["sweep", sp.to_str().unwrap(), "--out", mine.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("sweep.csv exists and was not written by vpm sweep"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(mine.join("sweep.csv")).unwrap(), "my table\n");
+    assert!(!mine.join("run00").exists(), "nothing ran");
 }

@@ -57,11 +57,16 @@ enum Command {
     List,
     /// Continue a run from its newest checkpoint to the scene's end.
     Resume {
+        /// The run folder to continue (its scene.toml and newest checkpoint).
         dir: PathBuf,
         #[arg(long, short)]
         quiet: bool,
         #[arg(long, short)]
         verbose: bool,
+        /// Extend the run: `--set time.t_end=VALUE` or `--set time.steps=N` (no other key);
+        /// a finished run continues from its newest checkpoint to the new end.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Render the plots of a finished run.
     Plot { dir: PathBuf },
@@ -75,6 +80,48 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+}
+
+/// The scene of run folder `sp`'s run, its end moved by `set` (`time.t_end` or `time.steps`
+/// only; the one replaces the other). A new end before the old one is refused: resume
+/// extends a run.
+fn load_extended(sp: &Path, set: &[String], program: Program) -> CliResult<Resolved> {
+    let before = scene::load(sp, &[], program)?;
+    if set.is_empty() {
+        return Ok(before);
+    }
+    let mut table = scene::read_table(sp)?;
+    for o in set {
+        let key = o.split_once('=').map_or(o.as_str(), |(k, _)| k).trim();
+        let other = match key {
+            "time.t_end" => "steps",
+            "time.steps" => "t_end",
+            _ => {
+                return Err(CliError::input(format!(
+                    "resume --set {o}: only time.t_end or time.steps can change when a run is resumed (to extend it); start a new run to change {key}"
+                )))
+            }
+        };
+        if let Some(toml::Value::Table(time)) = table.get_mut("time") {
+            time.remove(other);
+        }
+        scene::apply_override(&mut table, o)?;
+    }
+    let origin = format!("scene file {}", sp.display());
+    let base = sp.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut res = scene::from_table(table, &origin, program)?
+        .resolve(&base, program)
+        .map_err(|e| CliError::input(format!("{origin}: {}", e.msg)))?;
+    res.origin = origin;
+    if res.steps < before.steps {
+        return Err(CliError::input(format!(
+            "resume --set: the new end is step {} (t = {}), before the run's end at step {}; resume extends a run, it cannot shorten it",
+            res.steps,
+            crate::outputs::short(res.t_end()),
+            before.steps
+        )));
+    }
+    Ok(res)
 }
 
 /// Entry point of a program: its built-in commands plus `program`'s plugin commands;
@@ -190,7 +237,7 @@ fn dispatch(cli: Cli, program: Program) -> CliResult<()> {
             crate::list::list(program);
             Ok(())
         }
-        Some(Command::Resume { dir, quiet, verbose }) => {
+        Some(Command::Resume { dir, quiet, verbose, set }) => {
             let sp = dir.join("scene.toml");
             if !crate::output::is_run_folder(&dir) || !sp.exists() {
                 return Err(CliError::input(format!(
@@ -198,7 +245,7 @@ fn dispatch(cli: Cli, program: Program) -> CliResult<()> {
                     dir.display()
                 )));
             }
-            let res = scene::load(&sp, &[], program)?;
+            let res = load_extended(&sp, &set, program)?;
             if let Some(c) = program.folder_owner(&dir, &res) {
                 return Err(CliError::input(format!(
                     "{}: a vpm {} folder; it has no checkpoints to resume (run vpm {} again)",

@@ -313,9 +313,16 @@ pub fn load_newest(dir: &Path, max: u64) -> CliResult<Checkpoint> {
     let mut all = list(dir);
     all.sort_unstable();
     let mut why = Vec::new();
-    for (_, p) in all.iter().rev() {
+    for (step, p) in all.iter().rev() {
         let read = crate::input::read_bounded(p, "checkpoint", max).map_err(|e| e.msg);
-        match read.and_then(|b| decode(&b)) {
+        let named = |c: Checkpoint| {
+            if c.step == *step {
+                Ok(c)
+            } else {
+                Err(format!("its header says step {} but its name step {step}", c.step))
+            }
+        };
+        match read.and_then(|b| decode(&b)).and_then(named) {
             Ok(c) => {
                 if !why.is_empty() {
                     eprintln!(

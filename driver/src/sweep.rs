@@ -15,8 +15,11 @@
 //! "time.dt" = [0.08, 0.04, 0.02, 0.01]
 //! ```
 //!
+//! `sweep.csv`, `sweep.png` and `sweep.svg` are listed in `OUT/manifest.txt`; a file of these
+//! names that an earlier sweep did not list (the user's) makes the sweep refuse to start.
 //! Runs go to `OUT/run00`, `OUT/run01`, …; a finished run whose `scene.toml` equals the
-//! one it would write is kept, not run again (a sweep can be extended or re-plotted).
+//! one it would write and whose `diagnostics.csv` is whole is kept, not run again (a sweep
+//! can be extended or re-plotted); one cut short is run again.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -140,8 +143,11 @@ pub fn run(path: &Path, overrides: &[String], out: &Path, program: Program) -> C
         check_result(&spec.result, &res)?;
         resolved.push(res);
     }
+    check_sweep_folder(out)?;
     std::fs::create_dir_all(out)
         .map_err(|e| CliError::input(format!("sweep folder {}: cannot create: {e}", out.display())))?;
+    // The sweep's table and plot are listed in the folder's manifest (each run has its own).
+    let _files = crate::manifest::Tracked::new(out)?;
     let mut points = Vec::with_capacity(runs);
     for (i, res) in resolved.iter().enumerate() {
         let dir = out.join(format!("run{i:02}"));
@@ -161,12 +167,48 @@ fn describe(keys: &[(String, Vec<toml::Value>)], values: &[String]) -> String {
     keys.iter().zip(values).map(|((k, _), v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ")
 }
 
-/// A finished run with the same resolved scene is not run again.
+/// A finished run with the same resolved scene is not run again, provided its
+/// `diagnostics.csv` is whole: one row at step 0, every `output.every` steps and the last
+/// (a log cut short, or edited, makes the run be redone).
 fn finished_same(dir: &Path, res: &Resolved) -> bool {
     let same = read_text_bounded(&dir.join("scene.toml"), "scene file", MAX_SCENE_BYTES)
         .is_ok_and(|s| s == res.scene.to_toml());
     let finished = crate::output::run_status(dir).as_deref() == Some("finished");
-    same && finished
+    same && finished && whole_log(dir, res)
+}
+
+/// Whether `dir/diagnostics.csv` holds exactly the rows of a whole run of `res`, in order.
+fn whole_log(dir: &Path, res: &Resolved) -> bool {
+    let Ok(text) =
+        read_text_bounded(&dir.join("diagnostics.csv"), "diagnostics.csv", crate::input::MAX_CSV_BYTES)
+    else {
+        return false;
+    };
+    let every = res.every.max(1);
+    let expected: Vec<u64> = (0..=res.steps).filter(|s| s % every == 0 || *s == res.steps).collect();
+    let steps: Vec<Option<u64>> =
+        text.lines().skip(1).map(|l| l.split(',').next().and_then(|s| s.parse().ok())).collect();
+    text.ends_with('\n')
+        && steps.len() == expected.len()
+        && steps.iter().zip(&expected).all(|(a, b)| *a == Some(*b))
+}
+
+/// The sweep's own files in `out`: each must be absent or listed in the folder's manifest
+/// (written by an earlier sweep), so that a file of the user's is never overwritten.
+const SWEEP_FILES: [&str; 3] = ["sweep.csv", "sweep.png", "sweep.svg"];
+
+fn check_sweep_folder(out: &Path) -> CliResult<()> {
+    let listed = crate::manifest::read(out)?.unwrap_or_default();
+    for f in SWEEP_FILES {
+        if std::fs::symlink_metadata(out.join(f)).is_ok() && !listed.contains(f) {
+            return Err(CliError::input(format!(
+                "sweep folder {}: {f} exists and was not written by vpm sweep (not in its {}); move it or choose another --out",
+                out.display(),
+                crate::manifest::MANIFEST
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn check_result(name: &str, res: &Resolved) -> CliResult<()> {

@@ -191,7 +191,10 @@ where
     // Every file written from here on is listed in the folder's manifest.
     let (resumed, files) = if opts.resume {
         let files = crate::manifest::Tracked::new(&dir)?;
-        (Some(resume_into(res, &dir, &mut start)?), files)
+        let c = resume_into(res, &dir, &mut start)?;
+        // The scene as resumed (its end moved by `resume --set`, else unchanged).
+        write_file(&dir.join("scene.toml"), res.scene.to_toml().as_bytes())?;
+        (Some(c), files)
     } else {
         let files = output::prepare_dir(&dir)?;
         write_file(&dir.join("scene.toml"), res.scene.to_toml().as_bytes())?;

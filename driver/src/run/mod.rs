@@ -119,6 +119,15 @@ pub fn integrated_set<const D: usize>(
 
 /// Scene hash stored in checkpoints: resuming with a different scene is refused.
 pub fn scene_hash(res: &Resolved) -> u64 {
+    // Without the end (time.steps / time.t_end): `resume --set time.t_end=…` extends a run.
+    let mut scene = res.scene.clone();
+    scene.time.steps = None;
+    scene.time.t_end = None;
+    checkpoint::fnv1a(scene.to_toml().as_bytes())
+}
+
+/// The hash checkpoints of a vpm before `resume --set` carry: the whole resolved scene.
+fn whole_scene_hash(res: &Resolved) -> u64 {
     checkpoint::fnv1a(res.scene.to_toml().as_bytes())
 }
 
@@ -256,6 +265,33 @@ fn open_logs<const D: usize>(
 }
 
 /// Load the newest checkpoint of `dir` into `state` after checking it belongs to this scene.
+/// A checkpoint's clock must be one this run could have written: a step within the scene's,
+/// the time exactly step · Δt (as every run keeps it), a finite wall time.
+fn check_clock(res: &Resolved, c: &Checkpoint, dir: &std::path::Path) -> CliResult<()> {
+    let dt = res.scene.time.dt;
+    let why = if c.step > res.steps {
+        Some(format!("it is at step {} but the scene has {} steps", c.step, res.steps))
+    } else if c.t != c.step as f64 * dt {
+        Some(format!(
+            "it says t = {} at step {}, where this run's time is step · time.dt = {}",
+            crate::outputs::short(c.t),
+            c.step,
+            crate::outputs::short(c.step as f64 * dt)
+        ))
+    } else if !(c.wall_s.is_finite() && c.wall_s >= 0.0) {
+        Some(format!("its wall time is {}", c.wall_s))
+    } else {
+        None
+    };
+    match why {
+        None => Ok(()),
+        Some(w) => Err(CliError::input(format!(
+            "{}: the newest checkpoint is inconsistent with its run ({w}); cannot resume from it",
+            dir.display()
+        ))),
+    }
+}
+
 fn resume_into<const D: usize>(
     res: &Resolved,
     dir: &std::path::Path,
@@ -263,12 +299,13 @@ fn resume_into<const D: usize>(
 ) -> CliResult<Checkpoint> {
     let max = checkpoint::max_bytes(start.idx.len(), D, res.scheme()?.stages().len());
     let mut c = checkpoint::load_newest(dir, max)?;
-    if c.scene_hash != scene_hash(res) {
+    if c.scene_hash != scene_hash(res) && c.scene_hash != whole_scene_hash(res) {
         return Err(CliError::input(format!(
             "{}: the checkpoint was written for a different scene.toml; cannot resume",
             dir.display()
         )));
     }
+    check_clock(res, &c, dir)?;
     let state = &mut start.state;
     let ok = c.dim == D
         && c.idx.len() == start.idx.len()

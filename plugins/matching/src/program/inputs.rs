@@ -42,10 +42,27 @@ fn points(key: &str, path: &str, res: &Resolved) -> CliResult<Vec<f64>> {
     Ok(v)
 }
 
+/// The smallest σ > 0 relative to the domain's longest side: below it, $Q(T) - Y$ is
+/// resolved to fewer than four digits by double precision (round-off of positions ≈
+/// 2e-16 L), the data term is round-off, and $1/σ^2$ drives the adjoint out of range.
+pub const SIGMA_MIN_RELATIVE: f64 = 1e-12;
+
+fn check_sigma(sigma: f64, res: &Resolved) -> CliResult<()> {
+    let l = res.scene.domain.length.iter().fold(0.0f64, |m, &x| m.max(x));
+    let least = SIGMA_MIN_RELATIVE * l;
+    if sigma > 0.0 && sigma < least {
+        return Err(CliError::input(format!(
+            "matching.sigma = {sigma:e}: below {SIGMA_MIN_RELATIVE:e} × the domain's length ({least:e}), where Q(T) − Y is round-off and the data term's 1/sigma² overflows the adjoint; use sigma = 0 for exact shooting (landmarks), or a sigma of the data's accuracy"
+        )));
+    }
+    Ok(())
+}
+
 /// Read and check the files of the scene's `[matching]` section.
 pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
     let m = Matching::of(res)?;
     let d = res.dim;
+    check_sigma(m.sigma, res)?;
     let template = points("matching.template_file", &m.template_file, res)?;
     let target = points("matching.target_file", &m.target_file, res)?;
     let (n, nt) = (template.len() / d, target.len() / d);
