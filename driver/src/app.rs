@@ -49,7 +49,9 @@ enum Command {
     },
     /// Validate a scene and print it resolved, with a cost estimate.
     Check {
+        /// Scene file (TOML).
         scene: PathBuf,
+        /// Override a scene key, as for `run` (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
@@ -59,8 +61,10 @@ enum Command {
     Resume {
         /// The run folder to continue (its scene.toml and newest checkpoint).
         dir: PathBuf,
+        /// No progress bar and no summary.
         #[arg(long, short)]
         quiet: bool,
+        /// Print one line per output step.
         #[arg(long, short)]
         verbose: bool,
         /// Extend the run: `--set time.t_end=VALUE` or `--set time.steps=N` (no other key);
@@ -69,14 +73,19 @@ enum Command {
         set: Vec<String>,
     },
     /// Render the plots of a finished run.
-    Plot { dir: PathBuf },
+    Plot {
+        /// The run folder (its scene.toml says which plots; they go to DIR/plots).
+        dir: PathBuf,
+    },
     /// Run the scene's [sweep]: one run per value of the swept keys, a table of the result,
     /// its error and the fitted order, and a log-log plot.
     Sweep {
+        /// Scene file (TOML) with a [sweep] section.
         scene: PathBuf,
         /// Output folder (default: runs/<scene name>-sweep).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Override a key of the scene before the sweep varies it (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },

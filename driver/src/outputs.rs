@@ -53,6 +53,9 @@ pub struct Outputs<const D: usize> {
     pub loop_q: Vec<f64>,
     pub loop_dx: Vec<f64>,
     pub vtk_steps: Vec<(u64, f64)>,
+    /// The energy and the P·J drift of the last logged row (for the end-of-run summary).
+    pub last_energy: f64,
+    pub last_pj_drift: Option<f64>,
 }
 
 /// A diagnostic that cannot fail on a well-formed run (J is tracked whenever it is needed).
@@ -169,8 +172,11 @@ impl<const D: usize> Outputs<D> {
         num(r, info.residual);
         if res.diag.pj {
             r.push(',');
-            num(r, diagnostics::p_dot_j_drift(state, &self.p0).map_err(diag_err)?);
+            let d = diagnostics::p_dot_j_drift(state, &self.p0).map_err(diag_err)?;
+            num(r, d);
+            self.last_pj_drift = Some(d);
         }
+        self.last_energy = energy;
         if res.diag.circulation {
             for lp in &self.loops {
                 r.push(',');

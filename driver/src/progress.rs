@@ -19,10 +19,8 @@ impl Progress {
         let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
             let b = indicatif::ProgressBar::new(total);
             b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:30.cyan/blue} {pos}/{len} {msg} {per_sec} ETA {eta}",
-                )
-                .expect("template"),
+                indicatif::ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} {msg} ETA {eta}")
+                    .expect("template"),
             );
             b.set_position(start);
             b
@@ -38,7 +36,8 @@ impl Progress {
             if force || self.last.elapsed().as_millis() >= 100 {
                 self.last = Instant::now();
                 b.set_position(pos);
-                b.set_message(msg());
+                // The rate to four digits (indicatif's own {per_sec} prints "750.7607/s").
+                b.set_message(format!("{} {}/s", msg(), crate::outputs::approx(b.per_sec())));
             }
         }
     }

@@ -48,13 +48,18 @@ pub fn run_resolved_with(
             crate::outputs::short(res.t_end())
         );
     } else if !quiet {
+        use crate::outputs::approx;
         println!(
-            "{} steps in {:.2} s ({:.1} steps/s), {} of {} particles integrated; results in {}",
+            "{} steps in {} s ({} steps/s), {} of {} particles integrated; relative energy drift {}{}, largest stage residual {} (solver.tol {}); results in {}",
             s.steps_done,
-            s.wall_s,
-            if s.wall_s > 0.0 { s.steps_done as f64 / s.wall_s } else { 0.0 },
+            approx(s.wall_s),
+            approx(if s.wall_s > 0.0 { s.steps_done as f64 / s.wall_s } else { 0.0 }),
             s.particles_integrated,
             s.particles_total,
+            approx(s.energy_drift),
+            s.pj_drift.map_or(String::new(), |d| format!(", P·J drift {}", approx(d))),
+            approx(s.max_residual),
+            crate::outputs::short(res.solver.tol),
             out.display()
         );
     }

@@ -163,6 +163,17 @@ pub fn run(path: &Path, overrides: &[String], out: &Path, program: Program) -> C
     report(out, &spec, &keys, &x_key, &points)
 }
 
+/// A swept value (TOML text) as a CSV field: a number bare (so a spreadsheet or pandas reads
+/// it as one), a string without its TOML quotes, anything else (an array) quoted, with `"`
+/// doubled as CSV escapes it.
+fn csv_field(v: &str) -> String {
+    if v.parse::<f64>().is_ok() {
+        return v.to_string();
+    }
+    let inner = v.strip_prefix('"').and_then(|r| r.strip_suffix('"')).unwrap_or(v);
+    format!("\"{}\"", inner.replace('"', "\"\""))
+}
+
 fn describe(keys: &[(String, Vec<toml::Value>)], values: &[String]) -> String {
     keys.iter().zip(values).map(|((k, _), v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ")
 }
@@ -295,7 +306,7 @@ fn report(
             .filter(|o| o.is_finite());
         let _ = write!(csv, "{i}");
         for v in &p.values {
-            let _ = write!(csv, ",\"{}\"", v.replace('"', "'"));
+            let _ = write!(csv, ",{}", csv_field(v));
         }
         for x in [p.x, p.result, p.error] {
             csv.push(',');
@@ -338,6 +349,15 @@ fn report(
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn swept_values_are_csv_fields() {
+        assert_eq!(csv_field("0.01"), "0.01");
+        assert_eq!(csv_field("256"), "256");
+        assert_eq!(csv_field("\"bspline3\""), "\"bspline3\"");
+        assert_eq!(csv_field("[64, 64]"), "\"[64, 64]\"");
+        assert_eq!(csv_field("\"a \"b\"\""), "\"a \"\"b\"\"\"");
+    }
 
     #[test]
     fn fit_recovers_a_power_law() {

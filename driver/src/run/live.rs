@@ -58,10 +58,10 @@ fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         }
         if verbose {
             eprintln!(
-                "step {s} t={} iterations={} residual={:.3e}",
-                state.t(),
+                "step {s} t={} iterations={} residual={}",
+                crate::outputs::short(state.t()),
                 info.iterations,
-                info.residual
+                crate::outputs::approx(info.residual)
             );
         }
     }
@@ -109,6 +109,8 @@ struct Live<const D: usize, K: Basis1d> {
     p0_max: f64,
     t0: Instant,
     progress: Progress,
+    /// The largest stage residual of this run's steps (for the summary).
+    max_residual: f64,
     /// The folder's manifest records files while the run lives.
     _files: crate::manifest::Tracked,
 }
@@ -157,11 +159,19 @@ where
     let Live { state, progress, .. } = &mut live;
     progress.update(state.step(), state.t(), 0, true);
     let wall = live.stop("finished", false)?;
+    let e0 = live.out.e0;
     Ok(Summary {
         steps_done: live.state.step() - live.first_step,
         wall_s: wall,
         particles_total: live.info.particles_total,
         particles_integrated: live.out.idx.len(),
+        energy_drift: if e0 != 0.0 {
+            (live.out.last_energy - e0).abs() / e0.abs()
+        } else {
+            live.out.last_energy.abs()
+        },
+        pj_drift: live.out.last_pj_drift,
+        max_residual: live.max_residual,
     })
 }
 
@@ -236,6 +246,8 @@ where
         loop_q: Vec::new(),
         loop_dx: Vec::new(),
         vtk_steps: Vec::new(),
+        last_energy: e0,
+        last_pj_drift: None,
     };
     if res.scene.output.vtk {
         // Rebuild the time-series index up to the resume point.
@@ -274,6 +286,7 @@ where
         p0_max,
         t0,
         progress,
+        max_residual: 0.0,
         _files: files,
     })
 }
@@ -315,6 +328,7 @@ fn step_once<const D: usize, K: Basis1d>(
     if let Err(e) = emit(res, cadence, out, integ, state, &step_info, (opts.verbose, *hash, elapsed)) {
         return Err(live.fail("failed", false, e));
     }
+    live.max_residual = live.max_residual.max(step_info.residual);
     live.progress.update(live.state.step(), live.state.t(), step_info.iterations, false);
     let signal = crate::signals::received();
     if signal.is_some() || opts.on_step.as_ref().is_some_and(|h| !h(live.state.step(), res.steps)) {

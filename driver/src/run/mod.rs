@@ -43,6 +43,12 @@ pub struct Summary {
     pub wall_s: f64,
     pub particles_total: usize,
     pub particles_integrated: usize,
+    /// |E − E₀| / |E₀| at the last logged row (|E| when E₀ = 0).
+    pub energy_drift: f64,
+    /// The P·J drift at the last logged row, when it is logged.
+    pub pj_drift: Option<f64>,
+    /// The largest stage residual of this process's steps.
+    pub max_residual: f64,
 }
 
 /// Run a resolved scene, dispatching on dimension and basis.
