@@ -106,6 +106,8 @@ fn a_fresh_run_removes_only_the_files_the_earlier_run_listed() {
     std::fs::create_dir_all(&theirs).unwrap();
     std::fs::write(theirs.join("measurements.npy"), b"mine").unwrap();
     std::fs::write(theirs.join("ckpt_999999999.bin"), b"mine").unwrap();
+    // Named like a checkpoint the rotation would drop (it keeps the two newest).
+    std::fs::write(theirs.join("ckpt_000001.bin"), b"mine").unwrap();
     std::fs::rename(out.join("checkpoints"), t.path("old-checkpoints")).unwrap();
     #[cfg(unix)]
     std::os::unix::fs::symlink(&theirs, out.join("checkpoints")).unwrap();
@@ -126,6 +128,11 @@ fn a_fresh_run_removes_only_the_files_the_earlier_run_listed() {
     }
     assert_eq!(std::fs::read(theirs.join("measurements.npy")).unwrap(), b"mine");
     assert_eq!(std::fs::read(theirs.join("ckpt_999999999.bin")).unwrap(), b"mine");
+    assert_eq!(
+        std::fs::read(theirs.join("ckpt_000001.bin")).unwrap(),
+        b"mine",
+        "rotation removed a user's file"
+    );
     assert!(!out.join(&late).exists(), "the earlier run's {late} is left behind");
 
     // A run refused for a folder it cannot use changes nothing: `final` made a file.

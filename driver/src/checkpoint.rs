@@ -274,7 +274,9 @@ pub fn save(dir: &Path, c: &CheckpointRef<'_>) -> CliResult<()> {
     all.sort_unstable();
     if all.len() > 2 {
         for (s, p) in &all[..all.len() - 2] {
-            if *s != c.step {
+            // Only checkpoints this run folder's manifest lists (vpm's), never a user's
+            // file that happens to be named like one.
+            if *s != c.step && crate::manifest::is_listed(p) {
                 let _ = std::fs::remove_file(p);
             }
         }

@@ -61,20 +61,36 @@ impl Drop for Tracked {
     }
 }
 
+/// The innermost tracked folder holding `path` (a sweep's runs lie inside its folder), with
+/// its listed names, and `path` relative to it.
+fn owner<'a>(
+    t: &'a mut [(PathBuf, BTreeSet<String>, usize)],
+    path: &Path,
+) -> Option<(&'a Path, &'a mut BTreeSet<String>, String)> {
+    let (dir, listed, _) = t
+        .iter_mut()
+        .filter(|(d, _, _)| path.starts_with(d))
+        .max_by_key(|(d, _, _)| d.components().count())?;
+    let rel = path.strip_prefix(&*dir).ok()?.to_str()?.to_string();
+    Some((dir.as_path(), listed, rel))
+}
+
+/// Whether `path` is listed in the manifest of the tracked run folder it lies in: a file
+/// vpm wrote, which it may remove (an older checkpoint).
+pub fn is_listed(path: &Path) -> bool {
+    let mut t = TRACKED.lock().unwrap_or_else(|e| e.into_inner());
+    owner(&mut t, path).is_some_and(|(_, listed, rel)| listed.contains(&rel))
+}
+
 /// List `path` in the manifest of the tracked run folder it lies in (if any), before it is
 /// written. An error means the file must not be written: it could not be listed.
 pub fn record(path: &Path) -> std::io::Result<()> {
     let mut t = TRACKED.lock().unwrap_or_else(|e| e.into_inner());
-    // The innermost tracked folder holding `path` (a sweep's runs lie inside its folder).
-    let Some((dir, listed, _)) =
-        t.iter_mut().filter(|(d, _, _)| path.starts_with(d)).max_by_key(|(d, _, _)| d.components().count())
-    else {
+    let Some((dir, listed, rel)) = owner(&mut t, path) else {
         return Ok(());
     };
-    let Some(rel) = path.strip_prefix(&*dir).ok().and_then(|r| r.to_str()).map(str::to_string) else {
-        return Ok(());
-    };
-    if rel.is_empty() || rel == MANIFEST || listed.contains(&rel) {
+    let is_manifest = path.file_name().is_some_and(|n| n == MANIFEST);
+    if rel.is_empty() || is_manifest || listed.contains(&rel) {
         return Ok(());
     }
     let mut f = OpenOptions::new().create(true).append(true).open(dir.join(MANIFEST))?;
