@@ -31,9 +31,12 @@ pub fn initial_energy<const D: usize, X: VpmDistribution<D>>(
             initial_keys(res)
         )));
     }
-    let e0 = integ.energy(state).map_err(|e| CliError::input(format!("initial state: {e}")))?;
-    let (_, u) = integ.grid_fields(state).map_err(|e| CliError::input(format!("initial state: {e}")))?;
+    // One inverse Legendre solve gives both u₀ and E₀ = L(u₀) (Integrator::energy would
+    // solve again).
+    let (b, u, rho) = integ.grid_state(state).map_err(|e| CliError::input(format!("initial state: {e}")))?;
     let u_max = u.as_slice().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (b, u, rho) = (b.clone(), u.clone(), rho.to_vec());
+    let e0 = integ.lagrangian().energy(&b, &u, &rho);
     if !e0.is_finite() || !u_max.is_finite() {
         return Err(CliError::input(format!(
             "the initial energy is {} and the largest grid velocity {}: the initial condition overflows double precision; scale down {}",
