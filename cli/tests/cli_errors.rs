@@ -36,8 +36,13 @@ fn bad(tmp: &Tmp, scene: &str, sets: &[&str], needles: &[&str]) {
 #[test]
 fn wrong_types() {
     let t = Tmp::new("types");
-    bad(&t, SCENE_1D, &["time.dt=\"fast\""], &["time.dt", "invalid type", "f64"]);
-    bad(&t, SCENE_1D, &["domain.cells=32"], &["domain.cells", "invalid type"]);
+    bad(
+        &t,
+        SCENE_1D,
+        &["time.dt=\"fast\""],
+        &["--set time.dt=\"fast\"", "key \"time.dt\" must be a number, not the string \"fast\""],
+    );
+    bad(&t, SCENE_1D, &["domain.cells=32"], &["key \"domain.cells\" must be an array, e.g. [1, 2], not 32"]);
     bad(&t, SCENE_1D, &["output.every=1.5"], &["output.every"]);
     bad(&t, SCENE_1D, &["model=3"], &["model"]);
 }

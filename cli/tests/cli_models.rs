@@ -211,7 +211,12 @@ fn bad_model_keys_and_values() {
     bad(&t, &no_g, &[], &["missing required key \"model.g\""]);
     bad(&t, SWE_1D, &["model.g=0"], &["model.g = 0", "positive"]);
     bad(&t, SWE_1D, &["model.g=-2"], &["model.g = -2"]);
-    bad(&t, SWE_1D, &["model.g=\"strong\""], &["model.g", "invalid type"]);
+    bad(
+        &t,
+        SWE_1D,
+        &["model.g=\"strong\""],
+        &["--set model.g=\"strong\"", "model.g\" must be a number, not the string \"strong\""],
+    );
     bad(&t, SWE_1D, &["model.smoothing=-0.1"], &["model.smoothing = -0.1", ">= 0"]);
     bad(&t, SWE_1D, &["model.gg=1"], &["unknown key \"model.gg\"", "did you mean \"model.g\""]);
     bad(&t, SWE_1D, &["model.alpha=1"], &["unknown key \"model.alpha\""]);

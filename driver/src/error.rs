@@ -17,12 +17,55 @@ pub struct CliError {
 impl CliError {
     /// An invalid-input error (exit status 2).
     pub fn input(msg: impl Into<String>) -> Self {
-        Self { code: EXIT_INPUT, msg: msg.into() }
+        Self { code: EXIT_INPUT, msg: compact_numbers(&msg.into()) }
     }
     /// A run-time failure (exit status 3).
     pub fn run(msg: impl Into<String>) -> Self {
-        Self { code: EXIT_RUN, msg: msg.into() }
+        Self { code: EXIT_RUN, msg: compact_numbers(&msg.into()) }
     }
+}
+
+/// The message with every number that `f64`'s `Display` wrote out digit by digit (`1e300`
+/// as 301 digits, `1e-300` as 300 zeros after the point) rewritten in exponent form (`1e300`),
+/// which is the same value: `{:e}` prints the shortest digits that read back to it.
+///
+/// A candidate is a run of digits and at most one point, of 21 characters or more, that
+/// neither starts with a redundant zero (a file name's `000001`) nor touches a letter, `_` or
+/// `/`, or a name's `-` (names, hashes and paths are left alone). Every message of [`CliError`]
+/// passes through here, so no message prints a 300-digit number whichever value it formats.
+pub fn compact_numbers(msg: &str) -> String {
+    const LONG: usize = 21;
+    let b = msg.as_bytes();
+    let word = |c: u8| c.is_ascii_alphanumeric() || matches!(c, b'_' | b'/' | b'\\');
+    let mut out = String::with_capacity(msg.len());
+    let (mut i, mut copied) = (0, 0);
+    while i < b.len() {
+        let joined =
+            i > 0 && (word(b[i - 1]) || b[i - 1] == b'.') || i > 1 && b[i - 1] == b'-' && word(b[i - 2]);
+        if !b[i].is_ascii_digit() || joined {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
+            i += 1;
+        }
+        if b[i - 1] == b'.' {
+            i -= 1; // a sentence's full stop
+        }
+        let token = &msg[start..i];
+        let redundant_zero = token.len() > 1 && b[start] == b'0' && b[start + 1] != b'.';
+        let touches = i < b.len() && word(b[i]);
+        if token.len() < LONG || redundant_zero || touches || token.matches('.').count() > 1 {
+            continue;
+        }
+        let Ok(x) = token.parse::<f64>() else { continue };
+        out.push_str(&msg[copied..start]);
+        out.push_str(&format!("{x:e}"));
+        copied = i;
+    }
+    out.push_str(&msg[copied..]);
+    out
 }
 
 impl fmt::Display for CliError {
@@ -82,6 +125,29 @@ pub fn suggestion<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_numbers_read_in_exponent_form_and_names_stay() {
+        let big = format!("time.dt = {}: too big", 1e300);
+        assert_eq!(compact_numbers(&big), "time.dt = 1e300: too big");
+        let neg = format!("x = {}, y = {}.", -5.699e299, 1e-300);
+        assert_eq!(compact_numbers(&neg), "x = -5.699e299, y = 1e-300.");
+        assert_eq!(
+            compact_numbers("floating point `1000000000000000000000000000000.0`"),
+            "floating point `1e30`"
+        );
+        for kept in [
+            "ckpt_000000000000000000000001.bin",
+            "hash 123456789012345678901234abc",
+            "/tmp/123456789012345678901234/x",
+            "run-2026123456789012345678901",
+            "t = 0.45, step 123456789, 12345678901234567890",
+            "1.2.3.4.5.6.7.8.9.10.11.12.13.14",
+        ] {
+            assert_eq!(compact_numbers(kept), kept);
+        }
+        assert!(!CliError::input(format!("{}", f64::MAX)).msg.contains("0000"));
+    }
 
     #[test]
     fn distances() {

@@ -69,7 +69,7 @@ pub fn check(path: &Path, set: &[String], program: Program) -> CliResult<()> {
     );
     println!("# memory          ~{}", human_bytes(mem));
     println!("# snapshot disk   ~{}", human_bytes(snap_bytes));
-    println!("# particle-steps  {:.3e}", active as f64 * res.steps as f64);
+    println!("# particle-steps  {}", crate::outputs::approx(active as f64 * res.steps as f64));
     Ok(())
 }
 

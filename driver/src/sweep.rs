@@ -109,7 +109,8 @@ pub fn run(path: &Path, overrides: &[String], out: &Path, program: Program) -> C
         scene::apply_override(&mut table, o)?;
     }
     let origin = format!("scene file {}", path.display());
-    let spec = scene::from_table(table.clone(), &origin, program)?.sweep.ok_or_else(|| {
+    let blame = |e| scene::blame_overrides(e, &origin, overrides);
+    let spec = scene::from_table(table.clone(), &origin, program).map_err(blame)?.sweep.ok_or_else(|| {
         CliError::input(format!(
             "{origin}: no [sweep] section; add one with vary and result (see `vpm list` for the results)"
         ))

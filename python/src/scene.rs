@@ -231,7 +231,8 @@ fn resolve(py: Python<'_>, scene: &Bound<'_, PyAny>, sets: &[String]) -> PyResul
         for s in sets {
             scene::apply_override(&mut table, s).map_err(|e| errors::cli(py, e))?;
         }
-        let sc = scene::from_table(table, "scene dict", crate::PROGRAM).map_err(|e| errors::cli(py, e))?;
+        let sc = scene::from_table(table, "scene dict", crate::PROGRAM)
+            .map_err(|e| errors::cli(py, scene::blame_overrides(e, "scene dict", sets)))?;
         let base = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
         return sc.resolve(&base, crate::PROGRAM).map_err(|e| errors::cli(py, e));
     }

@@ -256,13 +256,15 @@ impl fmt::Display for SolveError {
         match self {
             SolveError::NotConverged { solver, iterations, residual } => write!(
                 f,
-                "{} did not converge in {iterations} iterations (residual {residual:.3e})",
-                solver.name()
+                "{} did not converge in {iterations} iterations (residual {})",
+                solver.name(),
+                Sig4(*residual)
             ),
             SolveError::Diverged { solver, iterations, residual } => write!(
                 f,
-                "{} diverged after {iterations} iterations (residual {residual:.3e})",
-                solver.name()
+                "{} diverged after {iterations} iterations (residual {})",
+                solver.name(),
+                Sig4(*residual)
             ),
             SolveError::Map { solver, iterations, error } => {
                 write!(f, "{} failed at iteration {iterations}: {error}", solver.name())
@@ -272,6 +274,18 @@ impl fmt::Display for SolveError {
 }
 
 impl std::error::Error for SolveError {}
+
+/// A residual to 4 significant digits in exponent form without padding zeros: `6e-1`,
+/// `1.234e-9`, `0e0` (where `{:.3e}` writes `6.000e-1` and `0.000e0`).
+struct Sig4(f64);
+
+impl fmt::Display for Sig4 {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Rounding through the text keeps the shortest digits of the rounded value.
+        let rounded: f64 = format!("{:.3e}", self.0).parse().unwrap_or(self.0);
+        write!(f, "{rounded:e}")
+    }
+}
 
 impl SolveError {
     /// Iterations spent before the failure.
@@ -433,5 +447,20 @@ pub fn solve<P: FixedPointProblem>(
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn residuals_print_four_digits_without_padding() {
+        assert_eq!(Sig4(0.6).to_string(), "6e-1");
+        assert_eq!(Sig4(1.23456e-9).to_string(), "1.235e-9");
+        assert_eq!(Sig4(0.0).to_string(), "0e0");
+        assert_eq!(Sig4(f64::NAN).to_string(), "NaN");
+        let e = SolveError::NotConverged { solver: SolverKind::Newton, iterations: 3, residual: 0.25 };
+        assert!(e.to_string().ends_with("(residual 2.5e-1)"), "{e}");
     }
 }

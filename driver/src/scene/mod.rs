@@ -15,7 +15,7 @@ mod table;
 pub use checks::check_name;
 pub use initial::{absolute, has_initial, DensitySpec, InitialSpec, MomentumSpec, PointSpec, Shape};
 pub use resolve::{Diags, Fields, Resolved};
-pub use table::{apply_override, deserialize_at, from_table, load, read_table, set_key};
+pub use table::{apply_override, blame_overrides, deserialize_at, from_table, load, read_table, set_key};
 
 pub const BASES: [&str; 4] = ["bspline1", "bspline2", "bspline3", "bspline4"];
 pub const SOLVERS: [&str; 3] = ["fixed-point", "newton", "auto"];
@@ -413,5 +413,47 @@ mod tests {
         assert!(e.msg.contains("time is not an array"), "{}", e.msg);
         let e = scene(MIN, &["initial.peakons[x].height=1"]).unwrap_err();
         assert!(e.msg.contains("expected name or name[index]"), "{}", e.msg);
+    }
+
+    #[test]
+    fn a_set_typo_is_the_sets_fault_and_types_read_in_the_scenes_words() {
+        let dir = std::env::temp_dir().join(format!("vpm-blame-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("s.toml");
+        std::fs::write(&file, MIN).unwrap();
+        let load = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            load(&file, &sets, PROGRAM).unwrap_err().msg
+        };
+        let origin = format!("scene file {}", file.display());
+        // The typo, a bad value and a refused value of a --set key name the --set.
+        let m = load(&["time.steps=7", "time.dtt=0.1"]);
+        assert!(m.starts_with(&format!("--set time.dtt=0.1 ({origin}): unknown key \"time.dtt\"")), "{m}");
+        let m = load(&["time.dt=abc"]);
+        assert!(m.starts_with("--set time.dt=abc ("), "{m}");
+        assert!(m.ends_with("key \"time.dt\" must be a number, not the string \"abc\""), "{m}");
+        let m = load(&["time.dt=-1e300"]);
+        assert!(m.starts_with("--set time.dt=-1e300 ("), "{m}");
+        assert!(m.contains("time.dt = -1e300: must be"), "{m}");
+        // An error about a key the file gave stays the file's, even with --set given.
+        std::fs::write(&file, MIN.replace("dt = 0.1", "dt = \"x\"")).unwrap();
+        let m = load(&["time.steps=7"]);
+        assert!(m.starts_with(&format!("{origin}: key \"time.dt\" must be a number")), "{m}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        // serde's jargon is gone from the type errors.
+        for (set, plain) in [
+            ("time.steps=1.5", "key \"time.steps\" must be a whole number, not 1.5"),
+            ("domain.cells=3", "key \"domain.cells\" must be an array, e.g. [1, 2], not 3"),
+            ("time.scheme=3", "key \"time.scheme\" must be a string in quotes, not 3"),
+            ("domain.length=[true]", "key \"domain.length[0]\" must be a number, not true"),
+            ("time.dt={a=1}", "key \"time.dt\" must be a number, not a table"),
+            ("initial.peakons=[[1]]", "must be a table, not an array"),
+        ] {
+            let m = scene(MIN, &[set]).unwrap_err().msg;
+            assert!(m.contains(plain), "{set}: {m}");
+            for jargon in ["expected", "f64", "i64", "sequence", "invalid type"] {
+                assert!(!m.contains(jargon), "{set}: {m}");
+            }
+        }
     }
 }

@@ -216,7 +216,45 @@ fn describe_serde_error(path: &str, inner: &str) -> String {
         let full = if path == "." || path.is_empty() { field.to_string() } else { format!("{path}.{field}") };
         return format!("missing required key \"{full}\"");
     }
+    if let Some(plain) = plain_type_error(inner) {
+        return format!("key \"{path}\" {plain}");
+    }
     format!("key \"{path}\": {inner}")
+}
+
+/// serde's "invalid type: string \"abc\", expected f64" in the scene's words: "must be a
+/// number, not the string \"abc\"". `None` for any other message.
+fn plain_type_error(inner: &str) -> Option<String> {
+    let rest = inner.strip_prefix("invalid type: ").or_else(|| inner.strip_prefix("invalid value: "))?;
+    let (got, expected) = rest.rsplit_once(", expected ")?;
+    let want = match expected.trim() {
+        "f64" | "f32" => "a number",
+        "i64" | "i32" | "i16" | "i8" | "isize" => "a whole number",
+        "u64" | "u32" | "u16" | "u8" | "usize" => "a whole number >= 0",
+        "a boolean" => "true or false",
+        "a string" | "a borrowed string" | "a character" => "a string in quotes",
+        "a sequence" => "an array, e.g. [1, 2]",
+        e if e == "a map" || e.starts_with("struct ") || e.starts_with("a table") => "a table",
+        other => other,
+    };
+    let got = got.trim();
+    let literal = |what: &str| got.strip_prefix(what).map(|v| v.trim().trim_matches('`').to_string());
+    let got = if let Some(v) = literal("floating point") {
+        v
+    } else if let Some(v) = literal("integer") {
+        v
+    } else if let Some(v) = literal("boolean") {
+        v
+    } else if let Some(v) = got.strip_prefix("string ") {
+        format!("the string {v}")
+    } else {
+        match got {
+            "sequence" => "an array".to_string(),
+            "map" => "a table".to_string(),
+            other => other.to_string(),
+        }
+    };
+    Some(format!("must be {want}, not {got}"))
 }
 
 /// Load, override, deserialize, validate and resolve a scene file.
@@ -225,13 +263,37 @@ pub fn load(path: &Path, overrides: &[String], program: Program) -> CliResult<Re
     for o in overrides {
         apply_override(&mut table, o)?;
     }
-    let scene = from_table(table, &format!("scene file {}", path.display()), program)?;
+    let origin = format!("scene file {}", path.display());
+    let blame = |e| blame_overrides(e, &origin, overrides);
+    let scene = from_table(table, &origin, program).map_err(blame)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let base = if base.as_os_str().is_empty() { PathBuf::from(".") } else { base };
     let base = std::fs::canonicalize(&base).unwrap_or(base);
-    let origin = format!("scene file {}", path.display());
     let mut res =
-        scene.resolve(&base, program).map_err(|e| CliError::input(format!("{origin}: {}", e.msg)))?;
+        scene.resolve(&base, program).map_err(|e| blame(CliError::input(format!("{origin}: {}", e.msg))))?;
     res.origin = origin;
     Ok(res)
+}
+
+/// An error `"{origin}: …"` about a key that a `--set` gave is the `--set`'s, not the scene
+/// file's: it reads `"--set time.dtt=0.1 (scene file a.toml): unknown key …"`. The last
+/// override naming a key the message names wins; other errors are returned unchanged.
+pub fn blame_overrides(e: CliError, origin: &str, overrides: &[String]) -> CliError {
+    let Some(rest) = e.msg.strip_prefix(origin).and_then(|r| r.strip_prefix(": ")) else { return e };
+    let names = |key: &str| {
+        let ident = |c: char| c.is_alphanumeric() || c == '_' || c == '.';
+        rest.match_indices(key).any(|(i, _)| {
+            let before = rest[..i].chars().next_back();
+            let after = rest[i + key.len()..].chars().next();
+            !before.is_some_and(ident) && !after.is_some_and(|c| ident(c) && c != '.')
+        })
+    };
+    let culprit = overrides.iter().rev().find(|spec| {
+        let key = spec.split_once('=').map_or(spec.as_str(), |(k, _)| k).trim();
+        !key.is_empty() && names(key)
+    });
+    match culprit {
+        Some(spec) => CliError { code: e.code, msg: format!("--set {spec} ({origin}): {rest}") },
+        None => e,
+    }
 }
