@@ -2,7 +2,8 @@
 //!
 //! [`Core`] owns a [`vpm::Integrator`] over a boxed Lagrangian (a model of the `vpm` program
 //! built by its plugin, or a Python Lagrangian of [`crate::pylag`]) and a
-//! [`BSplineDistribution`], and the [`ParticleState`] it steps; [`Engine`] is its object-safe
+//! [`BSplineDistribution`], and the [`ParticleState`] it steps (and checks:
+//! [`Engine::check_action`]); [`Engine`] is its object-safe
 //! face with flat arrays; [`build`] picks `D` and the B-spline degree through the driver's one dispatch
 //! ([`vpm_driver::dispatch`]). After
 //! every step positions are wrapped into the box, as the driver does.
@@ -11,10 +12,12 @@ use std::sync::Arc;
 
 use pyo3::prelude::*;
 use vpm::prelude::*;
-use vpm::{GuessHistory, LagrangianError, SolveInfo, StateError, StepError};
+use vpm::{ActionCheck, GuessHistory, LagrangianError, SolveInfo, StateError, StepError};
 use vpm_driver::{dispatch, Configured, DynLagrangian, Generic, ModelFor};
 
-use crate::pylag::{ErrorSlot, PyGeneral, PyQuadratic};
+use crate::callback::ErrorSlot;
+use crate::pyfluid::PyFluid;
+use crate::pylag::{PyGeneral, PyQuadratic};
 
 /// Where the Lagrangian comes from.
 pub enum LagSource {
@@ -24,6 +27,8 @@ pub enum LagSource {
     Quadratic(Py<PyAny>),
     /// A Python object with `value`, `momentum`, `velocity`, `velocity_derivative`.
     General(Py<PyAny>),
+    /// A Python object with the methods of [`crate::pyfluid::METHODS`] (an advected density).
+    Fluid(Py<PyAny>),
 }
 
 /// Why a step or an evaluation failed.
@@ -58,6 +63,9 @@ pub trait Engine: Send {
     fn dim(&self) -> usize;
     fn len(&self) -> usize;
     fn step(&mut self, dt: f64) -> Result<SolveInfo, EngineError>;
+    /// [`vpm::check_discrete_action`] over `steps` steps of `dt` from the state (which is
+    /// not changed; the predictor restarts).
+    fn check_action(&mut self, dt: f64, steps: usize) -> Result<ActionCheck, EngineError>;
     fn state(&self) -> StateRef<'_>;
     /// Replace positions and momenta (same particle count); the predictor restarts.
     fn set_qp(&mut self, q: Option<Vec<f64>>, p: Option<Vec<f64>>) -> Result<(), EngineError>;
@@ -74,6 +82,8 @@ pub trait Engine: Send {
     fn set_solver(&mut self, s: SolverParams) -> Result<(), EngineError>;
     /// Same layout as the grid's C-order `(*cells, d)` arrays.
     fn to_c_order(&self, f: &[f64]) -> Vec<f64>;
+    /// A density (one value per node) in the grid's C-order `(*cells,)` layout.
+    fn density_to_c_order(&self, rho: &[f64]) -> Vec<f64>;
 }
 
 /// A borrowed view of the state.
@@ -113,6 +123,7 @@ where
             LagSource::Model(m) => ModelFor::<D>::lagrangian(m.as_ref(), &grid).map_err(|e| input(e.msg))?,
             LagSource::Quadratic(o) => Box::new(PyQuadratic::new(o, grid.clone(), slot.clone())),
             LagSource::General(o) => Box::new(PyGeneral::new(o, grid.clone(), slot.clone())),
+            LagSource::Fluid(o) => Box::new(PyFluid::new(o, grid.clone(), slot.clone())),
         };
         let dist =
             BSplineDistribution::<D, K>::try_new(grid.clone()).map_err(|e| input(format!("grid: {e}")))?;
@@ -148,9 +159,7 @@ where
         self.state.len()
     }
     fn step(&mut self, dt: f64) -> Result<SolveInfo, EngineError> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(EngineError::Input(format!("dt = {dt}: must be a positive finite number")));
-        }
+        check_dt(dt)?;
         let r = self.integ.step(&mut self.state, dt);
         if let Some(e) = self.python_error() {
             return Err(e);
@@ -158,6 +167,14 @@ where
         let info = r.map_err(EngineError::Step)?;
         self.state.wrap(self.grid.length()).map_err(EngineError::State)?;
         Ok(info)
+    }
+    fn check_action(&mut self, dt: f64, steps: usize) -> Result<ActionCheck, EngineError> {
+        check_dt(dt)?;
+        let r = vpm::check_discrete_action(&mut self.integ, &self.state, dt, steps);
+        if let Some(e) = self.python_error() {
+            return Err(e);
+        }
+        r.map_err(EngineError::Step)
     }
     fn state(&self) -> StateRef<'_> {
         let s = &self.state;
@@ -243,7 +260,18 @@ where
         self.integ.set_solver(s).map_err(|e| EngineError::Input(e.to_string()))
     }
     fn to_c_order(&self, f: &[f64]) -> Vec<f64> {
-        crate::pylag::field_to_c_order(&self.grid, f)
+        crate::callback::field_to_c_order(&self.grid, f)
+    }
+    fn density_to_c_order(&self, rho: &[f64]) -> Vec<f64> {
+        crate::callback::density_to_c_order(&self.grid, rho)
+    }
+}
+
+fn check_dt(dt: f64) -> Result<(), EngineError> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(EngineError::Input(format!("dt = {dt}: must be a positive finite number")))
     }
 }
 

@@ -1,6 +1,11 @@
 //! `vpm.Integrator`: a Lagrangian (a model, or a Python object), a B-spline basis, a scheme
 //! and a solver stepping particles given as NumPy arrays.
 //!
+//! A Python object is told apart by its methods: `density_derivative` makes it a Lagrangian
+//! with an advected density ([`crate::pyfluid`], particles need masses), `apply_h` and
+//! `solve_h` a quadratic one, `value`, `momentum`, `velocity`, `velocity_derivative` a
+//! general `L(u)` ([`crate::pylag`]).
+//!
 //! State arrays: `q`, `p` shape `(n, d)`, `j` `(n, d, d)` (when tracked), `m` `(n,)` (with
 //! masses); grid arrays `u`, `b` `(*cells, d)`, `rho` `(*cells,)`; all float64, copies.
 //! `step` and every step of `run` release the GIL; `run` checks for signals (Ctrl-C) after
@@ -14,7 +19,7 @@ use vpm::{Predictor, Scheme, SolveInfo, SolverKind, SolverParams};
 
 use crate::arrays::{self, to_numpy};
 use crate::engine::{self, Engine, LagSource, Particles, Spec};
-use crate::{errors, Grid, Model};
+use crate::{errors, pyfluid, Grid, Model};
 
 /// Steps a particle state with a scheme and a solver.
 #[pyclass(module = "vpm._vpm", subclass)]
@@ -57,6 +62,18 @@ fn lag_source(py: Python<'_>, lagrangian: &Bound<'_, PyAny>) -> PyResult<LagSour
         return Ok(LagSource::Model(m.configured));
     }
     let has = |n: &str| lagrangian.hasattr(n).unwrap_or(false);
+    if has("density_derivative") {
+        let missing: Vec<&str> = pyfluid::METHODS.iter().copied().filter(|n| !has(n)).collect();
+        if !missing.is_empty() {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "lagrangian: an object with density_derivative is a Lagrangian L(u, rho) with an \
+                 advected density and needs {}; missing: {}",
+                pyfluid::METHODS.join(", "),
+                missing.join(", ")
+            )));
+        }
+        return Ok(LagSource::Fluid(lagrangian.clone().unbind()));
+    }
     if has("apply_h") && has("solve_h") {
         return Ok(LagSource::Quadratic(lagrangian.clone().unbind()));
     }
@@ -65,7 +82,10 @@ fn lag_source(py: Python<'_>, lagrangian: &Bound<'_, PyAny>) -> PyResult<LagSour
     }
     Err(pyo3::exceptions::PyTypeError::new_err(
         "lagrangian: expected a vpm.Model, a model name, an object with apply_h(u) and solve_h(b) \
-         (quadratic), or one with value(u), momentum(u), velocity(b, u_guess), velocity_derivative(u, db)",
+         (quadratic), one with value(u), momentum(u), velocity(b, u_guess), velocity_derivative(u, db), \
+         or one with value(u, rho), momentum(u, rho), velocity(b, rho, u_guess), \
+         velocity_derivative(u, rho, db, drho), density_derivative(u, rho), \
+         density_derivative_derivative(u, rho, du, drho) (an advected density)",
     ))
 }
 
@@ -159,10 +179,13 @@ impl Integrator {
         let scheme = Scheme::by_name(scheme).map_err(|e| errors::scene(format!("scheme: {e}")))?;
         let solver = solver_params(solver, tol, max_iter, anderson_depth, predictor)?;
         let lag = lag_source(py, lagrangian)?;
-        if let LagSource::Model(cfg) = &lag {
-            if cfg.needs_mass() && m.is_none() {
-                return Err(errors::scene("m: this model needs particle masses (an advected density)"));
-            }
+        let needs_mass = match &lag {
+            LagSource::Model(cfg) => cfg.needs_mass(),
+            LagSource::Fluid(_) => true,
+            _ => false,
+        };
+        if needs_mass && m.is_none() {
+            return Err(errors::scene("m: this Lagrangian needs particle masses (an advected density)"));
         }
         let spec = Spec {
             cells: grid.cells.clone(),
@@ -296,10 +319,7 @@ impl Integrator {
             return Ok(None);
         }
         // ρ is one value per node in the flat order (i0 fastest): C order is its transpose.
-        let c: Vec<f64> = g.to_c_order(&[rho.clone(), vec![0.0; rho.len() * (self.grid.dim() - 1)]].concat());
-        let d = self.grid.dim();
-        let rho_c: Vec<f64> = c.chunks_exact(d).map(|x| x[0]).collect();
-        to_numpy(py, rho_c, &self.grid.cells).map(Some)
+        to_numpy(py, g.density_to_c_order(&rho), &self.grid.cells).map(Some)
     }
     /// The Hamiltonian ⟨b, u⟩ − L(u, ρ).
     fn energy(&self, py: Python<'_>) -> PyResult<f64> {

@@ -5,7 +5,9 @@
 //!   `epdiff-h1-potential`, `shallow-water`) with its `[model]` keys, validated by the
 //!   plugin's own `configure` (the same typed errors as a scene);
 //! - [`integ::Integrator`]: a scheme and a solver stepping NumPy particles with a model or a
-//!   Lagrangian written in Python ([`pylag`]);
+//!   Lagrangian written in Python ([`pylag`]: L(u); [`pyfluid`]: L(u, ρ) with an advected
+//!   density; both through [`callback`]);
+//! - `action::check_discrete_action`: the framework's discrete-action check on an integrator;
 //! - `scene::run_scene_into`: a scene run by the driver's own code path (`vpm run`);
 //! - `scene::match_scene_into`: a scene's `[matching]` run as `vpm match` runs it;
 //! - `names()`: the scene names of models, bases, schemes, solvers and predictors.
@@ -20,10 +22,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use vpm_driver::Configured;
 
+mod action;
 mod arrays;
+mod callback;
 mod engine;
 mod errors;
 mod integ;
+mod pyfluid;
 mod pylag;
 mod scene;
 
@@ -174,6 +179,8 @@ fn _vpm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Grid>()?;
     m.add_class::<Model>()?;
     m.add_class::<integ::Integrator>()?;
+    m.add_class::<action::PyActionCheck>()?;
+    m.add_function(wrap_pyfunction!(action::check_discrete_action, m)?)?;
     m.add_function(wrap_pyfunction!(names, m)?)?;
     m.add_function(wrap_pyfunction!(scene::run_scene_into, m)?)?;
     m.add_function(wrap_pyfunction!(scene::match_scene_into, m)?)?;

@@ -6,10 +6,13 @@ plugins), built into the native module ``vpm._vpm``.
 - :class:`Grid` -- a periodic grid, ``Grid(cells, length)``;
 - :class:`Model` -- a model of the ``vpm`` program by its scene name (``"epdiff-h1"``,
   ``"epdiff-h1-potential"``, ``"shallow-water"``) and its ``[model]`` keys;
-- :class:`Integrator` -- a Lagrangian (a model, or a Python object with ``apply_h`` and
-  ``solve_h``), a basis, a scheme and a solver stepping particles: ``step(dt)``,
-  ``run(dt, steps, every=..., callback=...)``; state ``q``, ``p`` (n, d), ``j`` (n, d, d),
-  ``m`` (n,); grid velocity ``u`` (*cells, d);
+- :class:`Integrator` -- a Lagrangian (a model, or a Python object: ``L(u)`` with
+  ``apply_h`` and ``solve_h`` or ``value``, ``momentum``, ...; ``L(u, rho)`` with an
+  advected density when it has ``density_derivative``), a basis, a scheme and a solver
+  stepping particles: ``step(dt)``, ``run(dt, steps, every=..., callback=...)``; state
+  ``q``, ``p`` (n, d), ``j`` (n, d, d), ``m`` (n,); grid velocity ``u`` (*cells, d);
+- :func:`check_discrete_action` -- the framework's discrete-action check (the first test of
+  a Lagrangian) on an integrator's Lagrangian, scheme and solver;
 - :func:`run_scene` -- a scene run exactly as ``vpm run`` runs it;
 - :func:`match` -- a scene's ``[matching]`` section run exactly as ``vpm match`` runs it;
 - :func:`names` -- the scene names of models, bases, schemes, solvers and predictors;
@@ -31,9 +34,10 @@ __version__ = _vpm.__version__
 Grid = _vpm.Grid
 Model = _vpm.Model
 names = _vpm.names
+ActionCheck = _vpm.ActionCheck
 
 __all__ = [
-    "Grid", "Model", "Integrator", "Trajectory", "SceneResult", "run_scene", "MatchResult", "match", "names",
+    "Grid", "Model", "Integrator", "Trajectory", "check_discrete_action", "ActionCheck", "SceneResult", "run_scene", "MatchResult", "match", "names",
     "VpmError", "SceneError", "StateError", "RunError", "SolverError", "LagrangianError",
 ]
 
@@ -84,9 +88,16 @@ class Integrator(_vpm.Integrator):
 
     ``lagrangian`` is a :class:`Model`, a model name, a Python object with ``apply_h(u)``
     and ``solve_h(b)`` on grid arrays of shape (*cells, d) (a quadratic Lagrangian
-    ``L = 1/2 u.Hu``), or one with ``value(u)``, ``momentum(u)``, ``velocity(b, u_guess)``
-    and ``velocity_derivative(u, db)``. ``q`` and ``p`` have shape (n, d) (or (n,) in 1D);
-    P is momentum x volume. Arrays are converted to float64 (copies).
+    ``L = 1/2 u.Hu``), one with ``value(u)``, ``momentum(u)``, ``velocity(b, u_guess)``
+    and ``velocity_derivative(u, db)``, or a Lagrangian ``L(u, rho)`` with an advected
+    density ``rho = [m]^G / V`` (arrays (*cells,)), told apart by its
+    ``density_derivative``: ``value(u, rho)``, ``momentum(u, rho)``, ``velocity(b, rho,
+    u_guess)``, ``velocity_derivative(u, rho, db, drho)``, ``density_derivative(u, rho)``
+    (dL/drho, (*cells,)) and ``density_derivative_derivative(u, rho, du, drho)`` (its
+    derivative); ``drho`` is ``None`` when the density does not change. Such a Lagrangian
+    needs masses ``m``. :class:`vpm.lagrangians.ShallowWater` is the template. ``q`` and
+    ``p`` have shape (n, d) (or (n,) in 1D); P is momentum x volume. Arrays are converted
+    to float64 (copies).
     """
 
     def run(self, dt, steps, every=1, callback=None, record=("q", "p", "u"), progress=None):
@@ -136,6 +147,23 @@ class Integrator(_vpm.Integrator):
             if bar is not None:
                 bar.close()
         return Trajectory(cols, fields)
+
+
+def check_discrete_action(integrator, dt, steps=3):
+    """Take ``steps`` steps of size ``dt`` from ``integrator``'s state (a copy: the state is
+    not changed; the predictor restarts) with its Lagrangian, scheme and solver, and measure
+    how far the discrete action is from stationary along them.
+
+    Returns an :class:`ActionCheck`: ``positions``, ``multipliers``, ``velocities`` (the
+    largest relative directional derivative of the action per kind of variable: 0 is
+    stationary, ~1e-8 or less along a trajectory solved to 1e-12, 1e-2..1 for a wrong
+    derivative of the Lagrangian), ``stages``, ``worst`` and ``passes(tol=1e-7)``. The check
+    uses only the Lagrangian's ``value``, so it tests a Python Lagrangian's derivatives
+    (``momentum``, ``density_derivative``, ...) independently of them; write it as the
+    first test of a new Lagrangian. An exception raised in a Python Lagrangian comes out as
+    itself; a solver failure is a :class:`SolverError`.
+    """
+    return _vpm.check_discrete_action(integrator, dt, steps)
 
 
 class SceneResult:

@@ -61,6 +61,22 @@ class GeneralLagrangian(Protocol):
     def velocity(self, b: FloatArray, u_guess: FloatArray) -> ArrayLike: ...
     def velocity_derivative(self, u: FloatArray, db: FloatArray) -> ArrayLike: ...
 
+class FluidLagrangian(Protocol):
+    """L(u, rho) with an advected density rho = [m]^G / V: u, b, du, db (*cells, d), rho,
+    drho (*cells,), C order; drho is None when the density does not change. Told apart
+    from the other Lagrangians by density_derivative; needs particle masses."""
+
+    def value(self, u: FloatArray, rho: FloatArray) -> float: ...
+    def momentum(self, u: FloatArray, rho: FloatArray) -> ArrayLike: ...
+    def velocity(self, b: FloatArray, rho: FloatArray, u_guess: FloatArray) -> ArrayLike: ...
+    def velocity_derivative(
+        self, u: FloatArray, rho: FloatArray, db: FloatArray, drho: Optional[FloatArray]
+    ) -> ArrayLike: ...
+    def density_derivative(self, u: FloatArray, rho: FloatArray) -> ArrayLike: ...
+    def density_derivative_derivative(
+        self, u: FloatArray, rho: FloatArray, du: FloatArray, drho: Optional[FloatArray]
+    ) -> ArrayLike: ...
+
 class Trajectory:
     """Records of Integrator.run: step, t, energy (k,), momentum (k, d), iterations,
     residual (k,); fields q, p (k, n, d), u (k, *cells, d), j (k, n, d, d), pj (k, n, d)."""
@@ -86,7 +102,7 @@ class Integrator:
     def __init__(
         self,
         grid: Grid,
-        lagrangian: Union[Model, str, QuadraticLagrangian, GeneralLagrangian],
+        lagrangian: Union[Model, str, QuadraticLagrangian, GeneralLagrangian, FluidLagrangian],
         q: ArrayLike,
         p: ArrayLike,
         *,
@@ -156,6 +172,25 @@ class Integrator:
         record: Sequence[str] = ("q", "p", "u"),
         progress: Any = None,
     ) -> Trajectory: ...
+
+class ActionCheck:
+    """The discrete action's stationarity: the largest relative directional derivative over
+    the positions, the multipliers and the grid velocities (0 = stationary)."""
+
+    @property
+    def positions(self) -> float: ...
+    @property
+    def multipliers(self) -> float: ...
+    @property
+    def velocities(self) -> float: ...
+    @property
+    def stages(self) -> int: ...
+    @property
+    def worst(self) -> float: ...
+    def passes(self, tol: float = 1e-7) -> bool: ...
+
+def check_discrete_action(integrator: Integrator, dt: float, steps: int = 3) -> ActionCheck:
+    """steps steps of dt from the integrator's state (not changed), then the action check."""
 
 class SceneResult:
     """q, p (n, d), u (*cells, d), optional j, m, rho, images, index; diagnostics: the

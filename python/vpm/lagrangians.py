@@ -6,11 +6,17 @@ periodic grid, the same operator as the Rust model ``epdiff-h1``: H is circulant
 symbol ``m(th) + alpha^2 k(th)`` in 1D, ``m1 m2 + alpha^2 (k1 m2 + m1 k2)`` in 2D, where
 ``m(th) = h (4 + 2 cos th) / 6`` and ``k(th) = (2 - 2 cos th) / h``; so ``apply_h`` and
 ``solve_h`` are a real FFT, a multiplication or division by the symbol, and an inverse FFT.
+
+:class:`ShallowWater` is a Lagrangian ``L(u, rho)`` with an advected density, the Rust model
+``shallow-water`` without smoothing (``smoothing = 0``): on the grid with cell volume ``V``,
+depth ``rho = [m]^G / V`` and grid mass ``[m]^G = V rho``,
+``L(u, rho) = 1/2 sum_k V rho_k |u_k|^2 - g/2 V sum_k rho_k^2``, so
+``dL/du = V rho u``, ``u = b / (V rho)``, ``dL/drho = 1/2 V |u|^2 - g V rho``.
 """
 
 import numpy as np
 
-__all__ = ["H1"]
+__all__ = ["H1", "ShallowWater"]
 
 
 class H1:
@@ -48,3 +54,54 @@ class H1:
     def solve_h(self, b):
         """H^-1 b."""
         return self._apply(b, lambda x: x / self.symbol)
+
+
+class ShallowWater:
+    """Shallow water with gravity ``g`` on ``grid`` (a :class:`vpm.Grid`), no smoothing.
+
+    ``L(u, rho) = 1/2 sum_k V rho_k |u_k|^2 - g/2 V sum_k rho_k^2`` (``V`` the cell volume,
+    ``rho = [m]^G / V`` the depth): the same arithmetic as the Rust model ``shallow-water``
+    with ``smoothing = 0``. Velocities, momenta (*cells, d); densities (*cells,), as
+    :attr:`vpm.Integrator.u` and :attr:`vpm.Integrator.rho`. ``drho`` is ``None`` when the
+    density does not change. Every node must carry mass (``rho > 0``).
+    """
+
+    def __init__(self, grid, g):
+        if not (np.isfinite(g) and g > 0):
+            raise ValueError(f"g = {g}: gravity must be a positive finite number")
+        self.g = float(g)
+        self.vol = float(np.prod(grid.spacing))
+
+    def value(self, u, rho):
+        """L(u, rho): kinetic minus potential energy."""
+        kinetic = 0.5 * self.vol * np.sum(rho * np.sum(u * u, axis=-1))
+        return float(kinetic - 0.5 * self.g * self.vol * np.sum(rho * rho))
+
+    def momentum(self, u, rho):
+        """dL/du = V rho u."""
+        return self.vol * rho[..., None] * u
+
+    def velocity(self, b, rho, u_guess):
+        """u = b / (V rho), the inverse Legendre map."""
+        dry = np.flatnonzero(~(rho > 0))
+        if dry.size:
+            from . import LagrangianError
+            raise LagrangianError(f"grid node {dry[0]} (C order) carries no mass; every node must be covered")
+        return b / (self.vol * rho[..., None])
+
+    def velocity_derivative(self, u, rho, db, drho):
+        """du = (db - V drho u) / (V rho)."""
+        if drho is None:
+            return db / (self.vol * rho[..., None])
+        return (db - self.vol * drho[..., None] * u) / (self.vol * rho[..., None])
+
+    def density_derivative(self, u, rho):
+        """dL/drho = 1/2 V |u|^2 - g V rho."""
+        return 0.5 * self.vol * np.sum(u * u, axis=-1) - rho * (self.g * self.vol)
+
+    def density_derivative_derivative(self, u, rho, du, drho):
+        """V u.du - g V drho."""
+        out = self.vol * np.sum(u * du, axis=-1)
+        if drho is None:
+            return out
+        return out - drho * (self.g * self.vol)
