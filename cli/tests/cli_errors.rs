@@ -291,10 +291,20 @@ fn sizes_bounded_by_the_machine() {
     let times: Vec<String> = (0..8000).map(|i| format!("{}", i as f64 * 1e-4)).collect();
     let pt = format!("output.plot_times=[{}]", times.join(","));
     bad_run_and_check(&t, SCENE_1D, &[&pt], &["output.plot_times has 8000 times", "at most"]);
-    bad_run_and_check(&t, SCENE_2D, &["particles.per_axis=[40000, 20000]"], &["particles.per_axis", "GB"]);
+    bad_run_and_check(
+        &t,
+        SCENE_2D,
+        &["particles.per_axis=[40000, 20000]"],
+        &["particles.per_axis", "GiB of memory at its peak"],
+    );
     // The default lattice (2 per cell per axis) of a large grid.
     let no_per_axis = SCENE_2D.replace("per_axis = [32, 32]\n", "");
-    bad_run_and_check(&t, &no_per_axis, &["domain.cells=[20000, 20000]"], &["domain.cells", "default", "GB"]);
+    bad_run_and_check(
+        &t,
+        &no_per_axis,
+        &["domain.cells=[20000, 20000]"],
+        &["domain.cells", "default", "GiB of memory at its peak"],
+    );
 }
 
 /// Damaged or hostile files: an NPY header claiming 4 GB in a tiny file, a FIFO as the
@@ -396,4 +406,38 @@ fn a_peakon_antipeakon_collision_fails_typed_naming_the_collision() {
     assert!(std::fs::read_dir(out.join("checkpoints")).unwrap().count() > 0, "a checkpoint is kept");
     let run_json = std::fs::read_to_string(out.join("run.json")).unwrap();
     assert!(run_json.contains("\"failed\""), "{run_json}");
+}
+
+/// The memory guard knows the process's address-space limit (`ulimit -v`). A 250,000-particle
+/// run needs ≈ 92 MB of address space (measured: the smallest limit it succeeds under). Under
+/// 60 MB it aborted on an allocation (SIGABRT) with `run.json` left at "running"; now it is
+/// refused before anything is written, naming the limit, by `check` and `run` alike. Under
+/// 400 MB it runs to the end.
+#[test]
+fn a_run_the_address_space_limit_cannot_hold_is_refused_before_it_starts() {
+    let t = Tmp::new("ulimit");
+    let scene = t.write("scene.toml", SCENE_2D);
+    let under = |kb: u64, cmd: &str, out: &str| {
+        let line = format!(
+            "ulimit -v {kb} && exec \"$0\" {cmd} \"$1\" --set 'particles.per_axis=[500, 500]' --set output.tracers=true --set time.steps=2 {out}"
+        );
+        let o = std::process::Command::new("bash")
+            .args(["-c", &line, BIN, scene.to_str().unwrap()])
+            .output()
+            .expect("bash runs");
+        (o.status.code(), stderr(&o))
+    };
+    let out = t.path("out");
+    let out_arg = format!("--quiet --out '{}'", out.display());
+    for cmd in ["check", "run"] {
+        let (code, err) = under(60_000, cmd, if cmd == "run" { &out_arg } else { "" });
+        assert_eq!(code, Some(2), "{cmd} under 60 MB: {err}");
+        assert!(err.contains("of address space") && err.contains("ulimit -v"), "{err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+    }
+    assert!(!out.exists(), "a refused run writes nothing");
+    let (code, err) = under(400_000, "run", &out_arg);
+    assert_eq!(code, Some(0), "under 400 MB: {err}");
+    let record = std::fs::read_to_string(out.join("run.json")).unwrap();
+    assert!(record.contains("\"finished\""), "{record}");
 }

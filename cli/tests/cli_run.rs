@@ -252,3 +252,35 @@ fn demo_without_arguments() {
         assert!(t.path("runs/demo").join(f).exists(), "demo lacks {f}");
     }
 }
+
+/// `vpm plot DIR --set` draws other plot times, plots or colour scales from the snapshots the
+/// run wrote, and leaves the run (its scene.toml) as it is; a time without a snapshot names
+/// the steps there are, a key that changes the run is refused.
+#[test]
+fn plot_set_redraws_other_times_and_scales_but_never_the_run() {
+    let t = Tmp::new("plotset");
+    let out = run(&t, SCENE_2D, "out", &["output.plots=[\"speed\"]"]);
+    let dir = out.to_str().unwrap();
+    let scene = std::fs::read(out.join("scene.toml")).unwrap();
+    let svg = || std::fs::read_to_string(out.join("plots/speed.svg")).unwrap();
+    // Three maps (t = 0, 0.1, 0.2) and one shared colour bar, each an embedded image.
+    assert_eq!(svg().matches("<image").count(), 3 + 1);
+    ok(&vpm(&["plot", dir, "--set", "output.plot_times=[0.05, 0.15]"]));
+    let s = svg();
+    assert!(s.contains("t = 0.05") && s.contains("t = 0.15") && !s.contains("t = 0.1\n"), "{}", &s[..400]);
+    assert_eq!(s.matches("<image").count(), 2 + 1);
+    ok(&vpm(&["plot", dir, "--set", "output.map_scale=per-panel"]));
+    assert_eq!(svg().matches("<image").count(), 3 + 3, "a colour bar per panel");
+    let bad = |set: &str, needles: &[&str]| {
+        let o = vpm(&["plot", dir, "--set", set]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{set}: {e}");
+        for n in needles {
+            assert!(e.contains(n), "{set}: lacks {n:?}: {e}");
+        }
+    };
+    bad("output.plot_times=[0.03]", &["no u snapshot of step 3", "at steps 0, 5, 10, 15, 20"]);
+    bad("time.dt=1", &["\"time.dt\" changes the run, not its plots"]);
+    bad("output.map_scale=each", &["output.map_scale", "per-panel"]);
+    assert_eq!(std::fs::read(out.join("scene.toml")).unwrap(), scene, "the run's scene is never rewritten");
+}

@@ -76,6 +76,11 @@ enum Command {
     Plot {
         /// The run folder (its scene.toml says which plots; they go to DIR/plots).
         dir: PathBuf,
+        /// Plot otherwise: `--set output.plot_times=[…]` (times the run has snapshots of),
+        /// `--set output.plots=[…]`, `--set output.map_scale=per-panel` (no other key; the
+        /// run's scene.toml stays as it is).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Run the scene's [sweep]: one run per value of the swept keys, a table of the result,
     /// its error and the fitted order, and a log-log plot.
@@ -265,7 +270,7 @@ fn dispatch(cli: Cli, program: Program) -> CliResult<()> {
             }
             run_resolved(&res, dir, quiet, verbose, true, program)
         }
-        Some(Command::Plot { dir }) => {
+        Some(Command::Plot { dir, set }) => {
             if !dir.is_dir() {
                 return Err(CliError::input(format!(
                     "{}: not a vpm run folder (no such folder)",
@@ -273,7 +278,7 @@ fn dispatch(cli: Cli, program: Program) -> CliResult<()> {
                 )));
             }
             let _lock = FolderLock::acquire(&dir, "plot")?;
-            for p in render_plots(&dir, program)? {
+            for p in render_plots(&dir, &set, program)? {
                 println!("{}", p.display());
             }
             Ok(())

@@ -46,8 +46,7 @@ pub fn check(path: &Path, set: &[String], program: Program) -> CliResult<()> {
     }
     let nodes: usize = res.scene.domain.cells.iter().map(|&c| c as usize).product();
     let j = res.needs_j();
-    let per_particle = 8.0 * (12 * d + if j { 3 * d * d } else { 0 } + 4 * d * d) as f64;
-    let mem = active as f64 * per_particle + nodes as f64 * 8.0 * (14 * d) as f64;
+    let need = res.memory_need(active as f64);
     let outputs = res.steps / res.every + 1;
     let f = res.fields;
     let snap_bytes = outputs as f64
@@ -67,7 +66,13 @@ pub fn check(path: &Path, set: &[String], program: Program) -> CliResult<()> {
         "# output rows     {outputs} (every {} steps), checkpoints every {}",
         res.every, res.checkpoint_every
     );
-    println!("# memory          ~{}", human_bytes(mem));
+    println!(
+        "# memory          ~{} at the peak, ~{} of address space (refused above {} = 80 % of this machine's{})",
+        human_bytes(need.resident),
+        human_bytes(need.address),
+        human_bytes(0.8 * crate::limits::physical_memory()),
+        crate::limits::address_space_left().map_or(String::new(), |a| format!(", or {} more address space", human_bytes(a)))
+    );
     println!("# snapshot disk   ~{}", human_bytes(snap_bytes));
     println!("# particle-steps  {}", crate::outputs::approx(active as f64 * res.steps as f64));
     Ok(())

@@ -98,6 +98,11 @@ pub trait Configured: ModelFor<1> + ModelFor<2> + Send + Sync + fmt::Debug {
     fn needs_mass(&self) -> bool {
         false
     }
+    /// What the advected density ρ is in this model, for plot titles and labels ("density";
+    /// shallow water's is the fluid's "depth").
+    fn density_name(&self) -> &'static str {
+        "density"
+    }
     /// The momentum (length `dim`) of the point particle `at` (`initial.peakons[i]`) given by
     /// the model's own keys: `keys` is non-empty and holds only [`Model::point_keys`]. Errors
     /// name the key as `{at}.<key>`.

@@ -346,8 +346,13 @@ impl<const D: usize> Outputs<D> {
         let part_name = format!("particles_{tag}.vtp");
         let h: Vec<f64> = (0..D).map(|a| self.grid.spacing()[a]).collect();
         let cells = self.grid.cells().to_vec();
-        write_file(&dir.join(&grid_name), &vtk::image_data::<D>(&cells, &h, &self.u))?;
-        write_file(&dir.join(&part_name), &vtk::poly_data::<D>(state.q(), state.p(), state.j(), &self.idx))?;
+        let stream = |name: &str, write: &dyn Fn(&mut std::fs::File) -> std::io::Result<()>| {
+            let path = dir.join(name);
+            output::atomic_write_stream(&path, false, write).map_err(|e| output::write_err(&path, e))
+        };
+        stream(&grid_name, &|f| vtk::write_image_data::<D>(f, &cells, &h, &self.u, &self.rho))?;
+        let (q, p, j, m) = (state.q(), state.p(), state.j(), state.m());
+        stream(&part_name, &|f| vtk::write_poly_data::<D>(f, q, p, j, m, &self.idx))?;
         self.vtk_steps.retain(|&(s, _)| s < state.step());
         self.vtk_steps.push((state.step(), state.t()));
         write_file(&dir.join("run.pvd"), vtk::collection(&self.vtk_steps).as_bytes())

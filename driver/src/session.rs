@@ -35,7 +35,7 @@ pub fn run_resolved_with(
     let opts = RunOpts { out: out.clone(), quiet, verbose, resume, command_line, on_step };
     let s = crate::run::run(res, &opts)?;
     if !res.plots.is_empty() {
-        render_plots(&out, program)?;
+        render_plots(&out, &[], program)?;
     }
     if !quiet && resume && s.steps_done == 0 {
         // Nothing was left to integrate: the final outputs were written anew from the last
@@ -66,17 +66,17 @@ pub fn run_resolved_with(
     Ok(())
 }
 
-/// Render the plots of run folder `dir` (a build without the `plot` feature has none and
-/// says so).
-pub fn render_plots(dir: &Path, program: Program) -> CliResult<Vec<PathBuf>> {
+/// Render the plots of run folder `dir`, with `set`'s plot keys changed (a build without the
+/// `plot` feature has none and says so).
+pub fn render_plots(dir: &Path, set: &[String], program: Program) -> CliResult<Vec<PathBuf>> {
     #[cfg(feature = "plot")]
     {
         let _files = crate::manifest::Tracked::new(dir)?;
-        crate::plot::render(dir, program)
+        crate::plot::render(dir, set, program)
     }
     #[cfg(not(feature = "plot"))]
     {
-        let _ = (dir, program);
+        let _ = (dir, set, program);
         Err(crate::error::CliError::input(
             "this vpm was built without plots (cargo feature `plot` of vpm-driver)",
         ))

@@ -122,9 +122,16 @@ pub fn run(path: &Path, overrides: &[String], out: &Path, program: Program) -> C
         .find(|(k, _)| *k == x_key)
         .ok_or_else(|| CliError::input(format!("sweep.x = {x_key:?}: not one of the keys of sweep.vary")))?
         .1;
-    let xs: Vec<f64> = x_values.iter().map(|v| x_value(&x_key, v)).collect::<CliResult<_>>()?;
+    let scale = spec.x_scale.unwrap_or(1.0);
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(CliError::input(format!("sweep.x_scale = {scale}: must be a positive finite number")));
+    }
+    let xs: Vec<f64> = x_values.iter().map(|v| Ok(scale * x_value(&x_key, v)?)).collect::<CliResult<_>>()?;
     if let Some(e) = spec.exact.filter(|e| !e.is_finite()) {
         return Err(CliError::input(format!("sweep.exact = {e}: must be finite")));
+    }
+    if let Some(p) = spec.order.filter(|p| !p.is_finite()) {
+        return Err(CliError::input(format!("sweep.order = {p}: must be finite")));
     }
     table.remove("sweep");
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -334,14 +341,16 @@ fn report(
         None => println!("no fit: fewer than two positive values"),
     }
     let x_label = spec.x_label.clone().unwrap_or_else(|| x_key.to_string());
-    let y_label =
-        if spec.exact.is_some() { format!("|{} − exact|", spec.result) } else { spec.result.clone() };
+    let y_label = spec.y_label.clone().unwrap_or_else(|| match spec.exact {
+        Some(e) => format!("|{} − {}|", spec.result, crate::outputs::approx(e)),
+        None => spec.result.clone(),
+    });
     #[cfg(feature = "plot")]
-    for f in crate::plot::sweep_plot(out, &x_label, &y_label, &xs, &es, fit)? {
+    for f in crate::plot::sweep_plot(out, (&x_label, &y_label), &xs, &es, fit, spec.order)? {
         println!("{}", f.display());
     }
     #[cfg(not(feature = "plot"))]
-    let _ = (x_label, y_label);
+    let _ = (x_label, y_label, spec.order);
     println!("table: {}", out.join("sweep.csv").display());
     Ok(())
 }
@@ -380,6 +389,9 @@ mod tests {
             exact: None,
             x: None,
             x_label: None,
+            x_scale: None,
+            y_label: None,
+            order: None,
         };
         let keys = swept(&spec).unwrap();
         let names: Vec<&str> = keys.iter().map(|k| k.0.as_str()).collect();

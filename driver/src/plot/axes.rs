@@ -191,9 +191,10 @@ pub fn right_axis<DB: Backend>(
         text(area, l, &font, (x1 + tick + gap, v), (HPos::Left, VPos::Center))?;
     }
     if !ylabel.is_empty() {
+        // Read from bottom to top, as the left axis's label is.
         let xl = x1 + tick + gap + px.px(max_w(&y.labels, TICK_PT)) + gap + px.text_h(DESC_PT);
         let mid = (to_px(y.lo) + to_px(y.hi)) / 2;
-        let rot = px.font(DESC_PT).transform(FontTransform::Rotate90);
+        let rot = px.font(DESC_PT).transform(FontTransform::Rotate270);
         text(area, ylabel, &rot, (xl, mid), (HPos::Center, VPos::Top))?;
     }
     Ok(())

@@ -52,12 +52,32 @@ pub struct Panel {
     pub log: (bool, bool),
     /// The x axis ends at the data (time, space) rather than 5 % beyond.
     pub x_tight: bool,
+    /// A legend when the lines need one (off: a panel below one whose legend names the same
+    /// lines).
+    pub legend: bool,
+    /// x ticks at these values instead of round ones (a sweep's few runs: a tick at each).
+    pub x_ticks_at: Vec<f64>,
 }
 
 impl Panel {
     pub fn new(title: impl Into<String>, xlabel: &str, ylabel: &str, lines: Vec<Line>) -> Self {
         let (title, xlabel, ylabel) = (title.into(), xlabel.to_string(), ylabel.to_string());
-        Self { title, xlabel, ylabel, lines, log: (false, false), x_tight: true }
+        Self {
+            title,
+            xlabel,
+            ylabel,
+            lines,
+            log: (false, false),
+            x_tight: true,
+            legend: true,
+            x_ticks_at: Vec::new(),
+        }
+    }
+
+    /// Without a legend.
+    pub fn no_legend(mut self) -> Self {
+        self.legend = false;
+        self
     }
 
     /// The plotted (finite, log-transformed where asked) points of each line.
@@ -89,7 +109,13 @@ impl Panel {
         let ex = ticks::extent(pts.iter().flatten().map(|p| p.0));
         let ey = ticks::extent(pts.iter().flatten().map(|p| p.1));
         let un = |e: Option<(f64, f64)>| e.map(|(a, b)| (10f64.powf(a), 10f64.powf(b)));
-        let x = if self.log.0 { ticks::log(un(ex)) } else { ticks::linear(ex, !self.x_tight) };
+        let mut x = if self.log.0 { ticks::log(un(ex)) } else { ticks::linear(ex, !self.x_tight) };
+        let at: Vec<f64> =
+            self.x_ticks_at.iter().copied().filter(|&v| v.is_finite() && (!self.log.0 || v > 0.0)).collect();
+        if !at.is_empty() {
+            x.labels = at.iter().map(|&v| crate::outputs::approx(v)).collect();
+            x.ticks = at.iter().map(|&v| if self.log.0 { v.log10() } else { v }).collect();
+        }
         let y = if self.log.1 { ticks::log(un(ey)) } else { ticks::linear(ey, true) };
         (x, y)
     }
@@ -99,7 +125,7 @@ impl Panel {
     /// last row.
     fn legend(&self, max_h: f64) -> Option<Legend> {
         let labelled: Vec<&Line> = self.lines.iter().filter(|l| !l.label.is_empty()).collect();
-        if labelled.is_empty() || (labelled.len() == 1 && self.lines.len() == 1) {
+        if !self.legend || labelled.is_empty() || (labelled.len() == 1 && self.lines.len() == 1) {
             return None;
         }
         let row = text_h(LEGEND_PT);
@@ -178,11 +204,35 @@ struct Legend {
 }
 
 fn draw_line<DB: Backend>(chart: &axes::Chart<'_, DB>, px: Px, line: &Line, p: &[(f64, f64)]) -> PlotResult {
-    let style = line.color.stroke_width(px.upx(1.5));
+    let width = px.upx(1.5);
+    let style = line.color.stroke_width(width);
     let pa = chart.plotting_area();
     match line.mark {
         Mark::Solid => {
-            pa.draw(&PathElement::new(p.to_vec(), style))?;
+            let (columns, _) = pa.dim_in_pixel();
+            if p.len() > columns as usize {
+                let band = envelope(
+                    p,
+                    columns.max(1) as usize,
+                    chart.x_range(),
+                    chart.y_range(),
+                    pa.dim_in_pixel(),
+                    width,
+                );
+                pa.draw(&Polygon::new(band, line.color.filled()))?;
+            } else {
+                // Segment by segment, with round joins: a wide polyline's mitred joins reach
+                // far beyond a sharp turn (a series that oscillates every step drew spikes
+                // across the title and ticks of the PNG).
+                for w in p.windows(2) {
+                    pa.draw(&PathElement::new(vec![w[0], w[1]], style))?;
+                }
+                if width > 1 {
+                    for &q in p.iter().skip(1).take(p.len().saturating_sub(2)) {
+                        pa.draw(&Circle::new(q, width / 2, line.color.filled()))?;
+                    }
+                }
+            }
         }
         Mark::Dashed => {
             let dash = DashedLineSeries::new(p.iter().copied(), px.px(6.0), px.px(4.0), style);
@@ -197,6 +247,50 @@ fn draw_line<DB: Backend>(chart: &axes::Chart<'_, DB>, px: Px, line: &Line, p: &
         }
     }
     Ok(())
+}
+
+/// A series denser than the plot's pixel columns, as the polygon it covers: in each of
+/// `columns` columns the smallest and the largest value there (and the segments crossing it),
+/// widened to at least the line's `width` pixels, upper edge left to right then lower edge
+/// back. A smooth curve draws as a line of that width; one that oscillates every step draws
+/// as the band it fills, with its envelope exact to a pixel.
+fn envelope(
+    p: &[(f64, f64)],
+    columns: usize,
+    xr: std::ops::Range<f64>,
+    yr: std::ops::Range<f64>,
+    (_, h): (u32, u32),
+    width: u32,
+) -> Vec<(f64, f64)> {
+    let span = (xr.end - xr.start).max(f64::MIN_POSITIVE);
+    let col = |x: f64| (((x - xr.start) / span * columns as f64).floor().max(0.0) as usize).min(columns - 1);
+    let mut lo = vec![f64::INFINITY; columns];
+    let mut hi = vec![f64::NEG_INFINITY; columns];
+    let mut put = |c: usize, y: f64| {
+        lo[c] = lo[c].min(y);
+        hi[c] = hi[c].max(y);
+    };
+    for (k, &(x, y)) in p.iter().enumerate() {
+        let c = col(x);
+        put(c, y);
+        // The segment to the next point covers the columns between them.
+        if let Some(&(x1, y1)) = p.get(k + 1) {
+            let c1 = col(x1);
+            let (a, b) = (c.min(c1), c.max(c1));
+            for m in a + 1..b {
+                let xm = xr.start + (m as f64 + 0.5) / columns as f64 * span;
+                let f = if x1 != x { ((xm - x) / (x1 - x)).clamp(0.0, 1.0) } else { 0.0 };
+                put(m, y + f * (y1 - y));
+            }
+        }
+    }
+    let half = 0.5 * width as f64 * (yr.end - yr.start) / h.max(1) as f64;
+    let x_of = |c: usize| xr.start + (c as f64 + 0.5) / columns as f64 * span;
+    let filled: Vec<usize> = (0..columns).filter(|&c| lo[c] <= hi[c]).collect();
+    let clamp = |y: f64| y.clamp(yr.start, yr.end);
+    let mut band: Vec<(f64, f64)> = filled.iter().map(|&c| (x_of(c), clamp(hi[c] + half))).collect();
+    band.extend(filled.iter().rev().map(|&c| (x_of(c), clamp(lo[c] - half))));
+    band
 }
 
 /// The top-left corner of a legend box of `size` in the corner of `rect` (inset by
@@ -357,6 +451,34 @@ mod tests {
         assert!(l.shown < 40 && l.more.as_deref() == Some(&*format!("… and {} more", 40 - l.shown)));
         assert!(l.size.1 <= 300.0 - plan.m.top - plan.m.bottom);
         assert!(l.at.is_none(), "a tall legend goes outside");
+    }
+
+    #[test]
+    fn a_dense_series_draws_as_its_envelope_inside_the_axes() {
+        // 10 000 points oscillating every step between 0 and 1 over 100 pixel columns: each
+        // column spans [0, 1] widened by half the 2-pixel line width (0.5 % of the axis).
+        let p: Vec<(f64, f64)> = (0..10_000).map(|k| (k as f64, (k % 2) as f64)).collect();
+        let band = envelope(&p, 100, 0.0..10_000.0, -0.1..1.1, (100, 240), 2);
+        assert_eq!(band.len(), 200, "an upper and a lower edge of 100 columns");
+        let half = 0.5 * 2.0 * 1.2 / 240.0;
+        for (c, &(x, y)) in band[..100].iter().enumerate() {
+            assert!((x - (c as f64 + 0.5) * 100.0).abs() < 1e-9);
+            assert!((y - (1.0 + half)).abs() < 1e-12, "upper edge {y}");
+        }
+        assert!(band[100..].iter().all(|&(_, y)| (y + half).abs() < 1e-12), "lower edge");
+        // Never beyond the axes, whatever the data.
+        let wild: Vec<(f64, f64)> =
+            (0..500).map(|k| (k as f64, if k % 2 == 0 { -1e9 } else { 1e9 })).collect();
+        let band = envelope(&wild, 50, 0.0..500.0, -1.0..1.0, (50, 100), 9);
+        assert!(band.iter().all(|&(_, y)| (-1.0..=1.0).contains(&y)));
+        // A smooth curve is a line of the line's width; columns between two far points are
+        // filled by the segment joining them.
+        let sparse = [(0.0, 0.0), (10.0, 1.0)];
+        let band = envelope(&sparse, 10, 0.0..10.0, 0.0..1.0, (10, 100), 2);
+        assert_eq!(band.len(), 20);
+        for (c, &(_, y)) in band[..10].iter().enumerate().take(9).skip(1) {
+            assert!((y - ((c as f64 + 0.5) / 10.0 + 0.01)).abs() < 1e-12, "column {c}: {y}");
+        }
     }
 
     #[test]

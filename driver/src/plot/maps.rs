@@ -1,6 +1,7 @@
 //! 2D colour maps of a grid field at several times (|u| "speed", ρ "density"; Figs 8, 9):
 //! at most four panels a row, each drawn with the domain's aspect ratio (a circle stays a
-//! circle), one shared colour scale and a colour bar with its ticks on the right.
+//! circle), one shared colour scale and a colour bar with its ticks on the right, or (per
+//! panel) each panel its own scale and bar.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -40,9 +41,12 @@ pub fn colormap(v: f64) -> RGBColor {
 }
 
 /// The grid of panels: columns and rows for `n` panels.
+/// As few rows as [`MAX_COLS`] allows, then as few columns as fill them: 9 panels are 3 × 3,
+/// 5 are 3 + 2, 7 are 4 + 3 (not 4 + 4 + 1 or a 4 × 3 grid with three empty cells).
 pub fn grid_shape(n: usize) -> (usize, usize) {
-    let cols = n.clamp(1, MAX_COLS);
-    (cols, n.max(1).div_ceil(cols))
+    let n = n.max(1);
+    let rows = n.div_ceil(MAX_COLS);
+    (n.div_ceil(rows), rows)
 }
 
 /// Plot width and height (points) for a domain `l0 × l1` at about `base` points a side,
@@ -63,6 +67,8 @@ pub struct Maps {
     pub l: (f64, f64),
     /// The colour scale starts at 0 (magnitudes).
     pub from_zero: bool,
+    /// Each panel its own colour range and bar (else one shared by all).
+    pub per_panel: bool,
 }
 
 struct Layout {
@@ -75,7 +81,8 @@ struct Layout {
     bar_col: u32,
     x: Axis,
     y: Axis,
-    scale: Axis,
+    /// The colour scale of each panel (all the same one unless per panel).
+    scales: Vec<Axis>,
 }
 
 impl Maps {
@@ -87,18 +94,30 @@ impl Maps {
         let plot = plot_size(l, if cols > 2 { 220.0 } else { 270.0 });
         let x = ticks::linear(Some((0.0, l.0)), false);
         let y = ticks::linear(Some((0.0, l.1)), false);
-        let ext = ticks::extent(self.panels.iter().flat_map(|p| p.1.iter().copied()));
-        let ext = if self.from_zero { ext.map(|(_, b)| (0.0, if b > 0.0 { b } else { 1.0 })) } else { ext };
-        let scale = ticks::linear(ext, false);
+        let scale_of = |values: &mut dyn Iterator<Item = f64>| {
+            let ext = ticks::extent(values);
+            let ext =
+                if self.from_zero { ext.map(|(_, b)| (0.0, if b > 0.0 { b } else { 1.0 })) } else { ext };
+            ticks::linear(ext, false)
+        };
+        let scales: Vec<Axis> = if self.per_panel {
+            self.panels.iter().map(|p| scale_of(&mut p.1.iter().copied())).collect()
+        } else {
+            let shared = scale_of(&mut self.panels.iter().flat_map(|p| p.1.iter().copied()));
+            vec![shared; self.panels.len().max(1)]
+        };
         let caption = self.panels.iter().map(|p| p.0.as_str()).max_by_key(|c| c.len()).unwrap_or("");
         let margins = Axes { x: &x, y: &y, xlabel: "x", ylabel: "y", title: caption }.margins();
         let cell = (
             (margins.left + plot.0 + margins.right).ceil() as u32,
             (margins.top + plot.1 + margins.bottom).ceil() as u32,
         );
-        let bar_col = (BAR_GAP + BAR_W + axes::right_axis_width(&scale, &self.what)).ceil() as u32;
+        let bar_w = scales.iter().map(|s| axes::right_axis_width(s, &self.what)).fold(0.0, f64::max);
+        let bar_col = (BAR_GAP + BAR_W + bar_w).ceil() as u32;
+        // Per panel, each cell holds its bar: the cell is wider, the figure has no bar column.
+        let cell = if self.per_panel { (cell.0 + bar_col, cell.1) } else { cell };
         let title_h = (text_h(TITLE_PT) + 12.0).ceil() as u32;
-        Layout { cols, rows, plot, cell, margins, title_h, bar_col, x, y, scale }
+        Layout { cols, rows, plot, cell, margins, title_h, bar_col, x, y, scales }
     }
 
     /// One panel: the map as an image filling the plotting area, then the axes.
@@ -110,18 +129,24 @@ impl Maps {
         k: usize,
     ) -> PlotResult {
         let (caption, values) = (&self.panels[k].0, &self.panels[k].1);
+        let scale = &lay.scales[k];
         let mut m = lay.margins;
         m.right = lay.cell.0 as f64 - m.left - lay.plot.0;
         m.bottom = lay.cell.1 as f64 - m.top - lay.plot.1;
         let chart = axes::build(area, px, &m, &lay.x, &lay.y)?;
         let (x0, y0, x1, y1) = axes::plot_rect(area, &chart);
         let (w, h) = ((x1 - x0 + 1).max(1) as u32, (y1 - y0 + 1).max(1) as u32);
-        let img = self.image(values, (w, h), &lay.scale);
+        let img = self.image(values, (w, h), scale);
         if let Some(e) = BitMapElement::with_owned_buffer((lay.x.lo, lay.y.hi), (w, h), img) {
             chart.plotting_area().draw(&e)?;
         }
         let a = Axes { x: &lay.x, y: &lay.y, xlabel: "x", ylabel: "y", title: caption };
-        axes::decorate(area, &chart, px, &a)
+        axes::decorate(area, &chart, px, &a)?;
+        if self.per_panel {
+            let (_, bar) = area.split_horizontally(x1 + 1);
+            self.bar(&bar, px, (y0, y1), scale)?;
+        }
+        Ok(())
     }
 
     /// `values` sampled at the pixel centres of a `w × h` image (nearest node, periodic).
@@ -174,7 +199,8 @@ impl Maps {
 impl Figure for Maps {
     fn size(&self) -> (u32, u32) {
         let l = self.layout();
-        (l.cell.0 * l.cols as u32 + l.bar_col, l.title_h + l.cell.1 * l.rows as u32)
+        let bar = if self.per_panel { 0 } else { l.bar_col };
+        (l.cell.0 * l.cols as u32 + bar, l.title_h + l.cell.1 * l.rows as u32)
     }
 
     fn draw<DB: Backend>(&self, root: &DrawingArea<DB, Shift>, px: Px) -> PlotResult {
@@ -188,9 +214,12 @@ impl Figure for Maps {
         for (k, cell) in cells.iter().enumerate().take(self.panels.len()) {
             self.panel(cell, px, &lay, k)?;
         }
+        if self.per_panel {
+            return Ok(());
+        }
         let top = px.px(lay.margins.top);
         let bottom = px.px((lay.rows as u32 - 1) as f64 * lay.cell.1 as f64 + lay.margins.top + lay.plot.1);
-        self.bar(&bar, px, (top, bottom), &lay.scale)
+        self.bar(&bar, px, (top, bottom), &lay.scales[0])
     }
 }
 
@@ -199,12 +228,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn grids_have_at_most_four_columns() {
+    fn grids_have_at_most_four_columns_and_no_empty_row() {
         assert_eq!(grid_shape(1), (1, 1));
         assert_eq!(grid_shape(4), (4, 1));
-        assert_eq!(grid_shape(5), (4, 2));
-        assert_eq!(grid_shape(9), (4, 3));
+        assert_eq!(grid_shape(5), (3, 2));
+        assert_eq!(grid_shape(7), (4, 2));
+        assert_eq!(grid_shape(9), (3, 3), "Fig 11's nine loops");
+        assert_eq!(grid_shape(10), (4, 3));
         assert_eq!(grid_shape(0), (1, 1));
+        for n in 1..40 {
+            let (c, r) = grid_shape(n);
+            assert!(c <= MAX_COLS && c * r >= n && c * (r - 1) < n, "{n}: {c} x {r}");
+            assert!(c * r - n < r, "{n}: {c} x {r} leaves a column empty");
+        }
     }
 
     #[test]

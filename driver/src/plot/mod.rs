@@ -36,17 +36,29 @@ use crate::scene::{self, Resolved};
 use canvas::save;
 use lines::{color, Line, Mark, Panel, Stack};
 use maps::Maps;
-use shapes::{Shape, Shapes};
+use shapes::{KeyMark, Shape, Shapes};
 use ticks::number;
 
-/// Render every plot the run's scene asks for into `DIR/plots/`; returns the files (each
-/// PNG, then its SVG).
-pub fn render(dir: &Path, program: Program) -> CliResult<Vec<PathBuf>> {
+/// The scene keys `vpm plot --set` may change: they choose what is drawn, not what was run.
+pub const PLOT_KEYS: [&str; 3] = ["output.plots", "output.plot_times", "output.map_scale"];
+
+/// Render every plot the run's scene asks for, with `set`'s [`PLOT_KEYS`] changed, into
+/// `DIR/plots/`; returns the files (each PNG, then its SVG).
+pub fn render(dir: &Path, set: &[String], program: Program) -> CliResult<Vec<PathBuf>> {
     let scene_path = dir.join("scene.toml");
     if !scene_path.exists() {
         return Err(CliError::input(format!("{}: not a vpm run folder (no scene.toml)", dir.display())));
     }
-    let res = scene::load(&scene_path, &[], program)?;
+    for s in set {
+        let key = s.split_once('=').map_or(s.as_str(), |(k, _)| k).trim();
+        if !PLOT_KEYS.contains(&key) {
+            return Err(CliError::input(format!(
+                "plot --set {s}: {key:?} changes the run, not its plots; vpm plot changes {} (rerun, or resume --set to extend)",
+                PLOT_KEYS.join(", ")
+            )));
+        }
+    }
+    let res = scene::load(&scene_path, set, program)?;
     if let Some(c) = program.folder_owner(dir, &res) {
         return c.plot(dir, &res);
     }
@@ -54,13 +66,15 @@ pub fn render(dir: &Path, program: Program) -> CliResult<Vec<PathBuf>> {
     std::fs::create_dir_all(&plots_dir)
         .map_err(|e| CliError::input(format!("cannot create {}: {e}", plots_dir.display())))?;
     let mut written = Vec::new();
+    let rho = res.model.density_name();
+    let (rho_x, rho_map, rho_bar) = (format!("{rho} ρ(x)"), format!("{rho} ρ"), format!("ρ ({rho})"));
     for name in &res.plots {
         let path = plots_dir.join(format!("{name}.png"));
         match name.as_str() {
             "u" => series::profiles(dir, &res, &path, ("u", "velocity u(x)", "u"))?,
-            "rho" => series::profiles(dir, &res, &path, ("rho", "density ρ(x)", "ρ"))?,
+            "rho" => series::profiles(dir, &res, &path, ("rho", &rho_x, "ρ"))?,
             "speed" => plot_maps(dir, &res, &path, ("u", "speed |u|", "|u| (speed)"))?,
-            "density" => plot_maps(dir, &res, &path, ("rho", "density ρ", "ρ (density)"))?,
+            "density" => plot_maps(dir, &res, &path, ("rho", &rho_map, &rho_bar))?,
             "pj" => series::pj(dir, &path)?,
             "circulation" => series::circulation(dir, &path)?,
             "loop" => plot_loop(dir, &res, &path)?,
@@ -78,6 +92,9 @@ pub fn render(dir: &Path, program: Program) -> CliResult<Vec<PathBuf>> {
 /// foreign file is an error naming it, never an out-of-bounds read).
 fn snapshot(dir: &Path, prefix: &str, step: u64, len: Option<usize>) -> CliResult<npy::Array> {
     let p = dir.join("snapshots").join(format!("{prefix}_{}.npy", step_tag(step)));
+    if !p.exists() {
+        return Err(CliError::input(missing_snapshot(dir, prefix, step)));
+    }
     let a = npy::read_f64(&p, "snapshot")?;
     if let Some(len) = len.filter(|&l| l != a.data.len()) {
         return Err(CliError::input(format!(
@@ -87,6 +104,33 @@ fn snapshot(dir: &Path, prefix: &str, step: u64, len: Option<usize>) -> CliResul
         )));
     }
     Ok(a)
+}
+
+/// No `{prefix}` snapshot at `step`: which steps the run has (plot times must be among them).
+fn missing_snapshot(dir: &Path, prefix: &str, step: u64) -> String {
+    let mut steps: Vec<u64> = std::fs::read_dir(dir.join("snapshots"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            name.strip_prefix(&format!("{prefix}_"))?.strip_suffix(".npy")?.parse().ok()
+        })
+        .collect();
+    steps.sort_unstable();
+    let have = match steps.len() {
+        0 => "none".to_string(),
+        n if n > 12 => format!(
+            "{n}, at steps {} … {}",
+            steps[..6].iter().map(u64::to_string).collect::<Vec<_>>().join(", "),
+            steps[n - 3..].iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+        ),
+        _ => format!("at steps {}", steps.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")),
+    };
+    format!(
+        "{}: no {prefix} snapshot of step {step}; the run wrote {have} (a plot time must be one of them: output.fields writes one every output.every steps, output.plot_times one at each)",
+        dir.display()
+    )
 }
 
 fn time_caption(res: &Resolved, step: u64) -> String {
@@ -121,6 +165,7 @@ fn plot_maps(
         n: (n0, n1),
         l: (d.length[0], d.length[1]),
         from_zero: vector,
+        per_panel: res.scene.output.map_scale.as_deref() == Some("per-panel"),
     };
     save(path, &maps)?;
     Ok(())
@@ -137,7 +182,7 @@ fn plot_loop(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> {
         let q = snapshot(dir, "loop0_q", s, None)?.data;
         panels.push(Shape { caption: time_caption(res, s), closed: vec![pairs(&q)], ..Shape::default() });
     }
-    let fig = Shapes { title: "material loop".into(), panels, shared: true, side: 200.0 };
+    let fig = Shapes { title: "material loop".into(), panels, shared: true, side: 200.0, key: Vec::new() };
     save(path, &fig)?;
     Ok(())
 }
@@ -164,32 +209,53 @@ fn plot_line_elements(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> 
             .collect();
         panels.push(Shape { caption: time_caption(res, s), segments, dots: q, ..Shape::default() });
     }
-    let fig = Shapes { title: "line elements J·Δx⁰".into(), panels, shared: false, side: 300.0 };
+    let key = vec![
+        (KeyMark::Dot, "loop particle Q".to_string()),
+        (
+            KeyMark::Segments(vec![0, 1]),
+            "its line element J·Δx⁰, centred on it (neighbours alternate in colour)".to_string(),
+        ),
+    ];
+    let fig = Shapes { title: "line elements J·Δx⁰".into(), panels, shared: false, side: 300.0, key };
     save(path, &fig)?;
     Ok(())
 }
 
 /// The log-log plot of a sweep: `ys` against `xs` as points, with the fitted line
-/// `log y = slope log x + intercept` labelled by its slope. Returns the files written
+/// `log y = slope log x + intercept` labelled by its slope and, for an expected `order` p, a
+/// dashed reference line ∝ x^(−p) through the first point. Returns the files written
 /// (`sweep.png`, `sweep.svg`).
 pub fn sweep_plot(
     dir: &Path,
-    xlabel: &str,
-    ylabel: &str,
+    (xlabel, ylabel): (&str, &str),
     xs: &[f64],
     ys: &[f64],
     fit: Option<(f64, f64)>,
+    order: Option<f64>,
 ) -> CliResult<Vec<PathBuf>> {
     let mut lines = vec![Line::new("runs", xs.to_vec(), ys.to_vec(), color(0)).mark(Mark::Dots)];
     let pos = ticks::extent(xs.iter().copied().filter(|x| *x > 0.0));
+    let along =
+        |x0: f64, x1: f64| -> Vec<f64> { (0..=32).map(|k| x0 * (x1 / x0).powf(k as f64 / 32.0)).collect() };
     if let (Some((slope, icpt)), Some((x0, x1))) = (fit, pos) {
-        let fx: Vec<f64> = (0..=32).map(|k| x0 * (x1 / x0).powf(k as f64 / 32.0)).collect();
+        let fx = along(x0, x1);
         let fy = fx.iter().map(|&x| (icpt + slope * x.ln()).exp()).collect();
         lines.push(Line::new(format!("fit: slope {}", number(slope, 3)), fx, fy, color(1)));
+    }
+    let first = xs.iter().zip(ys).find(|(x, y)| **x > 0.0 && **y > 0.0 && x.is_finite() && y.is_finite());
+    if let (Some(p), Some((&xa, &ya)), Some((x0, x1))) = (order, first, pos) {
+        let fx = along(x0, x1);
+        let fy = fx.iter().map(|&x| ya * (x / xa).powf(-p)).collect();
+        let name = format!("order {}: slope {}", number(p, 3), number(-p, 3));
+        lines.push(Line::new(name, fx, fy, color(7)).mark(Mark::Dashed));
     }
     let mut panel = Panel::new(format!("{ylabel} against {xlabel}"), xlabel, ylabel, lines);
     panel.log = (true, true);
     panel.x_tight = false;
+    // A tick at each run's x (a sweep has a few), so every point reads off its axis.
+    if xs.len() <= 10 {
+        panel.x_ticks_at = xs.to_vec();
+    }
     save(&dir.join("sweep.png"), &Stack { panels: vec![panel], width: 560, panel_h: 440 })
 }
 
@@ -233,7 +299,9 @@ mod tests {
             ),
         ];
         assert_written(&save(&d.join("lines.png"), &Stack { panels, width: 400, panel_h: 200 }).unwrap());
-        assert_written(&sweep_plot(&d, "x", "y", &[-1.0, 0.0], &[nan, 2.0], Some((nan, nan))).unwrap());
+        assert_written(
+            &sweep_plot(&d, ("x", "y"), &[-1.0, 0.0], &[nan, 2.0], Some((nan, nan)), Some(nan)).unwrap(),
+        );
         let maps = Maps {
             title: "maps".into(),
             what: "|u|".into(),
@@ -241,15 +309,25 @@ mod tests {
             n: (2, 2),
             l: (1.0, 0.0),
             from_zero: true,
+            per_panel: false,
         };
         assert_written(&save(&d.join("maps.png"), &maps).unwrap());
-        let none = Maps { panels: vec![], ..maps };
+        let own = Maps {
+            per_panel: true,
+            panels: maps.panels.clone(),
+            title: "own".into(),
+            what: "|u|".into(),
+            ..maps
+        };
+        assert_written(&save(&d.join("own.png"), &own).unwrap());
+        let none = Maps { panels: vec![], ..own };
         assert_written(&save(&d.join("none.png"), &none).unwrap());
         let shapes = Shapes {
             title: "shapes".into(),
             panels: vec![Shape::default(), Shape { dots: vec![(0.5, nan), (1.0, 1.0)], ..Shape::default() }],
             shared: false,
             side: 100.0,
+            key: vec![(KeyMark::Dot, "a dot".into()), (KeyMark::Segments(vec![0, 1, 2]), String::new())],
         };
         assert_written(&save(&d.join("shapes.png"), &shapes).unwrap());
         let _ = std::fs::remove_dir_all(&d);

@@ -76,13 +76,21 @@ pub fn pj(dir: &Path, path: &Path) -> CliResult<()> {
         .into_iter()
         .take(d)
         .zip(["x", "y"])
-        .map(|(lines, c)| {
+        .enumerate()
+        .map(|(k, (lines, c))| {
+            // No-break spaces: the PNG's glyph layout drops a plain space after "P·J".
             let title = if d == 1 {
-                "P·J per particle".to_string()
+                "P·J\u{a0}of each particle".to_string()
             } else {
-                format!("P·J per particle, {c} component")
+                format!("P·J\u{a0}of each particle, {c} component")
             };
-            Panel::new(title, "t", "P·J − (P·J)₀", lines)
+            let panel = Panel::new(title, "t", "P·J − (P·J)₀", lines);
+            // One legend: the panels show the same particles in the same colours.
+            if k == 0 {
+                panel
+            } else {
+                panel.no_legend()
+            }
         })
         .collect();
     save(path, &Stack { panels, width: WIDTH, panel_h: 340 })?;

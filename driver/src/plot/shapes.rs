@@ -5,7 +5,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
-use super::axes::{self, text_h, Axes, Margins, TITLE_PT};
+use super::axes::{self, text_h, text_w, Axes, Margins, TITLE_PT};
 use super::canvas::{text, Backend, Figure, PlotResult, Px};
 use super::lines::color;
 use super::maps::grid_shape;
@@ -37,7 +37,20 @@ pub struct Shapes {
     pub shared: bool,
     /// Plot side (points).
     pub side: f64,
+    /// A key under the title: what the dots and segments are.
+    pub key: Vec<(KeyMark, String)>,
 }
+
+/// How a key entry is drawn.
+#[derive(Clone, Debug)]
+pub enum KeyMark {
+    /// A black dot (the panels' `dots`).
+    Dot,
+    /// Short segments in these palette colours, side by side (the panels' `segments`).
+    Segments(Vec<usize>),
+}
+
+const KEY_PT: f64 = 11.0;
 
 /// Equal-scale axes round `pts`: the same span on x and y, 8 % beyond the data.
 pub fn square_axes(pts: &[(f64, f64)]) -> (Axis, Axis) {
@@ -84,7 +97,42 @@ impl Shapes {
     }
 
     fn title_h(&self) -> u32 {
-        (text_h(TITLE_PT) + 12.0).ceil() as u32
+        let key = if self.key.is_empty() { 0.0 } else { text_h(KEY_PT) + 6.0 };
+        (text_h(TITLE_PT) + 12.0 + key).ceil() as u32
+    }
+
+    /// The key, centred on one row at `y` (pixels) under the title.
+    fn draw_key<DB: Backend>(&self, root: &DrawingArea<DB, Shift>, px: Px, y: i32) -> PlotResult {
+        const SWATCH: f64 = 26.0;
+        const GAP: f64 = 8.0;
+        let width = |label: &str| SWATCH + GAP + text_w(label, KEY_PT);
+        let total: f64 =
+            self.key.iter().map(|(_, l)| width(l)).sum::<f64>() + 3.0 * GAP * (self.key.len() - 1) as f64;
+        let (w, _) = root.dim_in_pixel();
+        let mut x = w as f64 / px.0 as f64 / 2.0 - total / 2.0;
+        let font = px.font(KEY_PT);
+        for (mark, label) in &self.key {
+            let mid = y + px.text_h(KEY_PT) / 2;
+            match mark {
+                KeyMark::Dot => {
+                    root.draw(&Circle::new((px.px(x + SWATCH / 2.0), mid), px.px(1.5), BLACK.filled()))?;
+                }
+                KeyMark::Segments(colors) => {
+                    let step = SWATCH / colors.len().max(1) as f64;
+                    for (k, &c) in colors.iter().enumerate() {
+                        let (a, b) =
+                            (px.px(x + k as f64 * step + 1.0), px.px(x + (k + 1) as f64 * step - 1.0));
+                        root.draw(&PathElement::new(
+                            vec![(a, mid), (b, mid)],
+                            color(c).stroke_width(px.upx(1.5)),
+                        ))?;
+                    }
+                }
+            }
+            text(root, label, &font, (px.px(x + SWATCH + GAP), mid), (HPos::Left, VPos::Center))?;
+            x += width(label) + 3.0 * GAP;
+        }
+        Ok(())
     }
 
     fn panel<DB: Backend>(
@@ -135,6 +183,9 @@ impl Figure for Shapes {
         let (cols, rows) = grid_shape(self.panels.len());
         let (w, _) = root.dim_in_pixel();
         text(root, &self.title, &px.font(TITLE_PT), (w as i32 / 2, px.px(6.0)), (HPos::Center, VPos::Top))?;
+        if !self.key.is_empty() {
+            self.draw_key(root, px, px.px(6.0 + text_h(TITLE_PT) + 6.0))?;
+        }
         let (_, body) = root.split_vertically(px.px(self.title_h() as f64));
         let (grid, _) = body.split_vertically(px.px((ch * rows as u32) as f64));
         let (grid, _) = grid.split_horizontally(px.px((cw * cols as u32) as f64));

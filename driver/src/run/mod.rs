@@ -217,6 +217,9 @@ where
     let scheme = res.scheme()?;
     let params = res.solver.clone();
     let start = start_state::<D>(res, &grid)?;
+    // Counted now: particles from initial.q_file, or only those that carry momentum.
+    let what = format!("{} integrated particles", start.idx.len());
+    crate::limits::check_memory(res.memory_need(start.idx.len() as f64), &what)?;
     let dist = BSplineDistribution::<D, K>::try_new(grid.clone())
         .map_err(|e| CliError::input(format!("domain.cells: {e}")))?;
     let integ = Integrator::new(lag, dist, scheme, params).map_err(|e| CliError::input(e.to_string()))?;

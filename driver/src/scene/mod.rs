@@ -78,6 +78,16 @@ pub struct Sweep {
     /// Label of the x axis (default: the key).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub x_label: Option<String>,
+    /// x is the swept value times this (e.g. α/L turns cells into grid points per α).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_scale: Option<f64>,
+    /// Label of the y axis (default: `|result − exact|` or the result's name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_label: Option<String>,
+    /// The expected order p: the plot draws a dashed reference line ∝ x^(−p) through the
+    /// first run (no line without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -264,6 +274,10 @@ pub struct Output {
     /// Times of the u / |u| / loop plots (default: 4 evenly spaced, loop plots 9).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub plot_times: Vec<f64>,
+    /// The colour maps' scale: `"shared"` (default, one bar for every panel) or
+    /// `"per-panel"` (each panel its own range and bar: a wave that weakens stays visible).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map_scale: Option<String>,
     #[serde(default)]
     pub vtk: bool,
     /// Advect zero-momentum particles too, and write every particle in `final/`.
@@ -287,6 +301,7 @@ impl Default for Output {
             diagnostics: default_diagnostics(),
             plots: Vec::new(),
             plot_times: Vec::new(),
+            map_scale: None,
             vtk: false,
             tracers: false,
             pj_sample: default_pj_sample(),
@@ -448,6 +463,10 @@ mod tests {
             ("domain.length=[true]", "key \"domain.length[0]\" must be a number, not true"),
             ("time.dt={a=1}", "key \"time.dt\" must be a number, not a table"),
             ("initial.peakons=[[1]]", "must be a table, not an array"),
+            (
+                "initial.peakons={position=[1.0]}",
+                "must be an array of tables (written [[initial.peakons]]), not one table ([initial.peakons])",
+            ),
         ] {
             let m = scene(MIN, &[set]).unwrap_err().msg;
             assert!(m.contains(plain), "{set}: {m}");

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use super::*;
 use crate::dispatch::Generic;
 use crate::error::{suggestion, CliError, CliResult, EXIT_INPUT};
-use crate::limits::{check_memory, MAX_LOOP_POINTS, MAX_PLOT_TIMES};
+use crate::limits::{self, MemoryNeed, MAX_LOOP_POINTS, MAX_PLOT_TIMES};
 use crate::model::{positive, Configured, DynLagrangian, Model, ModelFor};
 use crate::outputs::short;
 use crate::program::{Program, SceneRules, SectionContext};
@@ -108,6 +108,22 @@ impl Resolved {
         s.dedup();
         s
     }
+    /// Grid nodes.
+    pub fn nodes(&self) -> f64 {
+        self.scene.domain.cells.iter().map(|&n| n as f64).product()
+    }
+    /// The estimated peak memory of this scene's run with `particles` integrated particles
+    /// ([`limits::estimate`]); `vpm check` prints it, the run is refused above the machine's.
+    pub fn memory_need(&self, particles: f64) -> MemoryNeed {
+        limits::estimate(
+            self.dim,
+            &self.scene.time.scheme,
+            self.masses,
+            self.needs_j(),
+            particles,
+            self.nodes(),
+        )
+    }
     /// Final time.
     pub fn t_end(&self) -> f64 {
         self.steps as f64 * self.scene.time.dt
@@ -155,7 +171,7 @@ impl Scene {
         let every = self.output.every as u64;
         let checkpoint_every = self.output.checkpoint_every.map_or(every, |c| c as u64);
         let masses = model.needs_mass();
-        Ok(Resolved {
+        let res = Resolved {
             scene: self,
             initial,
             solver,
@@ -173,7 +189,21 @@ impl Scene {
             plot_times: out.plot_times,
             loop_plot_times: out.loop_plot_times,
             origin: String::new(),
-        })
+        };
+        // Before a particle exists: a lattice the machine cannot hold is refused here (the
+        // integrated particles are counted again at the start of the run).
+        if res.scene.initial.q_file.is_none() {
+            let (particles, what) = match &res.scene.particles.per_axis {
+                Some(per) => (per.iter().map(|&n| n as f64).product(), "particles.per_axis"),
+                // The default lattice: 2 per cell per axis.
+                None => (
+                    res.nodes() * 2f64.powi(dim as i32),
+                    "domain.cells (default particles.per_axis = 2 per cell)",
+                ),
+            };
+            limits::check_memory(res.memory_need(particles), what)?;
+        }
+        Ok(res)
     }
 
     /// The scene as TOML text.
@@ -294,15 +324,6 @@ fn check_particles(sc: &Scene, dim: usize) -> CliResult<()> {
             return Err(CliError::input(format!("particles.per_axis gives {total} particles; at most 1e9")));
         }
     }
-    {
-        let nodes: f64 = sc.domain.cells.iter().map(|&n| n as f64).product();
-        let (particles, what) = match &pa.per_axis {
-            Some(per) => (per.iter().map(|&n| n as f64).product(), "particles.per_axis"),
-            // The default lattice: 2 per cell per axis.
-            None => (nodes * 2f64.powi(dim as i32), "domain.cells (default particles.per_axis = 2 per cell)"),
-        };
-        check_memory(particles, nodes, what)?;
-    }
     if !(pa.offset.is_finite() && (0.0..1.0).contains(&pa.offset)) {
         return Err(CliError::input(format!("particles.offset = {}: must be in [0, 1)", pa.offset)));
     }
@@ -400,6 +421,9 @@ fn check_output_values(o: &Output, lengths: &[f64], model: &dyn Model) -> CliRes
     diagnostics.extend(model.diagnostics().iter().map(|d| d.name));
     check_names("output.diagnostics", &o.diagnostics, &diagnostics)?;
     check_names("output.plots", &o.plots, &PLOTS)?;
+    if let Some(s) = &o.map_scale {
+        check_name("output.map_scale", s, &["shared", "per-panel"])?;
+    }
     if o.pj_sample < 0 {
         return Err(CliError::input(format!("output.pj_sample = {}: must be 0 or more", o.pj_sample)));
     }

@@ -216,6 +216,11 @@ fn describe_serde_error(path: &str, inner: &str) -> String {
         let full = if path == "." || path.is_empty() { field.to_string() } else { format!("{path}.{field}") };
         return format!("missing required key \"{full}\"");
     }
+    if inner.starts_with("invalid type: map, expected a sequence") {
+        return format!(
+            "key \"{path}\" must be an array of tables (written [[{path}]]), not one table ([{path}])"
+        );
+    }
     if let Some(plain) = plain_type_error(inner) {
         return format!("key \"{path}\" {plain}");
     }

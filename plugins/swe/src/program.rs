@@ -174,6 +174,9 @@ impl Configured for Keys {
     fn needs_mass(&self) -> bool {
         true
     }
+    fn density_name(&self) -> &'static str {
+        "depth"
+    }
     fn result(&self, name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
         let omega = frequency(dir)?;
         if name == "frequency" {
