@@ -3,11 +3,13 @@
 //!
 //! ```sh
 //! cargo build --release -p vpm-cli
-//! cargo run --release -p vpm-cli --example fuzz -- [N_SCENES] [N_NPY] [SEED] [BIN]
+//! cargo run --release -p vpm-cli --example fuzz -- [N_SCENES] [N_NPY] [SEED] [BIN] [PER_CLASS]
 //! ```
-//! Defaults: 10 000 scenes, 1 000 NPY sets, seed 14, `target/release/vpm`. Prints the tally
-//! and every finding (case number, outcome, message); the folders of findings are kept under
-//! the printed scratch folder. Exit 1 when there is any finding.
+//! Defaults: 10 000 scenes, 1 000 NPY sets, seed 14, `target/release/vpm`, and 200 cases of
+//! each hostile class of issue #22 (paths, special files in run folders, simultaneous starts,
+//! forged checkpoints, environment variables). Prints the tallies and every finding (case
+//! number, outcome, message); the folders of findings are kept under the printed scratch
+//! folder. Exit 1 when there is any finding.
 
 #[path = "../tests/fuzz_gen/mod.rs"]
 mod fuzz_gen;
@@ -25,6 +27,7 @@ fn main() {
     }
     let num = |i: usize, d: u64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
     let (n_scenes, n_npy, seed) = (num(0, 10_000) as usize, num(1, 1_000) as usize, num(2, 14));
+    let per_class = num(4, 200) as usize;
     let bin = std::path::PathBuf::from(args.get(3).cloned().unwrap_or_else(|| "target/release/vpm".into()));
     let bin = match bin.canonicalize() {
         Ok(b) => b,
@@ -50,7 +53,13 @@ fn main() {
     println!("{}", scenes.summary("scenes"));
     println!("{}", npy.summary("npy files"));
     println!("wall time {:.0} s", start.elapsed().as_secs_f64());
-    let findings: Vec<_> = scenes.findings.iter().chain(&npy.findings).collect();
+    let hostile = fuzz_gen::hostile_campaign(&bin, &dir, seed, per_class, Duration::from_secs(60));
+    for (t, name) in hostile.iter().zip(fuzz_gen::CLASSES) {
+        println!("{}", t.summary_class(name));
+    }
+    println!("wall time {:.0} s", start.elapsed().as_secs_f64());
+    let findings: Vec<_> =
+        scenes.findings.iter().chain(&npy.findings).chain(hostile.iter().flat_map(|t| &t.findings)).collect();
     for (case, msg, outcome) in &findings {
         println!("finding case {case}: {outcome:?}: {}", msg.lines().next().unwrap_or(""));
     }

@@ -122,7 +122,23 @@ fn a_fresh_run_removes_only_the_files_the_earlier_run_listed() {
         std::fs::create_dir_all(out.join(f).parent().unwrap()).unwrap();
         std::fs::write(out.join(f), b"mine").unwrap();
     }
+    // vpm writes only into real sub-folders: the run is refused and nothing behind the link
+    // is touched; with the folder back, the run removes only what the earlier run listed.
+    let r = vpm(&["run", short.to_str().unwrap(), "--out", o, "--quiet"]);
+    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
+    assert!(stderr(&r).contains("checkpoints is a symbolic link, not a folder"), "{}", stderr(&r));
+    let notes = std::fs::read(theirs.join("ckpt_notes.bin")).unwrap();
+    std::fs::remove_file(out.join("checkpoints")).unwrap();
+    std::fs::rename(t.path("old-checkpoints"), out.join("checkpoints")).unwrap();
+    std::fs::write(out.join("checkpoints/ckpt_notes.bin"), &notes).unwrap();
+    // Named like a checkpoint the rotation would drop, but the user's (not listed).
+    std::fs::write(out.join("checkpoints/ckpt_000001.bin"), b"mine").unwrap();
     ok(&vpm(&["run", short.to_str().unwrap(), "--out", o, "--quiet"]));
+    assert_eq!(
+        std::fs::read(out.join("checkpoints/ckpt_000001.bin")).unwrap(),
+        b"mine",
+        "rotation removed a user's file"
+    );
     for f in mine {
         assert_eq!(std::fs::read(out.join(f)).unwrap(), b"mine", "{f} was touched");
     }
@@ -142,7 +158,11 @@ fn a_fresh_run_removes_only_the_files_the_earlier_run_listed() {
     std::fs::write(out.join("final"), b"not a folder").unwrap();
     let r = vpm(&["run", long.to_str().unwrap(), "--out", o, "--quiet"]);
     assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
-    assert!(stderr(&r).contains("final exists and is not a folder; nothing was changed"), "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains("final is a file, not a folder") && stderr(&r).contains("nothing was changed"),
+        "{}",
+        stderr(&r)
+    );
     let mut after = files_under(&out);
     after.retain(|f| f != "final");
     let mut expected = before.clone();
@@ -478,4 +498,98 @@ fn paths_that_are_not_utf8_run_or_are_refused_by_name() {
     let o = Command::new(BIN).arg("check").arg(&sp).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("initial.q_file") && stderr(&o).contains("not UTF-8"), "{}", stderr(&o));
+}
+
+/// `vpm ARGS` in `cwd` with `env`, killed after 30 s: (exit code, stderr); `None` is a hang.
+fn within_30s(args: &[&str], env: &[(&str, &str)]) -> (Option<i32>, String) {
+    let mut cmd = Command::new(BIN);
+    cmd.args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let mut child = cmd.spawn().expect("vpm starts");
+    let start = std::time::Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(30) {
+            let _ = child.kill();
+            let _ = child.wait();
+            return (None, "hang".into());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let o = child.wait_with_output().expect("output");
+    (o.status.code(), stderr(&o))
+}
+
+/// Found by the hostile fuzz classes (issue #22): a run folder's sub-folder or manifest that
+/// links out of the folder was written through by `resume` and `plot`; a FIFO as a log hung
+/// a fresh run; a tiny `RUST_MIN_STACK` crashed every command. Each is now exit 0 or a
+/// refusal naming the entry, with nothing outside the run changed.
+#[test]
+fn links_out_of_a_run_folder_fifo_logs_and_tiny_stacks_are_refused_or_harmless() {
+    let t = Tmp::new("hostile-found");
+    let sp = scene_path(&t, 20);
+    let (s, out) = (sp.to_str().unwrap(), t.path("out"));
+    let o = out.to_str().unwrap();
+    ok(&vpm(&["run", s, "--out", o, "--quiet", "--set", "output.checkpoint_every=5"]));
+    let victim = t.path("victim");
+    std::fs::create_dir_all(&victim).unwrap();
+    std::fs::write(victim.join("keep.txt"), "mine\n").unwrap();
+    let untouched = || {
+        let names: Vec<_> = std::fs::read_dir(&victim).unwrap().flatten().map(|e| e.file_name()).collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+        assert_eq!(std::fs::read_to_string(victim.join("keep.txt")).unwrap(), "mine\n");
+    };
+    for sub in ["snapshots", "final", "plots"] {
+        let kept = t.path(&format!("kept-{sub}"));
+        std::fs::create_dir_all(out.join(sub)).unwrap();
+        std::fs::rename(out.join(sub), &kept).unwrap();
+        std::os::unix::fs::symlink(&victim, out.join(sub)).unwrap();
+        for args in [vec!["resume", o, "--quiet", "--set", "time.steps=30"], vec!["plot", o]] {
+            let (code, err) = within_30s(&args, &[]);
+            assert_eq!(code, Some(2), "{sub} linked out, {args:?}: {err}");
+            assert!(err.contains(&format!("{sub} is a symbolic link, not a folder")), "{err}");
+            untouched();
+        }
+        std::fs::remove_file(out.join(sub)).unwrap();
+        std::fs::rename(&kept, out.join(sub)).unwrap();
+    }
+    let manifest = out.join("manifest.txt");
+    let listed = std::fs::read(&manifest).unwrap();
+    std::fs::remove_file(&manifest).unwrap();
+    std::os::unix::fs::symlink(victim.join("keep.txt"), &manifest).unwrap();
+    let (code, err) = within_30s(&["resume", o, "--quiet", "--set", "time.steps=30"], &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("manifest.txt: it is a symbolic link"), "{err}");
+    untouched();
+    std::fs::remove_file(&manifest).unwrap();
+    std::fs::write(&manifest, listed).unwrap();
+    // A log overwritten with other bytes of its length: not appended to as if it were whole.
+    let log = out.join("diagnostics.csv");
+    let rows = std::fs::read(&log).unwrap();
+    // Every digit of the rows (not the header) made a 7: steps 0, 77, 777, ….
+    let body = rows.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let other: Vec<u8> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, b)| if i >= body && b.is_ascii_digit() { b'7' } else { *b })
+        .collect();
+    for (forged, why) in [(vec![0xffu8; rows.len()], "not UTF-8 text"), (other, "is not a row of this run")] {
+        std::fs::write(&log, &forged).unwrap();
+        let (code, err) = within_30s(&["resume", o, "--quiet", "--set", "time.steps=30"], &[]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains(why) && err.contains("modified since the checkpoint"), "{err}");
+    }
+    std::fs::write(&log, &rows).unwrap();
+    // A FIFO where the next fresh run writes its log: refused, never opened.
+    std::fs::remove_file(&log).unwrap();
+    assert!(Command::new("mkfifo").arg(&log).status().unwrap().success());
+    let (code, err) = within_30s(&["run", s, "--out", o, "--quiet"], &[]);
+    assert_eq!(code, Some(2), "a FIFO as diagnostics.csv: {err}");
+    assert!(err.contains("diagnostics.csv: it is a FIFO"), "{err}");
+    // A tiny RUST_MIN_STACK: the program's threads keep their 8 MiB.
+    for stack in ["1", "4096"] {
+        let (code, err) = within_30s(&["check", s], &[("RUST_MIN_STACK", stack)]);
+        assert_eq!(code, Some(0), "RUST_MIN_STACK={stack}: {err}");
+    }
 }

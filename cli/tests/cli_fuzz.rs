@@ -24,3 +24,20 @@ fn mutated_scenes_and_npy_files_never_panic_hang_or_give_bad_outputs() {
     assert!(npy.refused > 10 && npy.runs_ok > 5, "{npy:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The hostile classes of issue #22, a few cases each: paths, special files inside run
+/// folders, simultaneous starts, forged checkpoints, environment variables.
+#[test]
+fn hostile_paths_files_starts_checkpoints_and_environments_never_panic_hang_or_lose_data() {
+    let bin = std::path::Path::new(env!("CARGO_BIN_EXE_vpm"));
+    let dir = fuzz_gen::scratch("ci-hostile");
+    let tallies = fuzz_gen::hostile_campaign(bin, &dir, 2026, 8, Duration::from_secs(60));
+    let mut findings = Vec::new();
+    for (t, name) in tallies.iter().zip(fuzz_gen::CLASSES) {
+        eprintln!("{}", t.summary_class(name));
+        assert_eq!(t.cases, 8, "{name}");
+        findings.extend(t.findings.iter().map(|f| (name, f)));
+    }
+    assert!(findings.is_empty(), "findings (folders kept in {}): {findings:#?}", dir.display());
+    let _ = std::fs::remove_dir_all(&dir);
+}

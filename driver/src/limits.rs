@@ -31,12 +31,13 @@ const PER_NODE: f64 = 210.0;
 const BASE: f64 = 16.0 * 1048576.0;
 /// Margin on the measured figures (other scenes, other allocators).
 const MARGIN: f64 = 1.15;
-/// Address space per resident byte: measured 1.43–1.49 (the smallest `ulimit -v` a run
-/// succeeds under over its peak resident size: thread stacks, allocator arenas, a buffer's
-/// growth; 2D EPDiff-H¹ and 1D shallow water at 10⁶ particles, by bisection with the vpm of
-/// 55a635f, whose guard did not read the limit), taken as 1.6 plus 64 MiB.
-const ADDRESS_PER_RESIDENT: f64 = 1.6;
+/// Address space beyond the resident estimate: 64 MiB for the program, and per thread of the
+/// pool its stack ([`pool_stack`]) and the allocator's arena (glibc reserves 64 MiB). The
+/// smallest `ulimit -v` a run succeeds under (bisected with the vpm of 55a635f, whose guard
+/// did not read the limit; 2 threads) was 373 MB for 2D EPDiff-H¹ at 10⁶ particles (peak
+/// resident 250 MB; this estimate 495 MB) and 548 MB for 1D shallow water (382 MB; 648 MB).
 const ADDRESS_BASE: f64 = 64.0 * 1048576.0;
+const ARENA: f64 = 64.0 * 1048576.0;
 
 /// What a run is estimated to need at its peak.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,7 +61,12 @@ pub fn estimate(dim: usize, scheme: &str, masses: bool, j: bool, particles: f64,
     };
     let per = scale * (PER_PARTICLE[d][usize::from(masses)][s] + if j { PER_PARTICLE_J[d] } else { 0.0 });
     let resident = MARGIN * (per * particles + PER_NODE * scale * nodes) + BASE;
-    MemoryNeed { resident, address: ADDRESS_PER_RESIDENT * resident + ADDRESS_BASE }
+    let threads = pool_threads()
+        .ok()
+        .flatten()
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let address = resident + ADDRESS_BASE + threads as f64 * (pool_stack() as f64 + ARENA);
+    MemoryNeed { resident, address }
 }
 
 /// The first number after `key` in the text file `path` (a `/proc` line).
@@ -76,11 +82,10 @@ pub fn physical_memory() -> f64 {
 }
 
 /// The process's address-space limit (`ulimit -v`, RLIMIT_AS's soft limit, from
-/// /proc/self/limits) less what it maps already; `None` when unlimited or unknown.
-pub fn address_space_left() -> Option<f64> {
-    let limit = proc_number("/proc/self/limits", "Max address space")?;
-    let mapped = proc_number("/proc/self/status", "VmSize:").map_or(0.0, |kb| kb * 1024.0);
-    Some((limit - mapped).max(0.0))
+/// /proc/self/limits); `None` when unlimited or unknown. The estimate it is compared with is
+/// of the whole process (what it maps already included).
+pub fn address_space_limit() -> Option<f64> {
+    proc_number("/proc/self/limits", "Max address space")
 }
 
 /// Refuse a run whose estimated peak exceeds 80 % of the machine's memory or the address
@@ -95,11 +100,11 @@ pub fn check_memory(need: MemoryNeed, what: &str) -> CliResult<()> {
             gib(have)
         )));
     }
-    if let Some(left) = address_space_left().filter(|&left| need.address > left) {
+    if let Some(limit) = address_space_limit().filter(|&limit| need.address > limit) {
         return Err(CliError::input(format!(
-            "{what}: the run needs an estimated {} of address space; this process may map {} more (ulimit -v); raise the limit or make the scene smaller",
+            "{what}: the run needs an estimated {} of address space; this process may map {} (ulimit -v); raise the limit or make the scene smaller",
             gib(need.address),
-            gib(left)
+            gib(limit)
         )));
     }
     Ok(())
@@ -124,9 +129,19 @@ pub fn pool_threads() -> CliResult<Option<usize>> {
     }
 }
 
-/// The program's thread pool: sized by [`pool_threads`] (one thread per core by default).
+/// Stack of each thread of the program's pool (the `vpm` program runs on one): 8 MiB, or
+/// more where `RUST_MIN_STACK` asks for more. A smaller `RUST_MIN_STACK` (`1`, `4096`: std
+/// would give the threads 16 KiB) does not shrink it; those stacks overflowed (SIGSEGV).
+pub fn pool_stack() -> usize {
+    const STACK: usize = 8 << 20;
+    let asked = std::env::var("RUST_MIN_STACK").ok().and_then(|v| v.trim().parse::<usize>().ok());
+    asked.map_or(STACK, |a| a.clamp(STACK, 1 << 30))
+}
+
+/// The program's thread pool: sized by [`pool_threads`] (one thread per core by default),
+/// each thread with [`pool_stack`] bytes of stack.
 pub fn build_pool() -> CliResult<rayon::ThreadPool> {
-    let mut b = rayon::ThreadPoolBuilder::new();
+    let mut b = rayon::ThreadPoolBuilder::new().stack_size(pool_stack());
     if let Some(n) = pool_threads()? {
         b = b.num_threads(n);
     } else {

@@ -71,7 +71,7 @@ pub fn check(path: &Path, set: &[String], program: Program) -> CliResult<()> {
         human_bytes(need.resident),
         human_bytes(need.address),
         human_bytes(0.8 * crate::limits::physical_memory()),
-        crate::limits::address_space_left().map_or(String::new(), |a| format!(", or {} more address space", human_bytes(a)))
+        crate::limits::address_space_limit().map_or(String::new(), |a| format!(", or the {} of address space ulimit -v allows", human_bytes(a)))
     );
     println!("# snapshot disk   ~{}", human_bytes(snap_bytes));
     println!("# particle-steps  {}", crate::outputs::approx(active as f64 * res.steps as f64));

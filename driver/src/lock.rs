@@ -154,7 +154,9 @@ fn take_aside(path: &Path, text: &str) {
     if std::fs::rename(path, &aside).is_err() {
         return;
     }
-    let moved = std::fs::read_to_string(&aside).unwrap_or_default();
+    // Bounded: a FIFO or a device in the lock's place is not read (it would block forever).
+    let moved = crate::input::read_text_bounded(&aside, "lock file", crate::input::MAX_INFO_BYTES)
+        .unwrap_or_default();
     if moved != text {
         // A live lock taken meanwhile: restore it unless yet another appeared.
         let _ = std::fs::hard_link(&aside, path);

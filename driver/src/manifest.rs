@@ -39,6 +39,8 @@ pub struct Tracked {
 impl Tracked {
     /// Track `dir` (which exists), continuing its manifest if it has one.
     pub fn new(dir: &Path) -> CliResult<Self> {
+        crate::output::check_regular(&dir.join(MANIFEST))
+            .map_err(|e| CliError::input(format!("run folder {}: {MANIFEST}: {e}", dir.display())))?;
         let listed = read(dir)?.unwrap_or_default();
         let mut t = TRACKED.lock().unwrap_or_else(|e| e.into_inner());
         match t.iter_mut().find(|(d, _, _)| d == dir) {
@@ -93,7 +95,10 @@ pub fn record(path: &Path) -> std::io::Result<()> {
     if rel.is_empty() || is_manifest || listed.contains(&rel) {
         return Ok(());
     }
-    let mut f = OpenOptions::new().create(true).append(true).open(dir.join(MANIFEST))?;
+    let manifest = dir.join(MANIFEST);
+    crate::output::check_regular(&manifest)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", manifest.display())))?;
+    let mut f = OpenOptions::new().create(true).append(true).open(&manifest)?;
     f.write_all(format!("{rel}\n").as_bytes())?;
     listed.insert(rel);
     Ok(())

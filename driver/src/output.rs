@@ -86,9 +86,51 @@ pub struct CsvLog {
     len: u64,
 }
 
+/// At most 60 characters of `text`, for a message.
+fn clip(text: &str) -> String {
+    match text.char_indices().nth(60) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text.to_string(),
+    }
+}
+
+/// The first `len` bytes of a log: `header`, then whole rows (each ends in a newline) whose
+/// first field, the step, increases and ends at or before `last`.
+fn check_prefix(file: &File, len: u64, header: &str, last: u64) -> Result<(), String> {
+    use std::io::{BufRead, Read};
+    let lines = std::io::BufReader::new(file.take(len)).split(b'\n');
+    let mut read = 0u64;
+    let mut previous: Option<u64> = None;
+    let mut first = true;
+    for line in lines {
+        let line = line.map_err(|e| format!("cannot read it: {e}"))?;
+        let text = std::str::from_utf8(&line).map_err(|_| "it is not UTF-8 text".to_string())?;
+        read += line.len() as u64 + 1;
+        if read > len {
+            return Err(format!("its first {len} bytes end inside a row"));
+        }
+        if std::mem::take(&mut first) {
+            if text != header {
+                return Err(format!("its header is {:?}, not {header:?}", clip(text)));
+            }
+            continue;
+        }
+        let step = text.split(',').next().and_then(|s| s.parse::<u64>().ok());
+        match step {
+            Some(s) if s <= last && previous.map_or(true, |p| s > p) => previous = Some(s),
+            _ => return Err(format!("the row {:?} is not a row of this run", clip(text))),
+        }
+    }
+    if first && len > 0 {
+        return Err("it has no header".into());
+    }
+    Ok(())
+}
+
 impl CsvLog {
     /// Create with a header row.
     pub fn create(path: PathBuf, header: &str) -> CliResult<Self> {
+        check_regular(&path).map_err(|e| CliError::input(format!("cannot write {}: {e}", path.display())))?;
         crate::manifest::record(&path).map_err(|e| write_err(&path, e))?;
         let mut file = File::create(&path).map_err(|e| write_err(&path, e))?;
         let h = format!("{header}\n");
@@ -96,8 +138,12 @@ impl CsvLog {
         file.flush().map_err(|e| write_err(&path, e))?;
         Ok(Self { path, file, line: String::with_capacity(256), len: h.len() as u64 })
     }
-    /// Reopen for appending, cut to `len` bytes (what the checkpoint saw).
-    pub fn reopen(path: PathBuf, len: u64) -> CliResult<Self> {
+    /// Reopen for appending, cut to `len` bytes (what the checkpoint of step `step` saw),
+    /// after checking that those bytes still read as this log: `header`, then whole rows whose
+    /// steps increase and end at or before `step`.
+    pub fn reopen(path: PathBuf, len: u64, header: &str, step: u64) -> CliResult<Self> {
+        check_regular(&path)
+            .map_err(|e| CliError::input(format!("cannot reopen {}: {e}", path.display())))?;
         let file = OpenOptions::new()
             .read(true)
             .write(true)
@@ -107,6 +153,12 @@ impl CsvLog {
         if have < len {
             return Err(CliError::input(format!(
                 "{} has {have} bytes but the checkpoint saw {len}: the run folder was modified",
+                path.display()
+            )));
+        }
+        if let Err(why) = check_prefix(&file, len, header, step) {
+            return Err(CliError::input(format!(
+                "{}: {why}; the run folder was modified since the checkpoint of step {step} (rerun the scene)",
                 path.display()
             )));
         }
@@ -189,6 +241,61 @@ pub fn run_status(dir: &Path) -> Option<String> {
 
 /// The sub-folders every run writes into.
 const SUBFOLDERS: [&str; 3] = ["snapshots", "final", "checkpoints"];
+/// Every sub-folder vpm may write into (plots by `vpm plot`, vtk with `output.vtk`).
+const ALL_SUBFOLDERS: [&str; 5] = ["snapshots", "final", "checkpoints", "plots", "vtk"];
+
+/// What an entry of a run folder is, in words ("a FIFO", "a symbolic link", ...).
+fn kind(t: std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_symlink() {
+        "symbolic link"
+    } else if t.is_dir() {
+        "folder"
+    } else if t.is_fifo() {
+        "FIFO"
+    } else if t.is_socket() {
+        "socket"
+    } else if t.is_block_device() || t.is_char_device() {
+        "device"
+    } else {
+        "file"
+    }
+}
+
+/// A file vpm opens in place (a CSV log, the manifest) is a regular file or absent: a FIFO
+/// would block the open forever, a link would carry the writes out of the run folder, a
+/// folder or device is not vpm's. (Files replaced whole are renamed into place, which
+/// follows nothing.)
+pub fn check_regular(path: &Path) -> std::io::Result<()> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if !m.file_type().is_file() => Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "it is a {}, not a file vpm wrote; vpm writes only regular files in its run folder (move it away or choose another folder)",
+                kind(m.file_type())
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// The run sub-folders of `dir` that exist are folders, not links to one elsewhere (vpm
+/// would write through them) nor files.
+pub fn check_subfolders(dir: &Path) -> CliResult<()> {
+    for sub in ALL_SUBFOLDERS {
+        match std::fs::symlink_metadata(dir.join(sub)) {
+            Ok(m) if !m.file_type().is_dir() => {
+                return Err(CliError::input(format!(
+                    "run folder {}: {sub} is a {}, not a folder; vpm writes only inside its run folder, so nothing was changed (move it away or choose another folder)",
+                    dir.display(),
+                    kind(m.file_type())
+                )))
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
 
 /// Make sure `dir` can be used as a run folder and track its files
 /// (`manifest.txt`, see the README's run-folder contract): create it, refuse a non-empty folder that is not a vpm run, and
@@ -231,15 +338,7 @@ fn earlier_files(dir: &Path) -> CliResult<std::collections::BTreeSet<String>> {
             dir.display()
         )));
     }
-    for sub in SUBFOLDERS {
-        let p = dir.join(sub);
-        if p.exists() && !p.is_dir() {
-            return Err(CliError::input(format!(
-                "output folder {}: {sub} exists and is not a folder; nothing was changed",
-                dir.display()
-            )));
-        }
-    }
+    check_subfolders(dir)?;
     let listed = crate::manifest::read(dir)?;
     if listed.is_none() && run_status(dir).as_deref() == Some("starting") {
         // Killed between its marker and its (empty) manifest: it wrote nothing else.
@@ -274,6 +373,7 @@ fn check_writable(dir: &Path) -> CliResult<()> {
 
 /// The sub-folders a resumed run writes into, recreated if they were deleted.
 pub fn ensure_subfolders(dir: &Path) -> CliResult<()> {
+    check_subfolders(dir)?;
     for sub in SUBFOLDERS {
         let p = dir.join(sub);
         std::fs::create_dir_all(&p).map_err(|e| {

@@ -40,7 +40,8 @@ pub fn pool() -> Option<&'static rayon::ThreadPool> {
             // would read the same variable).
             eprintln!("vpm: {e}; using one thread per core");
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            rayon::ThreadPoolBuilder::new().num_threads(cores).build().ok()
+            let stack = vpm_driver::limits::pool_stack();
+            rayon::ThreadPoolBuilder::new().num_threads(cores).stack_size(stack).build().ok()
         }
     })
     .as_ref()

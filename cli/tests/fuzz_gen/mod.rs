@@ -2,7 +2,9 @@
 //! the real binary, each outcome classified.
 //!
 //! Shared by the bounded CI test (`cli/tests/cli_fuzz.rs`) and the long campaign
-//! (`cargo run --release -p vpm-cli --example fuzz -- N_SCENES N_NPY`). Everything is driven
+//! (`cargo run --release -p vpm-cli --example fuzz -- N_SCENES N_NPY`). The hostile classes
+//! beyond scene text and NPY files (paths, special files in run folders, simultaneous
+//! starts, forged checkpoints, environment variables) are in [`hostile`]. Everything is driven
 //! by a fixed-seed SplitMix64, so a finding is reproduced by its case number.
 //!
 //! Outcomes that are findings: a panic (exit 101 or "panicked" on stderr), a signal (no exit
@@ -13,9 +15,13 @@
 //! non-finite number.
 #![allow(dead_code)]
 
+mod damage;
+mod hostile;
 mod mutate;
 mod outcome;
 
+#[allow(unused_imports)]
+pub use hostile::{hostile_campaign, CLASSES};
 pub use mutate::*;
 pub use outcome::*;
 
@@ -41,6 +47,20 @@ impl Tally {
             self.cases,
             self.checked_ok,
             self.refused,
+            self.runs,
+            self.runs_ok,
+            self.runs_failed_typed,
+            self.findings.len()
+        )
+    }
+}
+
+impl Tally {
+    /// The line of a hostile class (its cases run commands, not `check`).
+    pub fn summary_class(&self, what: &str) -> String {
+        format!(
+            "{what}: {} cases, {} processes: {} exit 0 with checked outputs, {} typed refusals or failures (exit 2/3); findings: {}",
+            self.cases,
             self.runs,
             self.runs_ok,
             self.runs_failed_typed,

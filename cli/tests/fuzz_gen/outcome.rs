@@ -1,8 +1,9 @@
 //! Running one child under limits and classifying what it did; checking an exit-0 run's
 //! outputs.
 
-use std::path::Path;
-use std::process::{Command, Stdio};
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Child processes run under this virtual-memory limit (KiB), so that an unbounded
@@ -32,10 +33,32 @@ impl Outcome {
 /// stderr go to files in `cwd` (a pipe could fill and stall the child). Returns the outcome,
 /// stdout and stderr.
 pub fn run_limited(bin: &Path, args: &[&str], cwd: &Path, limit: Duration) -> (Outcome, String, String) {
-    let (out_path, err_path) = (cwd.join("fuzz.stdout"), cwd.join("fuzz.stderr"));
-    let (Ok(out_file), Ok(err_file)) = (std::fs::File::create(&out_path), std::fs::File::create(&err_path))
-    else {
-        return (Outcome::OddExit(-1), String::new(), "cannot create the output files".into());
+    let args: Vec<OsString> = args.iter().map(OsString::from).collect();
+    match start(bin, &args, cwd, &[], "fuzz") {
+        Ok(child) => child.finish(limit),
+        Err(e) => (Outcome::OddExit(-1), String::new(), e),
+    }
+}
+
+/// A child started by [`start`], its output files named by its tag.
+pub struct Started {
+    child: Child,
+    out: PathBuf,
+    err: PathBuf,
+}
+
+/// Start `bin args...` in `cwd` under the memory limit with `env` changes (a `None` value
+/// removes the variable); output to `cwd/{tag}.stdout|stderr`. Several may run at once.
+pub fn start(
+    bin: &Path,
+    args: &[OsString],
+    cwd: &Path,
+    env: &[(OsString, Option<OsString>)],
+    tag: &str,
+) -> Result<Started, String> {
+    let (out, err) = (cwd.join(format!("{tag}.stdout")), cwd.join(format!("{tag}.stderr")));
+    let (Ok(out_file), Ok(err_file)) = (std::fs::File::create(&out), std::fs::File::create(&err)) else {
+        return Err("cannot create the output files".into());
     };
     let mut cmd = Command::new("sh");
     cmd.arg("-c")
@@ -46,42 +69,52 @@ pub fn run_limited(bin: &Path, args: &[&str], cwd: &Path, limit: Duration) -> (O
         .stdin(Stdio::null())
         .stdout(out_file)
         .stderr(err_file);
-    let mut child = match cmd.spawn() {
-        Ok(c) => c,
-        Err(e) => return (Outcome::OddExit(-1), String::new(), format!("spawn: {e}")),
-    };
-    let start = Instant::now();
-    let status = loop {
-        match child.try_wait() {
-            Ok(Some(s)) => break Some(s),
-            Ok(None) if start.elapsed() > limit => {
-                let _ = child.kill();
-                let _ = child.wait();
-                break None;
+    for (k, v) in env {
+        match v {
+            Some(v) => cmd.env(k, v),
+            None => cmd.env_remove(k),
+        };
+    }
+    let child = cmd.spawn().map_err(|e| format!("spawn: {e}"))?;
+    Ok(Started { child, out, err })
+}
+
+impl Started {
+    /// Wait at most `limit` (then kill it) and classify what it did.
+    pub fn finish(mut self, limit: Duration) -> (Outcome, String, String) {
+        let begin = Instant::now();
+        let status = loop {
+            match self.child.try_wait() {
+                Ok(Some(s)) => break Some(s),
+                Ok(None) if begin.elapsed() > limit => {
+                    let _ = self.child.kill();
+                    let _ = self.child.wait();
+                    break None;
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(2)),
+                Err(_) => break None,
             }
-            Ok(None) => std::thread::sleep(Duration::from_millis(2)),
-            Err(_) => break None,
-        }
-    };
-    let out = std::fs::read_to_string(&out_path).unwrap_or_default();
-    let err = std::fs::read_to_string(&err_path).unwrap_or_default();
-    let outcome = match status {
-        None => Outcome::Hang,
-        Some(s) => match s.code() {
-            _ if err.contains("panicked") => {
-                Outcome::Panic(err.lines().take(3).collect::<Vec<_>>().join(" | "))
-            }
-            Some(101) => Outcome::Panic(err.clone()),
-            Some(c @ (0 | 2 | 3)) => Outcome::Fine(c),
-            Some(c) => Outcome::OddExit(c),
-            None => Outcome::Signal,
-        },
-    };
-    (outcome, out, err)
+        };
+        let out = std::fs::read_to_string(&self.out).unwrap_or_default();
+        let err = std::fs::read_to_string(&self.err).unwrap_or_default();
+        let outcome = match status {
+            None => Outcome::Hang,
+            Some(s) => match s.code() {
+                _ if err.contains("panicked") => {
+                    Outcome::Panic(err.lines().take(3).collect::<Vec<_>>().join(" | "))
+                }
+                Some(101) => Outcome::Panic(err.clone()),
+                Some(c @ (0 | 2 | 3)) => Outcome::Fine(c),
+                Some(c) => Outcome::OddExit(c),
+                None => Outcome::Signal,
+            },
+        };
+        (outcome, out, err)
+    }
 }
 
 /// Read an f64 NPY file written by vpm (little-endian, C order).
-fn read_f64(path: &Path) -> Option<Vec<f64>> {
+pub fn read_f64(path: &Path) -> Option<Vec<f64>> {
     let b = std::fs::read(path).ok()?;
     let hl = u16::from_le_bytes([*b.get(8)?, *b.get(9)?]) as usize;
     let body = b.get(10 + hl..)?;

@@ -63,6 +63,7 @@ pub fn render(dir: &Path, set: &[String], program: Program) -> CliResult<Vec<Pat
         return c.plot(dir, &res);
     }
     let plots_dir = dir.join("plots");
+    crate::output::check_subfolders(dir)?;
     std::fs::create_dir_all(&plots_dir)
         .map_err(|e| CliError::input(format!("cannot create {}: {e}", plots_dir.display())))?;
     let mut written = Vec::new();

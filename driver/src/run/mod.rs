@@ -256,7 +256,7 @@ fn open_logs<const D: usize>(
                 let len = *c.logs.get(slot).ok_or_else(|| {
                     CliError::input(format!("{}: the checkpoint has no length for {name}", dir.display()))
                 })?;
-                CsvLog::reopen(dir.join(name), len)
+                CsvLog::reopen(dir.join(name), len, header, c.step)
             }
             None => CsvLog::create(dir.join(name), header),
         }
