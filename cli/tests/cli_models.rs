@@ -317,6 +317,31 @@ fn sweep_writes_its_table_and_plot() {
     let e: Vec<f64> = csv.lines().skip(1).map(|l| l.split(',').nth(5).unwrap().parse().unwrap()).collect();
     let order = (e[0] / e[1]).log2();
     assert!((1.7..2.3).contains(&order), "energy drift order {order}: {csv}");
+    // Issue #22: the plot's x in the scene's units (x_scale), its y label in words, a tick at
+    // each run and the reference slope of the expected order; the runs are the same ones.
+    let labelled = scene.replace(
+        "x = \"time.dt\"\n",
+        "x = \"time.dt\"\nx_scale = 100.0\nx_label = \"steps per unit time / 1e4\"\ny_label = \"energy drift, relative\"\norder = 2\n",
+    );
+    let sp2 = t.write("labelled.toml", &labelled);
+    ok(&vpm(&["sweep", sp2.to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    let csv2 = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let xs: Vec<f64> = csv2.lines().skip(1).map(|l| l.split(',').nth(3).unwrap().parse().unwrap()).collect();
+    assert_eq!(xs, [1.0, 0.5], "x = 100 × time.dt: {csv2}");
+    let svg = std::fs::read_to_string(out.join("sweep.svg")).unwrap();
+    for s in ["energy drift, relative", "steps per unit time / 1e4", "order 2: slope −2", "\n0.5\n", "\n1\n"]
+    {
+        assert!(svg.contains(s), "sweep.svg lacks {s:?}");
+    }
+    let bad_scale = scene.replace("x = \"time.dt\"\n", "x = \"time.dt\"\nx_scale = -1.0\n");
+    let o = vpm(&[
+        "sweep",
+        t.write("neg.toml", &bad_scale).to_str().unwrap(),
+        "--out",
+        t.path("neg").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("sweep.x_scale = -1: must be a positive finite number"), "{}", stderr(&o));
     // A sweep whose lists differ in length is refused before anything runs.
     let bad = scene.replace("\"time.steps\" = [10, 20]", "\"time.steps\" = [10]");
     let sp = t.write("bad.toml", &bad);

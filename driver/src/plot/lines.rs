@@ -110,8 +110,11 @@ impl Panel {
         let ey = ticks::extent(pts.iter().flatten().map(|p| p.1));
         let un = |e: Option<(f64, f64)>| e.map(|(a, b)| (10f64.powf(a), 10f64.powf(b)));
         let mut x = if self.log.0 { ticks::log(un(ex)) } else { ticks::linear(ex, !self.x_tight) };
-        let at: Vec<f64> =
+        let mut at: Vec<f64> =
             self.x_ticks_at.iter().copied().filter(|&v| v.is_finite() && (!self.log.0 || v > 0.0)).collect();
+        // Ascending (the axis draws labels left to right, leaving out one that would touch).
+        at.sort_by(f64::total_cmp);
+        at.dedup();
         if !at.is_empty() {
             x.labels = at.iter().map(|&v| crate::outputs::approx(v)).collect();
             x.ticks = at.iter().map(|&v| if self.log.0 { v.log10() } else { v }).collect();
