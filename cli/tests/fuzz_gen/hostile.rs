@@ -49,6 +49,11 @@ impl Call {
     }
 }
 
+/// `vpm run scene.toml --out out -q`: the base run, or a fresh run into it.
+fn fresh_run() -> Call {
+    Call::new(&["run", "scene.toml", "--out", "out", "-q"].map(std::ffi::OsStr::new))
+}
+
 /// Run `calls` at once in `cwd`; their outcomes, stdout and stderr.
 fn run_all(bin: &Path, cwd: &Path, calls: &[Call], limit: Duration) -> Vec<(Outcome, String, String)> {
     let started: Vec<_> = calls
@@ -139,22 +144,22 @@ fn record(
 
 /// A finished base run in `c/out` (the start of the folder classes).
 fn base_run(bin: &Path, c: &Path, limit: Duration) -> Result<PathBuf, String> {
-    let r = run_all(
-        bin,
-        c,
-        &[Call::new(&[
-            "run".as_ref(),
-            "scene.toml".as_ref(),
-            "--out".as_ref(),
-            "out".as_ref(),
-            "-q".as_ref(),
-        ])],
-        limit,
-    );
+    let r = run_all(bin, c, &[fresh_run()], limit);
     match &r[0] {
         (Outcome::Fine(0), _, _) => Ok(c.join("out")),
         (o, _, e) => Err(format!("the base run: {o:?} {e}")),
     }
+}
+
+/// [`base_run`], or `None` with its failure recorded as a finding of `case`.
+fn base_run_or_record(
+    bin: &Path,
+    c: &Path,
+    limit: Duration,
+    case: usize,
+    tally: &mut Tally,
+) -> Option<PathBuf> {
+    base_run(bin, c, limit).map_err(|e| tally.findings.push((case, e.clone(), Outcome::BadOutput(e)))).ok()
 }
 
 /// Paths: a run with a hostile scene path and a hostile output path.
@@ -207,16 +212,7 @@ fn newest_checkpoint(out: &Path) -> Option<PathBuf> {
 /// The three commands that open a run folder.
 fn folder_call(rng: &mut Rng) -> (Call, &'static str) {
     match rng.below(4) {
-        0 => (
-            Call::new(&[
-                "run".as_ref(),
-                "scene.toml".as_ref(),
-                "--out".as_ref(),
-                "out".as_ref(),
-                "-q".as_ref(),
-            ]),
-            "run",
-        ),
+        0 => (fresh_run(), "run"),
         1 => (Call::new(&["resume".as_ref(), "out".as_ref(), "-q".as_ref()]), "resume"),
         2 => (
             Call::new(&[
@@ -235,13 +231,7 @@ fn folder_call(rng: &mut Rng) -> (Call, &'static str) {
 /// Special files: one entry of a finished run replaced, then a command on the folder.
 fn special_case(bin: &Path, dir: &Path, rng: &mut Rng, case: usize, limit: Duration, tally: &mut Tally) {
     let c = case_dir(dir, "special", case);
-    let out = match base_run(bin, &c, limit) {
-        Ok(o) => o,
-        Err(e) => {
-            tally.findings.push((case, e.clone(), Outcome::BadOutput(e)));
-            return;
-        }
-    };
+    let Some(out) = base_run_or_record(bin, &c, limit, case, tally) else { return };
     let victim = c.join("victim");
     std::fs::create_dir_all(&victim).expect("victim folder");
     std::fs::write(victim.join("keep.txt"), USER_FILE).expect("victim file");
@@ -292,30 +282,13 @@ fn simultaneous_case(bin: &Path, dir: &Path, rng: &mut Rng, case: usize, limit: 
     let c = case_dir(dir, "together", case);
     let finished = rng.chance(0.5);
     if finished {
-        if let Err(e) = base_run(bin, &c, limit) {
-            tally.findings.push((case, e.clone(), Outcome::BadOutput(e)));
+        if base_run_or_record(bin, &c, limit, case, tally).is_none() {
             return;
         }
     }
     let n = 2 + rng.below(3);
-    let (calls, names): (Vec<Call>, Vec<&str>) = (0..n)
-        .map(|_| {
-            if finished {
-                folder_call(rng)
-            } else {
-                (
-                    Call::new(&[
-                        "run".as_ref(),
-                        "scene.toml".as_ref(),
-                        "--out".as_ref(),
-                        "out".as_ref(),
-                        "-q".as_ref(),
-                    ]),
-                    "run",
-                )
-            }
-        })
-        .unzip();
+    let (calls, names): (Vec<Call>, Vec<&str>) =
+        (0..n).map(|_| if finished { folder_call(rng) } else { (fresh_run(), "run") }).unzip();
     let results = run_all(bin, &c, &calls, limit);
     let out = c.join("out");
     let ok = record(tally, case, &format!("at once: {names:?}"), &results, |r| {
@@ -345,13 +318,7 @@ fn forged_case(
     other: &[u8],
 ) {
     let c = case_dir(dir, "forged", case);
-    let out = match base_run(bin, &c, limit) {
-        Ok(o) => o,
-        Err(e) => {
-            tally.findings.push((case, e.clone(), Outcome::BadOutput(e)));
-            return;
-        }
-    };
+    let Some(out) = base_run_or_record(bin, &c, limit, case, tally) else { return };
     let mut all: Vec<PathBuf> = std::fs::read_dir(out.join("checkpoints"))
         .map(|d| d.flatten().map(|e| e.path()).collect())
         .unwrap_or_default();
