@@ -281,10 +281,8 @@ fn special_case(bin: &Path, dir: &Path, rng: &mut Rng, case: usize, limit: Durat
 fn simultaneous_case(bin: &Path, dir: &Path, rng: &mut Rng, case: usize, limit: Duration, tally: &mut Tally) {
     let c = case_dir(dir, "together", case);
     let finished = rng.chance(0.5);
-    if finished {
-        if base_run_or_record(bin, &c, limit, case, tally).is_none() {
-            return;
-        }
+    if finished && base_run_or_record(bin, &c, limit, case, tally).is_none() {
+        return;
     }
     let n = 2 + rng.below(3);
     let (calls, names): (Vec<Call>, Vec<&str>) =
