@@ -421,7 +421,10 @@ fn a_run_the_address_space_limit_cannot_hold_is_refused_before_it_starts() {
         let line = format!(
             "ulimit -v {kb} && exec \"$0\" {cmd} \"$1\" --set 'particles.per_axis=[500, 500]' --set output.tracers=true --set time.steps=2 {out}"
         );
+        // Two threads: the address-space estimate grows with the pool (a stack and an
+        // allocator arena per thread), and the limits below are for two.
         let o = std::process::Command::new("bash")
+            .env("RAYON_NUM_THREADS", "2")
             .args(["-c", &line, BIN, scene.to_str().unwrap()])
             .output()
             .expect("bash runs");

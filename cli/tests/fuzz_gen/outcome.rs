@@ -69,6 +69,9 @@ pub fn start(
         .stdin(Stdio::null())
         .stdout(out_file)
         .stderr(err_file);
+    // Two threads unless the case sets its own: the memory guard's address-space estimate
+    // grows with the pool, and MEMORY_LIMIT_KIB is sized for two.
+    cmd.env("RAYON_NUM_THREADS", "2");
     for (k, v) in env {
         match v {
             Some(v) => cmd.env(k, v),
