@@ -329,8 +329,7 @@ fn sweep_writes_its_table_and_plot() {
     let xs: Vec<f64> = csv2.lines().skip(1).map(|l| l.split(',').nth(3).unwrap().parse().unwrap()).collect();
     assert_eq!(xs, [1.0, 0.5], "x = 100 × time.dt: {csv2}");
     let svg = std::fs::read_to_string(out.join("sweep.svg")).unwrap();
-    for s in ["energy drift, relative", "steps per unit time / 1e4", "order 2: slope −2", "\n0.5\n", "\n1\n"]
-    {
+    for s in ["energy drift, relative", "steps per unit time / 1e4", "order 2: slope 2", "\n0.5\n", "\n1\n"] {
         assert!(svg.contains(s), "sweep.svg lacks {s:?}");
     }
     let bad_scale = scene.replace("x = \"time.dt\"\n", "x = \"time.dt\"\nx_scale = -1.0\n");

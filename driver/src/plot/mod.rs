@@ -224,7 +224,7 @@ fn plot_line_elements(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> 
 
 /// The log-log plot of a sweep: `ys` against `xs` as points, with the fitted line
 /// `log y = slope log x + intercept` labelled by its slope and, for an expected `order` p, a
-/// dashed reference line ∝ x^(−p) through the first point. Returns the files written
+/// dashed reference line of slope ±p (the fit's sign) through the first point. Returns the files written
 /// (`sweep.png`, `sweep.svg`).
 pub fn sweep_plot(
     dir: &Path,
@@ -245,9 +245,12 @@ pub fn sweep_plot(
     }
     let first = xs.iter().zip(ys).find(|(x, y)| **x > 0.0 && **y > 0.0 && x.is_finite() && y.is_finite());
     if let (Some(p), Some((&xa, &ya)), Some((x0, x1))) = (order, first, pos) {
+        // The error falls with resolution (x in cells) and grows with a step (x in Δt): the
+        // reference takes the fitted slope's sign (falling without a fit).
+        let slope = if fit.is_some_and(|(s, _)| s > 0.0) { p.abs() } else { -p.abs() };
         let fx = along(x0, x1);
-        let fy = fx.iter().map(|&x| ya * (x / xa).powf(-p)).collect();
-        let name = format!("order {}: slope {}", number(p, 3), number(-p, 3));
+        let fy = fx.iter().map(|&x| ya * (x / xa).powf(slope)).collect();
+        let name = format!("order {}: slope {}", number(p, 3), number(slope, 3));
         lines.push(Line::new(name, fx, fy, color(7)).mark(Mark::Dashed));
     }
     let mut panel = Panel::new(format!("{ylabel} against {xlabel}"), xlabel, ylabel, lines);

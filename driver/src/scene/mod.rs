@@ -84,8 +84,8 @@ pub struct Sweep {
     /// Label of the y axis (default: `|result − exact|` or the result's name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub y_label: Option<String>,
-    /// The expected order p: the plot draws a dashed reference line ∝ x^(−p) through the
-    /// first run (no line without it).
+    /// The expected order p: the plot draws a dashed reference line of slope ±p (the sign of
+    /// the fitted slope: −p for x a resolution, +p for x a step) through the first run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub order: Option<f64>,
 }
