@@ -11,5 +11,6 @@ mod operators;
 mod predictor;
 mod solvers;
 mod structure;
+mod three_d;
 mod tracers;
 mod user_lagrangian;

@@ -86,8 +86,8 @@ fn dimension_mismatches() {
     bad(
         &t,
         SCENE_1D,
-        &["domain.length=[1.0, 2.0, 3.0]", "domain.cells=[8, 8, 8]"],
-        &["dimension must be 1 or 2"],
+        &["domain.length=[1.0, 2.0, 3.0, 4.0]", "domain.cells=[8, 8, 8, 8]"],
+        &["dimension must be 1, 2 or 3"],
     );
     bad(&t, SCENE_1D, &["particles.per_axis=[8, 8]"], &["particles.per_axis", "1-dimensional"]);
     bad(&t, SCENE_2D, &["domain.cells=[16]"], &["domain.cells has 1 entries"]);

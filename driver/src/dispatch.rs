@@ -24,7 +24,7 @@ pub trait Generic {
 }
 
 /// The dimensions the program runs (scenes of others are refused when they are read).
-pub const DIMENSIONS: [usize; 2] = [1, 2];
+pub const DIMENSIONS: [usize; 3] = [1, 2, 3];
 
 /// [`DIMENSIONS`] in words: `"1 or 2"`.
 pub fn dimensions_in_words() -> String {
@@ -63,6 +63,7 @@ pub fn dispatch<G: Generic>(dim: usize, degree: usize, g: G) -> Result<G::Output
     match dim {
         1 => by_degree::<1, G>(degree, g),
         2 => by_degree::<2, G>(degree, g),
+        3 => by_degree::<3, G>(degree, g),
         _ => Err(Unsupported { dim, degree }),
     }
 }

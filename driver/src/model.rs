@@ -89,7 +89,7 @@ pub trait Model: Sync + fmt::Debug {
 /// A model with its keys resolved: what a run is built from. Its per-dimension part is
 /// [`ModelFor`], implemented once generically over `D`; the supertraits list the dimensions
 /// the program runs (the one other place that names them is [`crate::dispatch`](mod@crate::dispatch)).
-pub trait Configured: ModelFor<1> + ModelFor<2> + Send + Sync + fmt::Debug {
+pub trait Configured: ModelFor<1> + ModelFor<2> + ModelFor<3> + Send + Sync + fmt::Debug {
     /// The resolved `[model]` keys (defaults filled; without `name`), as written to the run's
     /// `scene.toml`.
     fn table(&self) -> toml::Table;
@@ -110,6 +110,11 @@ pub trait Configured: ModelFor<1> + ModelFor<2> + Send + Sync + fmt::Debug {
         Err(CliError::input(format!(
             "{at}: this model reads no keys of its own here; give {at}.momentum = [..]"
         )))
+    }
+    /// Check that the model is defined in `dim` dimensions (the program runs 1D to 3D);
+    /// errors name `domain.length`.
+    fn check_dimension(&self, _dim: usize) -> CliResult<()> {
+        Ok(())
     }
     /// Check that a diagnostic of [`Model::diagnostics`] fits the scene (e.g. its dimension).
     fn check_diagnostic(&self, _name: &str, _dim: usize) -> CliResult<()> {

@@ -94,7 +94,7 @@ impl<'a> Appended<'a> {
 const AXES: [&str; 3] = ["x", "y", "z"];
 
 /// ImageData of the periodic grid, closed (module doc): the velocity `u` as a 3-vector point
-/// field and, for a model with masses, the density `rho` (grid-ordered, one per node; left
+/// field, its magnitude `speed` = |u| and, for a model with masses, the density `rho` (grid-ordered, one per node; left
 /// out when empty or of the wrong length). `cells` and `h` give the grid (axis 0 fastest, as
 /// VTK wants and as the grid orders its nodes).
 pub fn write_image_data<const D: usize>(
@@ -136,6 +136,8 @@ pub fn write_image_data<const D: usize>(
         }
     };
     f.array("u", 3, 3 * points, &names, Values::F64(&value));
+    let speed = |i: usize| u.at(node(i)).iter().map(|x| x * x).sum::<f64>().sqrt();
+    f.array("speed", 1, points, &[], Values::F64(&speed));
     let density = |i: usize| rho[node(i)];
     if with_rho {
         f.array("rho", 1, points, &[], Values::F64(&density));
@@ -297,8 +299,10 @@ mod tests {
         // 4 × 3 points: the box [0, 1.5] × [0, 0.5] with its closing nodes.
         assert!(head.contains("WholeExtent=\"0 3 0 2 0 0\"") && head.contains("Spacing=\"0.5 0.25 1\""));
         let names: Vec<&str> = arrays.iter().map(|a| a.name.as_str()).collect();
-        assert_eq!(names, ["u", "rho"]);
+        assert_eq!(names, ["u", "speed", "rho"]);
         assert_eq!(arrays[0].comps, 3);
+        let speed = f64s(&arrays[1]);
+        assert_eq!((speed.len(), speed[5]), (12, 1616f64.sqrt()), "point (1, 1) is node 4: |(4, 40)|");
         let v = f64s(&arrays[0]);
         assert_eq!(v.len(), 3 * 12);
         // VTK point (i0, i1) is node (i0 mod 3, i1 mod 2).
@@ -309,7 +313,7 @@ mod tests {
                 assert_eq!(&v[at..at + 3], &[node(i0, i1), 10.0 * node(i0, i1), 0.0], "point ({i0}, {i1})");
             }
         }
-        let r = f64s(&arrays[1]);
+        let r = f64s(&arrays[2]);
         assert_eq!(
             (r[3], r[11], r[5]),
             (100.0, 100.0, 104.0),
@@ -317,7 +321,29 @@ mod tests {
         );
         // Without masses, or with a density of the wrong length, no rho.
         let (_, arrays) = parse(&image_data::<2>(&[3, 2], &[0.5, 0.25], &u, &rho[..5]));
-        assert_eq!(arrays.len(), 1);
+        assert_eq!(arrays.len(), 2);
+    }
+
+    #[test]
+    fn image_data_in_3d_closes_all_three_axes() {
+        // 2 × 3 × 2 grid (axis 0 fastest), u = (k, 0, -k).
+        let n = 12;
+        let data: Vec<f64> =
+            (0..n).map(|k| k as f64).chain(vec![0.0; n]).chain((0..n).map(|k| -(k as f64))).collect();
+        let u = GridField::<3>::from_vec(n, data);
+        let (head, arrays) = parse(&image_data::<3>(&[2, 3, 2], &[0.5, 0.25, 1.0], &u, &[]));
+        assert!(
+            head.contains("WholeExtent=\"0 2 0 3 0 2\"") && head.contains("Spacing=\"0.5 0.25 1\""),
+            "{head}"
+        );
+        let v = f64s(&arrays[0]);
+        assert_eq!(v.len(), 3 * 3 * 4 * 3);
+        // VTK point (i0, i1, i2) is node (i0 mod 2) + 2 (i1 mod 3) + 6 (i2 mod 2).
+        for (i0, i1, i2) in [(0, 0, 0), (1, 2, 1), (2, 3, 2), (1, 1, 2)] {
+            let node = (i0 % 2 + 2 * (i1 % 3) + 6 * (i2 % 2)) as f64;
+            let at = 3 * (i0 + 3 * (i1 + 4 * i2));
+            assert_eq!(&v[at..at + 3], &[node, 0.0, -node], "point ({i0}, {i1}, {i2})");
+        }
     }
 
     #[test]

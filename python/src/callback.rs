@@ -2,7 +2,8 @@
 //! and the slot that keeps the first error.
 //!
 //! Grid vector fields cross as NumPy arrays of shape `(*cells, d)`, C order, entry
-//! `[i0, (i1,) c]` the component `c` at node `(i0, i1)` (the layout of `final/u.npy`);
+//! `[i0, (i1, (i2,)) c]` the component `c` at node `(i0, i1, i2)` (the layout of
+//! `final/u.npy`);
 //! densities (one value per node) as arrays of shape `(*cells,)`, C order (the layout of
 //! `final/rho.npy`); an empty density slice (the framework's "the density does not change")
 //! crosses as `None`. Returned arrays are converted to float64 and must have exactly the

@@ -37,7 +37,7 @@ mod scene;
 pub use vpm_registry::PROGRAM;
 
 /// A periodic uniform grid: `cells[a]` nodes on axis `a` of a box of side `length[a]`; node
-/// `k` at `k * length / cells` (1D or 2D).
+/// `k` at `k * length / cells` (1D, 2D or 3D).
 #[pyclass(module = "vpm._vpm", frozen)]
 #[derive(Clone)]
 pub struct Grid {
@@ -80,7 +80,7 @@ impl Grid {
     fn length(&self) -> Vec<f64> {
         self.length.clone()
     }
-    /// Dimension (1 or 2).
+    /// Dimension (1, 2 or 3).
     #[getter]
     fn dim(&self) -> usize {
         self.cells.len()
@@ -90,7 +90,7 @@ impl Grid {
     fn spacing(&self) -> Vec<f64> {
         self.cells.iter().zip(&self.length).map(|(&n, &l)| l / n as f64).collect()
     }
-    /// Node coordinates, shape `(*cells, d)`: entry `[i0, i1, a]` is `i_a * spacing[a]`.
+    /// Node coordinates, shape `(*cells, d)`: entry `[i0, .., i_{d-1}, a]` is `i_a * spacing[a]`.
     fn coordinates<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let n: usize = self.cells.iter().product();
         let d = self.cells.len();

@@ -223,8 +223,9 @@ def run_scene(scene, out=None, set=None, verbose=False, progress=None):
 class MatchResult:
     """A finished ``vpm match``: ``p0`` (n, d) the initial momenta found, ``q`` (n, d) the
     template shot with them to T, ``gradient`` (n, d) the gradient of J at ``p0`` (``None``
-    for exact shooting), ``grid_lines`` (lines, points, 2) the grid lines carried by the flow
-    (2D; else ``None``); ``rows``: the columns of ``matching.csv`` as 1-D float arrays
+    for exact shooting), ``grid_lines`` (lines, points, d) the grid lines carried by the flow
+    (2D; in 3D lines of the x-y plane through the middle of the shapes' z range; ``None``
+    in 1D); ``rows``: the columns of ``matching.csv`` as 1-D float arrays
     (``iteration``, ``objective``, ``energy``, ``data``, ``grad_norm``, ``wall_s``; exact
     shooting: ``iteration``, ``residual``); ``info``: ``run.json`` as a dict, with
     ``reason`` (why the optimiser stopped), ``iterations``, ``converged``, ``objective``,

@@ -21,7 +21,7 @@ FloatArray = npt.NDArray[np.float64]
 ArrayLike = npt.ArrayLike
 
 class Grid:
-    """A periodic uniform grid: cells[a] nodes on axis a of a box of side length[a] (1D, 2D)."""
+    """A periodic uniform grid: cells[a] nodes on axis a of a box of side length[a] (1D, 2D, 3D)."""
 
     def __init__(self, cells: Sequence[int], length: Optional[Sequence[float]] = None) -> None: ...
     @property
@@ -215,7 +215,7 @@ def run_scene(
     progress: Any = None,
 ) -> SceneResult: ...
 class MatchResult:
-    """p0, q (n, d); gradient (n, d) or None (exact shooting); grid_lines (lines, points, 2)
+    """p0, q (n, d); gradient (n, d) or None (exact shooting); grid_lines (lines, points, d)
     or None (1D); rows: the columns of matching.csv; info: run.json; reason, iterations,
     converged, objective, energy, data, grad_norm; out: the folder or None."""
 

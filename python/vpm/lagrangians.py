@@ -1,9 +1,12 @@
 """Lagrangians written in NumPy: templates for your own, and references for tests.
 
 :class:`H1` is EPDiff's H^1 Lagrangian ``L(u) = 1/2 u.Hu`` with the finite-element
-Helmholtz matrix ``H = M + alpha^2 K`` (P1 hats in 1D, Q1 bilinear elements in 2D) on the
-periodic grid, the same operator as the Rust model ``epdiff-h1``: H is circulant with
-symbol ``m(th) + alpha^2 k(th)`` in 1D, ``m1 m2 + alpha^2 (k1 m2 + m1 k2)`` in 2D, where
+Helmholtz matrix ``H = M + alpha^2 K`` (P1 hats in 1D, Q1 bilinear elements in 2D, Q1
+trilinear elements in 3D) on the periodic grid, the same operator as the Rust model
+``epdiff-h1``: H is circulant with symbol ``m(th) + alpha^2 k(th)`` in 1D,
+``m1 m2 + alpha^2 (k1 m2 + m1 k2)`` in 2D, ``m1 m2 m3 + alpha^2 (k1 m2 m3 + m1 k2 m3 +
+m1 m2 k3)`` in 3D (the mass a product over the axes, the stiffness a sum over the axes of
+``k`` on that axis times ``m`` on the others), where
 ``m(th) = h (4 + 2 cos th) / 6`` and ``k(th) = (2 - 2 cos th) / h``; so ``apply_h`` and
 ``solve_h`` are a real FFT, a multiplication or division by the symbol, and an inverse FFT.
 
@@ -37,11 +40,12 @@ class H1:
             shape[a] = len(j)
             ms.append((h * (4.0 + 2.0 * np.cos(th)) / 6.0).reshape(shape))
             ks.append(((2.0 - 2.0 * np.cos(th)) / h).reshape(shape))
-        if len(self.cells) == 1:
-            sym = ms[0] + alpha**2 * ks[0]
-        else:
-            sym = ms[0] * ms[1] + alpha**2 * (ks[0] * ms[1] + ms[0] * ks[1])
-        self.symbol = sym[..., None]
+        mass = np.prod(np.broadcast_arrays(*ms), axis=0)
+        stiffness = sum(
+            np.prod(np.broadcast_arrays(*(ks[b] if b == a else ms[b] for b in self.axes)), axis=0)
+            for a in self.axes
+        )
+        self.symbol = (mass + alpha**2 * stiffness)[..., None]
 
     def _apply(self, x, f):
         xh = np.fft.rfftn(x, axes=self.axes)

@@ -164,6 +164,41 @@ pub fn circle_points<const D: usize>(
         .collect())
 }
 
+/// `count` points on the circle of radius `radius` about `center` in 3D, in the plane
+/// through `center` normal to `normal`, counter-clockwise seen from the tip of `normal` (the
+/// right-hand rule: the loop's circulation is positive for a vortex along `normal`). With
+/// $\hat n$ the unit normal, $e_1 = \widehat{a \times \hat n}$ for the coordinate axis $a$
+/// least aligned with $\hat n$ and $e_2 = \hat n \times e_1$, the points are
+/// $x_i = c + r(\cos\theta_i\, e_1 + \sin\theta_i\, e_2)$; for $\hat n = e_z$ this is
+/// [`circle_points`] (the plane of axes 0 and 1, from angle 0 on axis 0).
+pub fn circle_points_normal(
+    center: [f64; 3],
+    radius: f64,
+    normal: [f64; 3],
+    count: usize,
+) -> Result<Vec<[f64; 3]>, DiagnosticsError> {
+    let len = normal.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if !(len.is_finite() && len > 0.0) {
+        return Err(DiagnosticsError::BadParameter {
+            reason: format!("circle normal {normal:?} must be a finite non-zero vector"),
+        });
+    }
+    let n = normal.map(|x| x / len);
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    };
+    // The axis least aligned with n; for n = e_z, a = e_y gives e1 = e_x, e2 = e_y.
+    let least = (0..3).min_by(|&i, &j| n[i].abs().total_cmp(&n[j].abs()).then(j.cmp(&i))).unwrap_or(0);
+    let mut a = [0.0; 3];
+    a[least] = 1.0;
+    let e1 = cross(a, n);
+    let l1 = e1.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let e1 = e1.map(|x| x / l1);
+    let e2 = cross(n, e1);
+    let flat = circle_points([0.0, 0.0], radius, count)?;
+    Ok(flat.iter().map(|&[c, s]| std::array::from_fn(|k| center[k] + c * e1[k] + s * e2[k])).collect())
+}
+
 /// Append particles at `points` with momenta `momenta` (zero momentum makes them passive
 /// tracers) to `state` ([`ParticleState::push`]: $J = I$, mass 0, no images where the state
 /// has them), and return the material loop through them in the given order. Every point and
@@ -341,6 +376,33 @@ impl<const D: usize> Bins<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn circles_about_a_normal_lie_in_its_plane_and_turn_by_the_right_hand_rule() {
+        let c = [0.4, 0.5, 0.6];
+        let flat = circle_points([0.4, 0.5, 0.6], 0.2, 12).unwrap();
+        assert_eq!(circle_points_normal(c, 0.2, [0.0, 0.0, 3.0], 12).unwrap(), flat);
+        for normal in [[1.0, 0.0, 0.0], [0.3, -0.5, 0.8], [0.0, -2.0, 0.0]] {
+            let pts = circle_points_normal(c, 0.2, normal, 16).unwrap();
+            let len = normal.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let rel: Vec<[f64; 3]> = pts.iter().map(|x| std::array::from_fn(|k| x[k] - c[k])).collect();
+            for r in &rel {
+                let dist = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let along: f64 = r.iter().zip(&normal).map(|(a, b)| a * b).sum::<f64>() / len;
+                assert!((dist - 0.2).abs() < 1e-15 && along.abs() < 1e-15, "{normal:?}: {r:?}");
+            }
+            // Consecutive radii turn counter-clockwise about the normal: (r0 x r1) . n > 0.
+            let (a, b) = (rel[0], rel[1]);
+            let turn = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+            assert!(turn.iter().zip(&normal).map(|(x, y)| x * y).sum::<f64>() > 0.0, "{normal:?}");
+        }
+        for bad in [[0.0; 3], [f64::NAN, 0.0, 1.0]] {
+            assert!(matches!(
+                circle_points_normal(c, 0.2, bad, 8),
+                Err(DiagnosticsError::BadParameter { .. })
+            ));
+        }
+    }
 
     #[test]
     fn periodic_loop_across_the_boundary_and_line_elements() {

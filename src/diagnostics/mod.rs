@@ -10,7 +10,9 @@ use std::fmt;
 
 use crate::{GridField, GridLagrangian, Integrator, LagrangianError, ParticleState, VpmDistribution};
 
-pub use circulation::{append_particles, circle_points, nearest_particles, MaterialLoop};
+pub use circulation::{
+    append_particles, circle_points, circle_points_normal, nearest_particles, MaterialLoop,
+};
 pub use coadjoint::coadjoint_covector;
 
 /// Why a diagnostic could not be computed.

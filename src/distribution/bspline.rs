@@ -7,10 +7,10 @@ use std::marker::PhantomData;
 use rayon::prelude::*;
 
 use super::kernels::{gather_one, visit, visit_hessian, Stencil};
-use super::kernels2d;
 use super::locate::{for_stencils, Block, Locator};
 use super::padded::Padded;
 use super::VpmDistribution;
+use super::{kernels2d, kernels3d};
 use crate::basis::{Basis1d, LANES};
 use crate::grid::{Grid, GridField};
 
@@ -172,7 +172,7 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
     }
 }
 
-/// Add $c\,\psi_k$ over one particle's stencil into the padded buffer (row slices in 1D/2D).
+/// Add $c\,\psi_k$ over one particle's stencil into the padded buffer (row slices in 1D–3D).
 #[inline(always)]
 fn scatter<const D: usize>(
     buf: &mut [f64],
@@ -198,6 +198,18 @@ fn scatter<const D: usize>(
             3 => return kernels2d::scatter::<3>(b0, b1, s.first, strides[1], s.w, cc),
             4 => return kernels2d::scatter4(b0, b1, s.first, strides[1], s.w, cc),
             5 => return kernels2d::scatter::<5>(b0, b1, s.first, strides[1], s.w, cc),
+            _ => {}
+        }
+    }
+    if D == 3 {
+        let (b0, rest) = buf.split_at_mut(len);
+        let (b1, b2) = rest.split_at_mut(len);
+        let (cc, f, st) = ([c[0], c[1], c[2]], s.first, (strides[1], strides[2]));
+        match w {
+            2 => return kernels3d::scatter::<2>([b0, b1, b2], f, st, s.w, cc),
+            3 => return kernels3d::scatter::<3>([b0, b1, b2], f, st, s.w, cc),
+            4 => return kernels3d::scatter4([b0, b1, b2], f, st, s.w, cc),
+            5 => return kernels3d::scatter::<5>([b0, b1, b2], f, st, s.w, cc),
             _ => {}
         }
     }

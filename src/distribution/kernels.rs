@@ -3,7 +3,7 @@
 //! Particles address a *padded* grid, $n_a + W - 1$ nodes per axis, so a stencil is a
 //! contiguous box and the innermost loop runs over consecutive memory without modulo.
 
-use super::kernels2d;
+use super::{kernels2d, kernels3d};
 
 /// One particle's stencil on the padded grid: the padded flat index of its first node and,
 /// per axis, the 1D weights `w[a*W + j]` and derivatives `dw[a*W + j]` (physical units).
@@ -123,8 +123,9 @@ fn advance<const D: usize>(j: &mut [usize; D], w: usize) -> bool {
     false
 }
 
-/// Velocity and gradient of padded field `pu` at one particle: 1D inline, 2D by the
-/// fixed-width row-factored kernels of [`kernels2d`], other dimensions by the odometer visit.
+/// Velocity and gradient of padded field `pu` at one particle: 1D inline, 2D and 3D by the
+/// fixed-width row-factored kernels of [`kernels2d`] and [`kernels3d`], other dimensions by
+/// the odometer visit.
 #[inline(always)]
 pub(crate) fn gather_one<const D: usize, const V: bool, const A: bool>(
     pu: &[f64],
@@ -159,6 +160,24 @@ pub(crate) fn gather_one<const D: usize, const V: bool, const A: bool>(
             v[..2].copy_from_slice(&v2);
             for i in 0..2 {
                 a[i][..2].copy_from_slice(&a2[i]);
+            }
+            return (v, a);
+        }
+    }
+    if D == 3 {
+        let u = [&pu[..len], &pu[len..2 * len], &pu[2 * len..3 * len]];
+        let (f, st) = (s.first, (strides[1], strides[2]));
+        let fixed = match w {
+            2 => Some(kernels3d::gather::<2, V, A>(u, f, st, s.w, s.dw)),
+            3 => Some(kernels3d::gather::<3, V, A>(u, f, st, s.w, s.dw)),
+            4 => Some(kernels3d::gather4::<V, A>(u, f, st, s.w, s.dw)),
+            5 => Some(kernels3d::gather::<5, V, A>(u, f, st, s.w, s.dw)),
+            _ => None,
+        };
+        if let Some((v3, a3)) = fixed {
+            v.copy_from_slice(&v3[..D]);
+            for i in 0..D {
+                a[i].copy_from_slice(&a3[i][..D]);
             }
             return (v, a);
         }

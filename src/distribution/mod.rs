@@ -13,6 +13,7 @@
 mod bspline;
 mod kernels;
 mod kernels2d;
+mod kernels3d;
 mod locate;
 mod padded;
 mod passive;

@@ -1,4 +1,5 @@
-//! 2D colour maps of a grid field at several times (|u| "speed", ρ "density"; Figs 8, 9):
+//! 2D colour maps of a grid field at several times (|u| "speed", ρ "density"; Figs 8, 9; the
+//! slices and projections of a 3D field, [`super::volume`]):
 //! at most four panels a row, each drawn with the domain's aspect ratio (a circle stays a
 //! circle), one shared colour scale and a colour bar with its ticks on the right, or (per
 //! panel) each panel its own scale and bar.
@@ -65,6 +66,8 @@ pub struct Maps {
     pub panels: Vec<(String, Vec<f64>)>,
     pub n: (usize, usize),
     pub l: (f64, f64),
+    /// The axis labels, across and up (`("x", "y")` for a 2D domain).
+    pub labels: (String, String),
     /// The colour scale starts at 0 (magnitudes).
     pub from_zero: bool,
     /// Each panel its own colour range and bar (else one shared by all).
@@ -107,7 +110,8 @@ impl Maps {
             vec![shared; self.panels.len().max(1)]
         };
         let caption = self.panels.iter().map(|p| p.0.as_str()).max_by_key(|c| c.len()).unwrap_or("");
-        let margins = Axes { x: &x, y: &y, xlabel: "x", ylabel: "y", title: caption }.margins();
+        let (xl, yl) = (self.labels.0.as_str(), self.labels.1.as_str());
+        let margins = Axes { x: &x, y: &y, xlabel: xl, ylabel: yl, title: caption }.margins();
         let cell = (
             (margins.left + plot.0 + margins.right).ceil() as u32,
             (margins.top + plot.1 + margins.bottom).ceil() as u32,
@@ -140,7 +144,8 @@ impl Maps {
         if let Some(e) = BitMapElement::with_owned_buffer((lay.x.lo, lay.y.hi), (w, h), img) {
             chart.plotting_area().draw(&e)?;
         }
-        let a = Axes { x: &lay.x, y: &lay.y, xlabel: "x", ylabel: "y", title: caption };
+        let (xl, yl) = (self.labels.0.as_str(), self.labels.1.as_str());
+        let a = Axes { x: &lay.x, y: &lay.y, xlabel: xl, ylabel: yl, title: caption };
         axes::decorate(area, &chart, px, &a)?;
         if self.per_panel {
             let (_, bar) = area.split_horizontally(x1 + 1);

@@ -2,7 +2,9 @@
 //! SVG beside it (plotters; bundled DejaVu Sans font), atomically (temporary file, rename).
 //!
 //! - `u`, `rho`: u(x), ρ(x) at the plot times (Figs 4, 6);
-//! - `speed`, `density`: |u| and ρ maps with a colour bar, at most four a row (Figs 8, 9);
+//! - `speed`, `density`: |u| and ρ maps with a colour bar, at most four a row (Figs 8, 9); in
+//!   3D one figure per view of [`volume::VIEWS`] (`speed.png` the mid-plane z = L/2, then
+//!   `speed_xz.png`, `speed_yz.png` and the maximum over z, `speed_max_z.png`);
 //! - `pj`, `circulation`: P·J per particle and the Kelvin circulation against t (Figs 10, 13);
 //! - `loop`, `line-elements`: the material loop and its line elements (Figs 11, 12);
 //! - `energy`: the relative energy error, from `energy.csv` (every step) when present,
@@ -24,6 +26,7 @@ mod maps;
 mod series;
 pub mod shapes;
 pub mod ticks;
+mod volume;
 
 use std::path::{Path, PathBuf};
 
@@ -71,20 +74,27 @@ pub fn render(dir: &Path, set: &[String], program: Program) -> CliResult<Vec<Pat
     let (rho_x, rho_map, rho_bar) = (format!("{rho} ρ(x)"), format!("{rho} ρ"), format!("ρ ({rho})"));
     for name in &res.plots {
         let path = plots_dir.join(format!("{name}.png"));
-        match name.as_str() {
-            "u" => series::profiles(dir, &res, &path, ("u", "velocity u(x)", "u"))?,
-            "rho" => series::profiles(dir, &res, &path, ("rho", &rho_x, "ρ"))?,
+        let files = match name.as_str() {
             "speed" => plot_maps(dir, &res, &path, ("u", "speed |u|", "|u| (speed)"))?,
             "density" => plot_maps(dir, &res, &path, ("rho", &rho_map, &rho_bar))?,
-            "pj" => series::pj(dir, &path)?,
-            "circulation" => series::circulation(dir, &path)?,
-            "loop" => plot_loop(dir, &res, &path)?,
-            "line-elements" => plot_line_elements(dir, &res, &path)?,
-            "energy" => series::energy(dir, &path)?,
-            other => return Err(CliError::input(format!("unknown plot {other:?}"))),
+            _ => {
+                match name.as_str() {
+                    "u" => series::profiles(dir, &res, &path, ("u", "velocity u(x)", "u"))?,
+                    "rho" => series::profiles(dir, &res, &path, ("rho", &rho_x, "ρ"))?,
+                    "pj" => series::pj(dir, &path)?,
+                    "circulation" => series::circulation(dir, &path)?,
+                    "loop" => plot_loop(dir, &res, &path)?,
+                    "line-elements" => plot_line_elements(dir, &res, &path)?,
+                    "energy" => series::energy(dir, &path)?,
+                    other => return Err(CliError::input(format!("unknown plot {other:?}"))),
+                }
+                vec![path]
+            }
+        };
+        for f in files {
+            let svg = f.with_extension("svg");
+            written.extend([f, svg]);
         }
-        written.push(path.clone());
-        written.push(path.with_extension("svg"));
     }
     Ok(written)
 }
@@ -145,31 +155,51 @@ fn plot_maps(
     res: &Resolved,
     path: &Path,
     (prefix, title, what): (&str, &str, &str),
-) -> CliResult<()> {
+) -> CliResult<Vec<PathBuf>> {
     let d = &res.scene.domain;
-    if d.cells.len() < 2 || d.length.len() < 2 {
-        return Err(CliError::input(format!("plot {title:?} needs a 2D domain")));
+    let dim = d.cells.len();
+    if !(2..=3).contains(&dim) || d.length.len() != dim {
+        return Err(CliError::input(format!("plot {title:?} needs a 2D or 3D domain")));
     }
-    let (n0, n1) = (d.cells[0] as usize, d.cells[1] as usize);
+    let n: Vec<usize> = d.cells.iter().map(|&c| c as usize).collect();
     let vector = prefix == "u";
-    let mut panels = Vec::new();
+    let mut fields = Vec::new();
     for s in res.plot_steps(false) {
-        let a = snapshot(dir, prefix, s, Some(if vector { 2 } else { 1 } * n0 * n1))?;
-        let v: Vec<f64> =
-            if vector { a.data.chunks_exact(2).map(|v| v[0].hypot(v[1])).collect() } else { a.data };
-        panels.push((time_caption(res, s), v));
+        let a = snapshot(dir, prefix, s, Some(if vector { dim } else { 1 } * n.iter().product::<usize>()))?;
+        let v: Vec<f64> = if vector {
+            a.data.chunks_exact(dim).map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt()).collect()
+        } else {
+            a.data
+        };
+        fields.push((time_caption(res, s), v));
     }
-    let maps = Maps {
-        title: title.to_string(),
+    let per_panel = res.scene.output.map_scale.as_deref() == Some("per-panel");
+    let maps = |title: String, panels, n: (usize, usize), l: (f64, f64), labels: (&str, &str)| Maps {
+        title,
         what: what.to_string(),
         panels,
-        n: (n0, n1),
-        l: (d.length[0], d.length[1]),
+        n,
+        l,
+        labels: (labels.0.to_string(), labels.1.to_string()),
         from_zero: vector,
-        per_panel: res.scene.output.map_scale.as_deref() == Some("per-panel"),
+        per_panel,
     };
-    save(path, &maps)?;
-    Ok(())
+    if dim == 2 {
+        save(path, &maps(title.to_string(), fields, (n[0], n[1]), (d.length[0], d.length[1]), ("x", "y")))?;
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let (n3, l3) = ([n[0], n[1], n[2]], [d.length[0], d.length[1], d.length[2]]);
+    let mut written = Vec::new();
+    for view in volume::VIEWS {
+        let (a, b) = view.axes();
+        let panels = fields.iter().map(|(c, v)| (c.clone(), view.apply(v, n3))).collect();
+        let t = format!("{title}, {}", view.describe(l3, |x| number(x, 4)));
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(prefix);
+        let file = path.with_file_name(format!("{stem}{}.png", view.suffix()));
+        save(&file, &maps(t, panels, (n3[a], n3[b]), (l3[a], l3[b]), (volume::AXES[a], volume::AXES[b])))?;
+        written.push(file);
+    }
+    Ok(written)
 }
 
 fn pairs(v: &[f64]) -> Vec<(f64, f64)> {
@@ -312,6 +342,7 @@ mod tests {
             panels: vec![("a".into(), vec![nan; 4]), ("b".into(), vec![0.0; 3])],
             n: (2, 2),
             l: (1.0, 0.0),
+            labels: ("x".into(), "y".into()),
             from_zero: true,
             per_panel: false,
         };

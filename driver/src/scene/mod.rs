@@ -286,7 +286,7 @@ pub struct Output {
     /// Particles whose P·J is recorded in `pj.csv` (for the P·J plot).
     #[serde(default = "default_pj_sample")]
     pub pj_sample: i64,
-    /// Circulation loops (2D): closed chains of particles nearest a circle.
+    /// Circulation loops (2D, 3D): closed chains of particles nearest a circle.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loops: Vec<LoopSpec>,
 }
@@ -315,6 +315,10 @@ impl Default for Output {
 pub struct LoopSpec {
     pub center: Vec<f64>,
     pub radius: f64,
+    /// 3D: the normal of the circle's plane (default the z axis); the loop turns
+    /// counter-clockwise about it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal: Option<Vec<f64>>,
     #[serde(default = "default_loop_points")]
     pub points: i64,
 }

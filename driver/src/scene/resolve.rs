@@ -148,6 +148,7 @@ impl Scene {
     pub fn resolve(mut self, base: &Path, program: Program) -> CliResult<Resolved> {
         let (kind, model) = configure_model(&mut self.model, program)?;
         let (dim, degree) = resolve_domain(&self)?;
+        model.check_dimension(dim)?;
         check_particles(&self, dim)?;
         let mut rules = SceneRules::default();
         let ctx = SectionContext { dim, model_name: kind.name(), model: model.as_ref(), base };
@@ -440,10 +441,11 @@ fn check_output_values(o: &Output, lengths: &[f64], model: &dyn Model) -> CliRes
     }
     for (i, l) in o.loops.iter().enumerate() {
         let k = format!("output.loops[{i}]");
-        if dim != 2 {
-            return Err(CliError::input(format!("{k}: circulation loops need a 2D domain")));
+        if dim < 2 {
+            return Err(CliError::input(format!("{k}: circulation loops need a 2D or 3D domain")));
         }
         check_len(&format!("{k}.center"), &l.center, dim)?;
+        check_loop_normal(&k, l.normal.as_deref(), dim)?;
         positive(&format!("{k}.radius"), l.radius)?;
         let fit = 0.5 * lengths.iter().copied().fold(f64::INFINITY, f64::min);
         if l.radius >= fit {
@@ -463,17 +465,41 @@ fn check_output_values(o: &Output, lengths: &[f64], model: &dyn Model) -> CliRes
     Ok(())
 }
 
+/// A loop's `normal`: 3D only, three finite entries, not all zero.
+fn check_loop_normal(k: &str, normal: Option<&[f64]>, dim: usize) -> CliResult<()> {
+    let Some(n) = normal else { return Ok(()) };
+    if dim != 3 {
+        return Err(CliError::input(format!(
+            "{k}.normal: only for 3D domains (a {dim}D loop lies in the plane of the domain)"
+        )));
+    }
+    check_len(&format!("{k}.normal"), n, 3)?;
+    let len = n.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if !(len.is_finite() && len > 0.0) {
+        return Err(CliError::input(format!(
+            "{k}.normal = [{}]: must be a finite vector of non-zero length (the circle's plane is normal to it)",
+            n.iter().map(|&x| short(x)).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    Ok(())
+}
+
 /// Which outputs need which dimension and masses.
 fn check_output_fit(o: &Output, dim: usize, masses: bool) -> CliResult<()> {
     let has = |list: &[String], n: &str| list.iter().any(|x| x == n);
     // The dimension of each plot's scenes (the time series `pj`, `circulation`, `energy`
     // have none).
-    for (name, for_dim) in
-        [("speed", 2), ("density", 2), ("loop", 2), ("line-elements", 2), ("u", 1), ("rho", 1)]
-    {
-        if has(&o.plots, name) && dim != for_dim {
+    for (name, dims, words) in [
+        ("speed", &[2, 3][..], "2D and 3D"),
+        ("density", &[2, 3], "2D and 3D"),
+        ("loop", &[2], "2D"),
+        ("line-elements", &[2], "2D"),
+        ("u", &[1], "1D"),
+        ("rho", &[1], "1D"),
+    ] {
+        if has(&o.plots, name) && !dims.contains(&dim) {
             return Err(CliError::input(format!(
-                "output.plots = {name:?}: this plot is for {for_dim}D scenes; the domain is {dim}D"
+                "output.plots = {name:?}: this plot is for {words} scenes; the domain is {dim}D"
             )));
         }
     }
@@ -488,8 +514,8 @@ fn check_output_fit(o: &Output, dim: usize, masses: bool) -> CliResult<()> {
             )));
         }
     }
-    if has(&o.diagnostics, "circulation") && dim != 2 {
-        return Err(CliError::input("output.diagnostics = \"circulation\": needs a 2D domain"));
+    if has(&o.diagnostics, "circulation") && dim < 2 {
+        return Err(CliError::input("output.diagnostics = \"circulation\": needs a 2D or 3D domain"));
     }
     Ok(())
 }
@@ -523,8 +549,9 @@ fn resolve_output(
     if loops_needed && o.loops.is_empty() {
         let l = &sc.domain.length;
         o.loops.push(LoopSpec {
-            center: vec![0.5 * l[0], 0.5 * l[1]],
+            center: l.iter().map(|x| 0.5 * x).collect(),
             radius: 0.25 * l[0].min(l[1]),
+            normal: None,
             points: 64,
         });
     }

@@ -177,6 +177,14 @@ impl Configured for Keys {
     fn density_name(&self) -> &'static str {
         "depth"
     }
+    fn check_dimension(&self, dim: usize) -> CliResult<()> {
+        if dim > 2 {
+            return Err(CliError::input(format!(
+                "domain.length has {dim} entries: shallow water is depth-averaged, so its domain is 1D or 2D (the depth h is the third dimension); for a 3D fluid with a density use model.name = \"epdiff-h1-potential\""
+            )));
+        }
+        Ok(())
+    }
     fn result(&self, name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
         let omega = frequency(dir)?;
         if name == "frequency" {

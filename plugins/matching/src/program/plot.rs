@@ -1,5 +1,6 @@
 //! The plots of a `vpm match` run folder: the shapes (template, target, the template shot
-//! to T, and the grid lines carried by the flow) on equal-scale axes, and the optimiser's
+//! to T, and the grid lines carried by the flow) on equal-scale axes (2D; in 3D projected
+//! onto the x–y plane, said in the title), and the optimiser's
 //! convergence (objective, energy, data term and gradient norm against the iteration; for
 //! exact shooting the residual max |Q(T) − Y|).
 
@@ -41,6 +42,8 @@ enum Style {
 struct ShapeFigure {
     title: String,
     grid: Vec<Vec<(f64, f64)>>,
+    /// The grid lines' legend entry.
+    grid_label: String,
     curves: Vec<Curve>,
     side: f64,
 }
@@ -64,7 +67,7 @@ impl ShapeFigure {
     }
 
     fn legend_w(&self) -> f64 {
-        let labels = self.curves.iter().map(|c| c.label.as_str()).chain(["deformed grid"]);
+        let labels = self.curves.iter().map(|c| c.label.as_str()).chain([self.grid_label.as_str()]);
         LEGEND_W + labels.map(|l| text_w(l, TICK_PT)).fold(0.0, f64::max) + 8.0
     }
 
@@ -79,7 +82,7 @@ impl ShapeFigure {
         let mut entries: Vec<(&str, RGBColor, Style)> =
             self.curves.iter().map(|c| (c.label.as_str(), c.color, c.style)).collect();
         if !self.grid.is_empty() {
-            entries.push(("deformed grid", GRID_GREY, Style::Solid(1.0)));
+            entries.push((self.grid_label.as_str(), GRID_GREY, Style::Solid(1.0)));
         }
         for (k, (label, c, style)) in entries.into_iter().enumerate() {
             let y = y0 + row / 2 + k as i32 * row;
@@ -167,68 +170,87 @@ impl Figure for ShapeFigure {
     }
 }
 
-fn pairs(v: &[f64]) -> Vec<(f64, f64)> {
-    v.chunks_exact(2).map(|c| (c[0], c[1])).collect()
+/// Points of `d` coordinates (flat) as their (x, y): the points themselves in 2D, their
+/// projection onto the x–y plane in 3D.
+fn xy(v: &[f64], d: usize) -> Vec<(f64, f64)> {
+    v.chunks_exact(d).map(|c| (c[0], c[1])).collect()
 }
 
-/// The grid lines of `final/grid_lines.npy` (lines, points, 2), if written.
+/// The grid lines of `final/grid_lines.npy` (lines, points, d), if written, as (x, y).
 fn grid_lines(dir: &Path) -> CliResult<Vec<Vec<(f64, f64)>>> {
     let p = dir.join("final").join("grid_lines.npy");
     if !p.exists() {
         return Ok(Vec::new());
     }
     let a = read_f64(&p, "grid lines")?;
-    let per = if a.shape.len() == 3 && a.shape[2] == 2 { a.shape[1] } else { 0 };
-    if per == 0 {
-        return Ok(Vec::new());
-    }
-    Ok(a.data.chunks_exact(2 * per).map(pairs).collect())
+    let (per, d) = match a.shape.as_slice() {
+        &[_, per, d] if per > 0 && (d == 2 || d == 3) => (per, d),
+        _ => return Ok(Vec::new()),
+    };
+    Ok(a.data.chunks_exact(d * per).map(|line| xy(line, d)).collect())
 }
 
-/// The shapes figure (2D) and the convergence figure of a match run folder; returns the
-/// files (each PNG, then its SVG).
+/// The shapes figure of a match run folder: template, target and the template shot to T, with
+/// the grid lines carried by the flow; in 3D all projected onto the x–y plane (the title says
+/// so; the grid lines lie in the plane z = the middle of the shapes' z range).
+fn shape_figure(dir: &Path, res: &Resolved, m: &Matching) -> CliResult<ShapeFigure> {
+    let d = res.dim;
+    let template = read_particles(Path::new(&m.template_file), "matching.template_file", d)?;
+    let target = read_particles(Path::new(&m.target_file), "matching.target_file", d)?;
+    let q = read_particles(&dir.join("final").join("q.npy"), "final/q.npy", d)?;
+    let curves = m.kind == "curves";
+    let closed = curves && m.closed;
+    let curve = |label: &str, v: &[f64], c: usize, style: Style| Curve {
+        label: label.to_string(),
+        pts: xy(v, d),
+        color: color(c),
+        closed,
+        style,
+    };
+    let styles = if curves {
+        [Style::Dashed, Style::Solid(3.0), Style::Solid(1.5)]
+    } else {
+        [Style::Dots, Style::Rings, Style::Dots]
+    };
+    let mut title = if curves {
+        format!("curves matched through currents (σ = {})", short(m.sigma))
+    } else if m.sigma == 0.0 {
+        "landmarks, exact shooting (σ = 0)".to_string()
+    } else {
+        format!("landmarks matched (σ = {})", short(m.sigma))
+    };
+    let mut grid_label = "deformed grid".to_string();
+    if d == 3 {
+        title.push_str(", projected onto the x–y plane");
+        // The plane of the grid lines, as `solve.rs` chose it.
+        let z = template.iter().chain(&target).skip(2).step_by(3);
+        let (lo, hi) = z.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        let z = format!("{:.4}", (lo + hi) / 2.0);
+        grid_label = format!("deformed grid of z = {}", z.trim_end_matches('0').trim_end_matches('.'));
+    }
+    Ok(ShapeFigure {
+        title,
+        grid: grid_lines(dir)?,
+        grid_label,
+        curves: vec![
+            curve("template Q₀", &template, 0, styles[0]),
+            curve("target Y", &target, 3, styles[1]),
+            curve("matched Q(T)", &q, 2, styles[2]),
+        ],
+        side: 420.0,
+    })
+}
+
+/// The shapes figure (2D; 3D projected onto the x–y plane) and the convergence figure of a
+/// match run folder; returns the files (each PNG, then its SVG).
 pub fn render(dir: &Path, res: &Resolved) -> CliResult<Vec<PathBuf>> {
     let Ok(m) = Matching::of(res) else { return Ok(Vec::new()) };
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots)
         .map_err(|e| CliError::input(format!("cannot create {}: {e}", plots.display())))?;
     let mut written = Vec::new();
-    if res.dim == 2 {
-        let template = read_particles(Path::new(&m.template_file), "matching.template_file", 2)?;
-        let target = read_particles(Path::new(&m.target_file), "matching.target_file", 2)?;
-        let q = read_particles(&dir.join("final").join("q.npy"), "final/q.npy", 2)?;
-        let curves = m.kind == "curves";
-        let closed = curves && m.closed;
-        let curve = |label: &str, v: &[f64], c: usize, style: Style| Curve {
-            label: label.to_string(),
-            pts: pairs(v),
-            color: color(c),
-            closed,
-            style,
-        };
-        let styles = if curves {
-            [Style::Dashed, Style::Solid(3.0), Style::Solid(1.5)]
-        } else {
-            [Style::Dots, Style::Rings, Style::Dots]
-        };
-        let title = if curves {
-            format!("curves matched through currents (σ = {})", short(m.sigma))
-        } else if m.sigma == 0.0 {
-            "landmarks, exact shooting (σ = 0)".to_string()
-        } else {
-            format!("landmarks matched (σ = {})", short(m.sigma))
-        };
-        let fig = ShapeFigure {
-            title,
-            grid: grid_lines(dir)?,
-            curves: vec![
-                curve("template Q₀", &template, 0, styles[0]),
-                curve("target Y", &target, 3, styles[1]),
-                curve("matched Q(T)", &q, 2, styles[2]),
-            ],
-            side: 420.0,
-        };
-        written.extend(save(&plots.join("matching.png"), &fig)?);
+    if res.dim >= 2 {
+        written.extend(save(&plots.join("matching.png"), &shape_figure(dir, res, &m)?)?);
     }
     written.extend(convergence(dir, &plots.join("convergence.png"), m.gtol)?);
     Ok(written)

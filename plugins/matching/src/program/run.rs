@@ -3,8 +3,10 @@
 //! The run folder follows `vpm run`'s rules (lock, `run.json` marker first, only vpm's own
 //! files replaced) and holds `scene.toml` (resolved), `matching.csv` (one row per
 //! iteration), `final/p0.npy`, `final/q.npy` (the template at T), `final/gradient.npy`
-//! (∇J at P₀, not for exact shooting), `final/grid_lines.npy` (2D: the grid lines carried
-//! by the flow), `run.json` and `plots/` (shapes and convergence).
+//! (∇J at P₀, not for exact shooting), `final/grid_lines.npy` (2D, 3D: the grid lines carried
+//! by the flow, (lines, points, d); in 3D lines of the x–y plane through the middle of the
+//! shapes' z range), `run.json` and `plots/` (shapes, in 3D projected onto the x–y plane,
+//! and convergence).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -110,8 +110,8 @@ pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Tab
         }
         if ctx.dim != 2 {
             return Err(CliError::input(format!(
-                "matching.kind = \"curves\": needs a 2D domain (domain.length has {} entries)",
-                ctx.dim
+                "matching.kind = \"curves\": curves are 2D polylines compared as currents and need a 2D domain (domain.length has {} entries); in {}D use kind = \"landmarks\"",
+                ctx.dim, ctx.dim
             )));
         }
     }

@@ -24,7 +24,7 @@ pub struct Outcome {
     pub q: Vec<f64>,
     /// $\nabla_{P_0} J$ at `p0` (empty for exact shooting).
     pub gradient: Vec<f64>,
-    /// Grid lines carried by the flow (2D): (lines, points per line, coordinates).
+    /// Grid lines carried by the flow (2D, 3D): (lines, points per line, coordinates).
     pub grid_lines: Option<(usize, usize, Vec<f64>)>,
     /// One row per iteration (L-BFGS; empty for exact shooting).
     pub rows: Vec<IterRow>,
@@ -213,8 +213,10 @@ where
     Ok(o)
 }
 
-/// Grid lines (2D) over the shapes' bounding box widened by half its size (inside the
-/// domain), as passive tracers (zero momentum) shot with the template and `p0`.
+/// Grid lines over the shapes' bounding box widened by half its size (inside the domain), as
+/// passive tracers (zero momentum) shot with the template and `p0`: in 2D the box's lines
+/// x = const and y = const; in 3D the same lines in the plane z = the middle of the shapes'
+/// z range (what the shapes figure shows projected onto the x–y plane). None in 1D.
 fn carried_grid<const D: usize, K: Basis1d>(
     sh: &mut Shoot<D, K>,
     spec: &Spec,
@@ -222,28 +224,35 @@ fn carried_grid<const D: usize, K: Basis1d>(
     (dt, steps): (f64, usize),
     length: &[f64; D],
 ) -> CliResult<Option<(usize, usize, Vec<f64>)>> {
-    if D != 2 {
+    if D < 2 {
         return Ok(None);
     }
     let (lines, per) = (GRID_LINES, GRID_POINTS);
+    let range = |a: usize| {
+        let vals = spec.template.iter().chain(&spec.target).skip(a).step_by(D);
+        vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)))
+    };
     let span = |a: usize| {
-        let vals = spec.template.iter().chain(&spec.target).skip(a).step_by(2);
-        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        let (lo, hi) = range(a);
         let pad = 0.5 * (hi - lo).max(0.05 * length[a]);
         ((lo - pad).max(0.02 * length[a]), (hi + pad).min(0.98 * length[a]))
     };
     let (sx, sy) = (span(0), span(1));
+    // The plane of the lines: the middle of the shapes' range on every axis after the second.
+    let rest: Vec<f64> = (2..D).map(|a| (range(a).0 + range(a).1) / 2.0).collect();
     let at = |s: (f64, f64), k: usize, n: usize| s.0 + (s.1 - s.0) * k as f64 / (n - 1) as f64;
     let mut q = spec.template.clone();
     // Vertical lines x = const, then horizontal lines y = const.
     for l in 0..lines {
         for k in 0..per {
             q.extend([at(sx, l, lines), at(sy, k, per)]);
+            q.extend(&rest);
         }
     }
     for l in 0..lines {
         for k in 0..per {
             q.extend([at(sx, k, per), at(sy, l, lines)]);
+            q.extend(&rest);
         }
     }
     let mut p = p0.to_vec();
