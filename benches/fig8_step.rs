@@ -16,8 +16,11 @@
 //! Run: `cargo bench -p vpm --bench fig8_step` (`-- --steps 100` to change the count;
 //! `RAYON_NUM_THREADS=1` for one thread).
 
+mod common;
+
 use std::time::Instant;
 
+use common::median_ms;
 use vpm::prelude::*;
 
 /// The momentum-carrying box: the benchmark's (as `throughput` and the NumPy peer) or the one
@@ -105,20 +108,6 @@ fn measure(active_only: bool, hat: Hat, predictor: Predictor, steps: usize) {
         per_iter * 1e6 / state.len() as f64,
         rayon::current_num_threads()
     );
-}
-
-/// Median milliseconds of `f` over `reps` calls (after one warm-up call).
-fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut t: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    t[reps / 2]
 }
 
 /// Cost of each pass of one Euler-A fixed-point iteration, timed separately.

@@ -12,8 +12,11 @@
 //! Run: `cargo bench -p vpm --bench sheet3d_step` (`-- --cells 32` for 32³ with 262,144
 //! particles, `-- --steps 10`; `RAYON_NUM_THREADS=1` for one thread).
 
+mod common;
+
 use std::time::Instant;
 
+use common::median_ms;
 use vpm::prelude::*;
 
 const ALPHA: f64 = 0.2;
@@ -83,20 +86,6 @@ fn measure(cells: usize, steps: usize, active_only: bool) {
         iters as f64 / steps as f64,
         rayon::current_num_threads()
     );
-}
-
-/// Median milliseconds of `f` over `reps` calls (after one warm-up call).
-fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut t: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    t[reps / 2]
 }
 
 /// Cost of each pass of one Euler-A fixed-point iteration on the carriers, timed separately,

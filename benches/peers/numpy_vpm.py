@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 r"""Plain vectorised NumPy implementation of the Variational Particle-Mesh (VPM) scheme of
-Cotter & Holm for EPDiff-H¹ — symplectic Euler A, the paper's eqs 12–14 — in 1D and 2D.
+Cotter & Holm for EPDiff-H¹ — symplectic Euler A, the paper's eqs 12–14 — in 1D, 2D and 3D.
 
 Discrete objects (DESIGN.md §1)
 -------------------------------
@@ -10,15 +10,19 @@ Discrete objects (DESIGN.md §1)
   weights  (1−s)³/6, (4−6s²+3s³)/6, (1+3s+3s²−3s³)/6, s³/6,
   and derivatives (d/ds of those) / h_a  =  −(1−s)²/2, −2s + 3s²/2, ½ + s − 3s²/2, s²/2  (/h_a).
 * Left momentum map (eq 9):      b_k = Σ_β P_β ψ_k(Q_β)           (spread, np.bincount).
-* Inverse Legendre map:          u = H⁻¹ b, with the P1 (1D) / Q1 (2D) Helmholtz matrix
+* Inverse Legendre map:          u = H⁻¹ b, with the P1 (1D) / Q1 (2D, 3D) Helmholtz matrix
   H = M + α² K, circulant on the periodic grid, applied through its real-FFT symbol
       1D  σ(θ) = m(θ) + α² k(θ),  m(θ) = h (4 + 2 cos θ)/6,  k(θ) = (2 − 2 cos θ)/h,
-      2D  σ(θ₁, θ₂) = m₁ m₂ + α² (k₁ m₂ + m₁ k₂),   θ = 2π j / n.
+      2D  σ(θ₁, θ₂) = m₁ m₂ + α² (k₁ m₂ + m₁ k₂),   θ = 2π j / n,
+      3D  σ(θ₁, θ₂, θ₃) = m₁ m₂ m₃ + α² (k₁ m₂ m₃ + m₁ k₂ m₃ + m₁ m₂ k₃)
+  (Q1 trilinear elements; the last axis is the half axis of np.fft.rfftn).
+  Grid arrays are indexed [ix, iy(, iz)] (x first; the flat node index is x-major, z fastest).
 * Gathers: [u]^P_β = Σ_k u_k ψ_k(Q_β) (eq 3) and A_β = Σ_k u_k ⊗ ∇ψ_k(Q_β), A_ij = ∂u_i/∂x_j.
 * Energy (the discrete Hamiltonian, eq 11): E = ½ bᵀ H⁻¹ b = ½ b·u.
 
 Scheme (symplectic Euler A, eqs 12–14), P a row vector:
-    H u = Σ_β P'_β ψ(Q_β),   P' = P (I + Δt A(Q, u))⁻¹   (1D: P' = P / (1 + Δt A)),
+    H u = Σ_β P'_β ψ(Q_β),   P' = P (I + Δt A(Q, u))⁻¹   (1D: P' = P / (1 + Δt A); 2D, 3D: the
+                                                          closed-form 2×2 / 3×3 inverse),
     Q'  = Q + Δt [u]^P(Q).
 The implicit P' is found by fixed-point iteration from P⁽⁰⁾ = P:
     u⁽ᵏ⁾ = H⁻¹ b(Q, P⁽ᵏ⁾),   P⁽ᵏ⁺¹⁾ = P (I + Δt A(Q, u⁽ᵏ⁾))⁻¹,
@@ -30,9 +34,11 @@ The stencil weights depend on Q only, so they are computed once per step.
 Commands
 --------
   python numpy_vpm.py                       # = --fig8: time the Fig 8 scene (ms per step)
-  python numpy_vpm.py --selftest            # consistency and periodic-peakon checks
+  python numpy_vpm.py --selftest            # consistency and periodic-peakon checks (1D–3D)
+  python numpy_vpm.py --sheet3d --cells 32  # time the 3D sheet case of benches/sheet3d_step.rs
   python numpy_vpm.py --q q.npy --p p.npy --cells 64 --length 1.0 --alpha 0.1 \
-      --dt 1e-3 --steps 100 --out-q qf.npy --out-p pf.npy       # 1D (2D: --cells 128 128 --length 1 1)
+      --dt 1e-3 --steps 100 --out-q qf.npy --out-p pf.npy       # 1D (2D: --cells 128 128 --length 1 1;
+                                                                # 3D: --cells 8 8 8 --length 1 1 1)
   python numpy_vpm.py --init fig8 --out-q q.npy --out-p p.npy   # write an initial state
 """
 from __future__ import annotations
@@ -65,13 +71,13 @@ def cubic_weights(x, n, h):
 
 # ------------------------------------------------------------------------------- VPM
 class VPM:
-    """Periodic VPM discretisation of EPDiff-H¹ on a uniform grid (d = 1 or 2)."""
+    """Periodic VPM discretisation of EPDiff-H¹ on a uniform grid (d = 1, 2 or 3)."""
 
     def __init__(self, cells, length, alpha):
         self.cells = tuple(int(c) for c in cells)
         self.length = tuple(float(x) for x in length)
-        if len(self.cells) != len(self.length) or len(self.cells) not in (1, 2):
-            raise ValueError("cells and length must both have 1 or 2 entries")
+        if len(self.cells) != len(self.length) or len(self.cells) not in (1, 2, 3):
+            raise ValueError("cells and length must both have 1, 2 or 3 entries")
         self.d = len(self.cells)
         self.h = tuple(L / n for L, n in zip(self.length, self.cells))
         self.alpha = float(alpha)
@@ -90,10 +96,17 @@ class VPM:
         if self.d == 1:
             m, k = self._axis_symbols(0, True)
             return m + a2 * k
-        m1, k1 = self._axis_symbols(0, False)      # full axis 0, half (rfft) axis 1
-        m2, k2 = self._axis_symbols(1, True)
-        m1, k1 = m1[:, None], k1[:, None]
-        return m1 * m2 + a2 * (k1 * m2 + m1 * k2)
+        if self.d == 2:
+            m1, k1 = self._axis_symbols(0, False)      # full axis 0, half (rfft) axis 1
+            m2, k2 = self._axis_symbols(1, True)
+            m1, k1 = m1[:, None], k1[:, None]
+            return m1 * m2 + a2 * (k1 * m2 + m1 * k2)
+        m1, k1 = self._axis_symbols(0, False)          # full axes 0, 1, half (rfft) axis 2
+        m2, k2 = self._axis_symbols(1, False)
+        m3, k3 = self._axis_symbols(2, True)
+        m1, k1 = m1[:, None, None], k1[:, None, None]
+        m2, k2 = m2[None, :, None], k2[None, :, None]
+        return m1 * m2 * m3 + a2 * (k1 * m2 * m3 + m1 * k2 * m3 + m1 * m2 * k3)
 
     def solve(self, b):
         """u = H⁻¹ b for b of shape (d, *cells), by real FFT and division by the symbol."""
@@ -116,13 +129,18 @@ class VPM:
             v = u[c]
             if self.d == 1:
                 out[c] = m_ax(v, 0) + a2 * k_ax(v, 0)
-            else:
+            elif self.d == 2:
                 out[c] = m_ax(m_ax(v, 0), 1) + a2 * (k_ax(m_ax(v, 1), 0) + m_ax(k_ax(v, 1), 0))
+            else:
+                out[c] = (m_ax(m_ax(m_ax(v, 0), 1), 2)
+                          + a2 * (k_ax(m_ax(m_ax(v, 1), 2), 0) + m_ax(k_ax(m_ax(v, 2), 1), 0)
+                                  + m_ax(m_ax(k_ax(v, 2), 0), 1)))
         return out
 
     # ---- particle ↔ grid
-    def locate(self, q):
-        """Stencil of each particle: flat node indices (n_p, 4^d), weights and gradients."""
+    def locate(self, q, grads=True):
+        """Stencil of each particle: flat node indices (n_p, 4^d), weights and gradients
+        (3D with grads=False: no gradients, for gathers of u alone)."""
         q = np.asarray(q, dtype=float).reshape(-1, self.d)
         if self.d == 1:
             nodes, w, dw = cubic_weights(q[:, 0], self.cells[0], self.h[0])
@@ -130,11 +148,33 @@ class VPM:
         nx, wx, dwx = cubic_weights(q[:, 0], self.cells[0], self.h[0])
         ny, wy, dwy = cubic_weights(q[:, 1], self.cells[1], self.h[1])
         n_p = q.shape[0]
+        if self.d == 3:
+            return self._locate3(q, (nx, wx, dwx), (ny, wy, dwy), grads)
         idx = (nx[:, :, None] * self.cells[1] + ny[:, None, :]).reshape(n_p, 16)
         w = (wx[:, :, None] * wy[:, None, :]).reshape(n_p, 16)
         gx = (dwx[:, :, None] * wy[:, None, :]).reshape(n_p, 16)
         gy = (wx[:, :, None] * dwy[:, None, :]).reshape(n_p, 16)
         return idx, w, (gx, gy)
+
+    def _locate3(self, q, sx, sy, grads=True):
+        """3D stencil: the 4×4×4 = 64 nodes (x-major, z fastest), tensor-product weights
+        ψ = wx wy wz and gradients (dwx wy wz, wx dwy wz, wx wy dwz), each (n_p, 64)."""
+        (nx, wx, dwx), (ny, wy, dwy) = sx, sy
+        nz, wz, dwz = cubic_weights(q[:, 2], self.cells[2], self.h[2])
+        n_p = q.shape[0]
+        n1, n2 = self.cells[1], self.cells[2]
+        idx = ((nx[:, :, None, None] * n1 + ny[:, None, :, None]) * n2
+               + nz[:, None, None, :]).reshape(n_p, 64)
+        wxy = wx[:, :, None] * wy[:, None, :]                            # (n_p, 4, 4)
+        w = (wxy[:, :, :, None] * wz[:, None, None, :]).reshape(n_p, 64)
+        if not grads:
+            return idx, w, None
+        gx = ((dwx[:, :, None] * wy[:, None, :])[:, :, :, None]
+              * wz[:, None, None, :]).reshape(n_p, 64)
+        gy = ((wx[:, :, None] * dwy[:, None, :])[:, :, :, None]
+              * wz[:, None, None, :]).reshape(n_p, 64)
+        gz = (wxy[:, :, :, None] * dwz[:, None, None, :]).reshape(n_p, 64)
+        return idx, w, (gx, gy, gz)
 
     def spread(self, p, loc):
         """b_k = Σ_β P_β ψ_k(Q_β); returns (d, *cells)."""
@@ -166,15 +206,33 @@ class VPM:
     def energy(self, q, p):
         """E = ½ b·u (the discrete Hamiltonian ½ bᵀH⁻¹b)."""
         p = np.asarray(p, float).reshape(-1, self.d)
-        b = self.spread(p, self.locate(q))
+        b = self.spread(p, self.locate(q, grads=False))
         return 0.5 * float(np.sum(b * self.solve(b)))
 
     # ---- the scheme
     @staticmethod
     def _update(p0, a, dt):
-        """P' = P (I + Δt A)⁻¹ row-wise (closed form for d = 1, 2)."""
+        """P' = P (I + Δt A)⁻¹ row-wise (closed form for d = 1, 2, 3)."""
         if a.shape[1] == 1:
             return p0 / (1.0 + dt * a[:, 0, :])
+        if a.shape[1] == 3:
+            m = dt * a
+            m[:, 0, 0] += 1.0
+            m[:, 1, 1] += 1.0
+            m[:, 2, 2] += 1.0
+            # cofactors c[i][j] of M; M⁻¹ = cᵀ / det, so (P M⁻¹)_j = Σ_i P_i c[j][i] / det
+            c = np.empty_like(m)
+            for i in range(3):
+                i1, i2 = (i + 1) % 3, (i + 2) % 3
+                for j in range(3):
+                    j1, j2 = (j + 1) % 3, (j + 2) % 3
+                    c[:, i, j] = m[:, i1, j1] * m[:, i2, j2] - m[:, i1, j2] * m[:, i2, j1]
+            det = m[:, 0, 0] * c[:, 0, 0] + m[:, 0, 1] * c[:, 0, 1] + m[:, 0, 2] * c[:, 0, 2]
+            out = np.empty_like(p0)
+            for j in range(3):
+                out[:, j] = (p0[:, 0] * c[:, j, 0] + p0[:, 1] * c[:, j, 1]
+                             + p0[:, 2] * c[:, j, 2]) / det
+            return out
         m00, m01 = 1 + dt * a[:, 0, 0], dt * a[:, 0, 1]
         m10, m11 = dt * a[:, 1, 0], 1 + dt * a[:, 1, 1]
         det = m00 * m11 - m01 * m10
@@ -188,6 +246,28 @@ class VPM:
 
         Raises RuntimeError (with iteration count and residual) when the fixed point does
         not converge within max_iter or diverges."""
+        q1, p1, it, _ = self._step(q, p, dt, tol, max_iter)
+        return q1, p1, it
+
+    def step_split(self, q, p, dt, tol=1e-12, max_iter=100):
+        """The same step with the fixed point solved on the momentum carriers only; the
+        zero-momentum particles (P = 0 stays 0 exactly) are then moved with the converged
+        velocity u⁽ᵏ⁾, as the Rust integrator moves its passive tracers. Zero momenta add
+        exact zeros to the spread, so this is the trajectory of step() (to the sign of zero
+        in P). Returns (q', p', iterations)."""
+        q = np.asarray(q, float).reshape(-1, self.d)
+        p = np.asarray(p, float).reshape(-1, self.d)
+        carrier = np.any(p != 0, axis=1)
+        qc, pc, it, u = self._step(q[carrier], p[carrier], dt, tol, max_iter)
+        q1, p1 = q.copy(), p.copy()
+        q1[carrier], p1[carrier] = qc, pc
+        tracer = ~carrier
+        if np.any(tracer):
+            ut, _ = self.gather(u, self.locate(q[tracer], grads=False), want_a=False)
+            q1[tracer] = q[tracer] + dt * ut
+        return q1, p1, it
+
+    def _step(self, q, p, dt, tol, max_iter):
         q = np.asarray(q, float).reshape(-1, self.d)
         p0 = np.asarray(p, float).reshape(-1, self.d)
         loc = self.locate(q)
@@ -201,7 +281,7 @@ class VPM:
             pn = self._update(p0, a, dt)
             r = float(np.max(np.abs(pn - pk)))
             if r <= thresh:
-                return q + dt * up, pn, it
+                return q + dt * up, pn, it, u
             first = r if first is None else first
             if not np.isfinite(r) or r > 1e6 * max(first, thresh):
                 raise RuntimeError(f"fixed point diverged: iteration {it}, residual {r:.3e}")
@@ -237,6 +317,76 @@ def fig8_scene(n=128, box=(0.25, 0.5, 0.25, 0.75)):
     p = np.zeros_like(q)
     p[inside, 0] = h * h / 4
     return q, p
+
+
+def sheet3d_scene(n=32):
+    """The case of benches/sheet3d_step.rs: [0,1)³, n³ grid, (2n)³ lattice particles at
+    ((i, j, k) + ½)/(2n), in the Rust bench's order (x fastest, z slowest); momentum
+    (vol, 0, 0), vol = (1/2n)³, on 0.25 < x < 0.5, 0.25 < y, z < 0.75, zero elsewhere."""
+    per = 2 * n
+    d = 1.0 / per
+    g = (np.arange(per) + 0.5) * d
+    z, y, x = np.meshgrid(g, g, g, indexing="ij")
+    q = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+    inside = ((q[:, 0] > 0.25) & (q[:, 0] < 0.5) & (q[:, 1] >= 0.25) & (q[:, 1] < 0.75)
+              & (q[:, 2] >= 0.25) & (q[:, 2] < 0.75))
+    p = np.zeros_like(q)
+    p[inside, 0] = d * d * d
+    return q, p
+
+
+def peak_rss_mib():
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0    # KiB on Linux
+
+
+def time_sheet3d(n=32, steps=3, alpha=0.2, dt=1e-3, tol=1e-12, split=False, breakdown=True):
+    """Median wall time per step of the 3D sheet case (after one warm-up step), every
+    particle moved: by the fixed point on all particles (default, the plain baseline) or,
+    split=True, on the carriers with the others moved afterwards (step_split)."""
+    vpm = VPM((n, n, n), (1.0, 1.0, 1.0), alpha)
+    q, p = sheet3d_scene(n)
+    step = vpm.step_split if split else vpm.step
+    e0 = vpm.energy(q, p)
+    q, p, it0 = step(q, p, dt, tol)                    # warm-up
+    times, cpu, iters = [], [], []
+    for _ in range(steps):
+        t0, c0 = time.perf_counter(), time.process_time()
+        q, p, it = step(q, p, dt, tol)
+        times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+        iters.append(it)
+    e1 = vpm.energy(q, p)
+    peak = peak_rss_mib()                              # of the steps (before the breakdown)
+    parts = {}
+    if breakdown:                                      # one iteration's passes, all particles
+        rs = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            loc = vpm.locate(q)
+            rs.append(time.perf_counter() - t0)
+        parts["locate"] = 1e3 * float(np.median(rs))
+        for name, fn in [("spread", lambda: vpm.spread(p, loc)),
+                         ("fft solve", lambda: vpm.solve(b)),
+                         ("gather u, A", lambda: vpm.gather(u, loc)),
+                         ("P update", lambda: vpm._update(p, a, dt))]:
+            rs = []
+            for _ in range(3):
+                t0 = time.perf_counter()
+                out = fn()
+                rs.append(time.perf_counter() - t0)
+            parts[name] = 1e3 * float(np.median(rs))
+            if name == "spread":
+                b = out
+            elif name == "fft solve":
+                u = out
+            elif name == "gather u, A":
+                _, a = out
+        del loc
+    return dict(ms_per_step=1e3 * float(np.median(times)), times_ms=[1e3 * t for t in times],
+                cpu_over_wall=sum(cpu) / sum(times), iters=iters, warmup_iters=it0,
+                parts=parts, n_p=len(q), active=int(np.count_nonzero(np.any(p != 0, axis=1))),
+                e0=e0, e1=e1, peak_rss_mib=peak)
 
 
 def peakon_1d(length=1.0, alpha=0.25, c=1.0, x0=0.3):
@@ -304,7 +454,8 @@ def selftest():
     check("B-spline derivative", e < 1e-5, f"rel. FD mismatch {e:.1e}")
 
     # 2. FFT Helmholtz inverse = inverse of the FE stencils (1D and 2D, non-square)
-    for cells, length in [((24,), (1.3,)), ((12, 20), (1.0, 0.7))]:
+    for cells, length in [((24,), (1.3,)), ((12, 20), (1.0, 0.7)),
+                          ((6, 8, 10), (1.0, 0.7, 1.3))]:
         vpm = VPM(cells, length, 0.17)
         b = rng.standard_normal((len(cells),) + cells)
         r = np.max(np.abs(vpm.apply_h(vpm.solve(b)) - b))
@@ -379,6 +530,67 @@ def selftest():
     check("2D implicit P equation", res < 1e-13 * np.max(np.abs(p)) * 10,
           f"max |P' + Δt P'A(P') − P| = {res:.1e} after {it} iterations")
 
+    # 6. 3D stencil: Σψ = 1, Σ∇ψ = 0, and A = ∇ of the interpolant [u]^P (central
+    #    differences, particles kept inside their cell), non-cubic grid and box
+    vpm = VPM((6, 8, 10), (1.0, 0.7, 1.3), 0.2)
+    cell = rng.integers(0, 40, (200, 3))
+    q = (cell + rng.uniform(0.2, 0.8, (200, 3))) * np.array(vpm.h)
+    loc = vpm.locate(q)
+    e = max(np.max(np.abs(loc[1].sum(1) - 1)),
+            max(np.max(np.abs(g.sum(1))) * h for g, h in zip(loc[2], vpm.h)))
+    u = rng.standard_normal((3,) + vpm.cells)
+    _, a = vpm.gather(u, loc)
+    eps = 1e-6
+    fd = np.empty_like(a)
+    for j in range(3):
+        dq = np.zeros(3)
+        dq[j] = eps * vpm.h[j]
+        up_, _ = vpm.gather(u, vpm.locate(q + dq), want_a=False)
+        um_, _ = vpm.gather(u, vpm.locate(q - dq), want_a=False)
+        fd[:, :, j] = (up_ - um_) / (2 * dq[j])
+    e2 = np.max(np.abs(fd - a)) / np.max(np.abs(a))
+    check("3D stencil", e < 1e-14 and e2 < 1e-7,
+          f"max |Σψ−1|, |Σ∇ψ|h = {e:.1e}; rel. |A − FD ∇[u]^P| = {e2:.1e}")
+
+    # 7. 3D reproduces 2D: a z-uniform slab of particles (one per node layer, P·h_z each)
+    nz = 4
+    hz = 0.4 / nz
+    vpm2 = VPM((16, 12), (1.0, 0.8), 0.2)
+    vpm3 = VPM((16, 12, nz), (1.0, 0.8, 0.4), 0.2)
+    q2 = np.array([[0.31, 0.42], [0.52, 0.37], [0.44, 0.55]])
+    p2 = np.array([[0.3, 0.1], [-0.05, 0.2], [0.1, -0.15]])
+    q3 = np.array([[x, y, k * hz] for x, y in q2 for k in range(nz)])
+    p3 = np.array([[px * hz, py * hz, 0.0] for px, py in p2 for _ in range(nz)])
+    a2, b2, _ = vpm2.run(q2, p2, 2e-3, 100)
+    a3, b3, _ = vpm3.run(q3, p3, 2e-3, 100)
+    e = max(np.max(np.abs(a3[:, :2].reshape(3, nz, 2) - a2[:, None, :])),
+            np.max(np.abs(b3[:, :2].reshape(3, nz, 2) / hz - b2[:, None, :])),
+            np.max(np.abs(a3[:, 2] - q3[:, 2])), np.max(np.abs(b3[:, 2])))
+    check("3D z-uniform slab = 2D", e < 1e-12, f"max deviation {e:.1e}")
+
+    # 8. the 3D update solves P'(I + ΔtA) = P
+    vpm = VPM((8, 10, 12), (1.0, 1.2, 0.9), 0.2)
+    q = rng.uniform(0, 1, (80, 3))
+    p = rng.standard_normal((80, 3)) * 0.01
+    dt = 1e-2
+    q1_, p1_, it = vpm.step(q, p, dt, tol=1e-14)
+    loc = vpm.locate(q)
+    _, a = vpm.gather(vpm.solve(vpm.spread(p1_, loc)), loc)
+    res = np.max(np.abs(p1_ + dt * np.einsum("pi,pij->pj", p1_, a) - p))
+    check("3D implicit P equation", res < 1e-13 * np.max(np.abs(p)) * 10,
+          f"max |P' + Δt P'A(P') − P| = {res:.1e} after {it} iterations")
+
+    # 9. the carriers-then-tracers step (step_split) = the all-particle step, sheet at 8³
+    vpm = VPM((8, 8, 8), (1.0, 1.0, 1.0), 0.2)
+    q, p = sheet3d_scene(8)
+    qa, pa, qb, pb = q, p, q, p
+    for _ in range(3):
+        qa, pa, ia = vpm.step(qa, pa, 1e-3)
+        qb, pb, ib = vpm.step_split(qb, pb, 1e-3)
+    e = max(np.max(np.abs(qa - qb)), np.max(np.abs(pa - pb)))
+    check("3D tracer split = all particles", e <= 1e-17 and ia == ib,
+          f"max |Δq|, |Δp| = {e:.1e} after 3 steps ({ia} vs {ib} iterations)")
+
     print("ALL PASS" if ok else "SOME CHECKS FAILED")
     return 0 if ok else 1
 
@@ -390,11 +602,17 @@ def main(argv=None):
                                  epilog=__doc__.split("Commands\n--------\n")[1])
     ap.add_argument("--selftest", action="store_true")
     ap.add_argument("--fig8", action="store_true", help="time the Fig 8 scene (default)")
-    ap.add_argument("--init", choices=["fig8", "peakon1d"], help="write an initial state")
+    ap.add_argument("--sheet3d", action="store_true",
+                    help="time the 3D sheet case of benches/sheet3d_step.rs (--cells N, default 32)")
+    ap.add_argument("--split", action="store_true",
+                    help="--sheet3d: fixed point on the carriers, then move the others")
+    ap.add_argument("--init", choices=["fig8", "peakon1d", "sheet3d"], help="write an initial state")
     ap.add_argument("--q", help="positions .npy, shape (n_p, d) float64")
     ap.add_argument("--p", help="momenta .npy, shape (n_p, d) float64")
-    ap.add_argument("--cells", type=int, nargs="+", default=[128, 128])
-    ap.add_argument("--length", type=float, nargs="+", default=[1.0, 1.0])
+    ap.add_argument("--cells", type=int, nargs="+", default=None,
+                    help="nodes per axis (default 128 128; --sheet3d: N, default 32)")
+    ap.add_argument("--length", type=float, nargs="+", default=None,
+                    help="box lengths (default 1 per axis)")
     ap.add_argument("--alpha", type=float, default=0.2)
     ap.add_argument("--dt", type=float, default=1e-3)
     ap.add_argument("--steps", type=int, default=None)
@@ -407,8 +625,28 @@ def main(argv=None):
     if args.selftest:
         return selftest()
 
+    if args.sheet3d:
+        n = 32 if args.cells is None else args.cells[0]
+        r = time_sheet3d(n, steps=3 if args.steps is None else max(args.steps, 1),
+                         alpha=args.alpha, dt=args.dt, tol=args.tol, split=args.split)
+        print("scene,n_p,active,grid,mode,ms_per_step_median,iters_per_step,"
+              "ns_per_particle_step,peak_rss_MiB,E0,E_end")
+        print(f"sheet3d,{r['n_p']},{r['active']},{n}x{n}x{n},"
+              f"{'carriers+tracers' if args.split else 'all-particles'},{r['ms_per_step']:.1f},"
+              f"{'/'.join(map(str, r['iters']))},{r['ms_per_step'] * 1e6 / r['n_p']:.0f},"
+              f"{r['peak_rss_mib']:.0f},{r['e0']:.12e},{r['e1']:.12e}")
+        print("# per-step ms (after 1 warm-up step of " f"{r['warmup_iters']} iterations): "
+              + ", ".join(f"{t:.0f}" for t in r["times_ms"])
+              + f"; process CPU / wall = {r['cpu_over_wall']:.2f} (threads busy)")
+        print("# breakdown (ms, all particles): " + ", ".join(f"{k} {v:.0f}" for k, v in
+                                                            r["parts"].items())
+              + " (locate once per step; the others once per iteration)")
+        print(f"# peak resident of the steps (getrusage ru_maxrss): {r['peak_rss_mib']:.0f} MiB = "
+              f"{r['peak_rss_mib'] * 2**20 / r['n_p']:.0f} B/particle; numpy {np.__version__}")
+        return 0
+
     if args.init:
-        q, p = fig8_scene() if args.init == "fig8" else peakon_1d()
+        q, p = {"fig8": fig8_scene, "peakon1d": peakon_1d, "sheet3d": sheet3d_scene}[args.init]()
         np.save(args.out_q or "q.npy", q)
         np.save(args.out_p or "p.npy", p)
         print(f"wrote {q.shape[0]} particles, d = {q.shape[1]}")
@@ -416,12 +654,13 @@ def main(argv=None):
 
     if args.q:
         q, p = np.load(args.q), np.load(args.p)
+        args.cells = [128, 128] if args.cells is None else args.cells
         d = len(args.cells)
         q = q.reshape(q.shape[0], -1) if q.ndim > 1 else q[:, None]
         p = p.reshape(p.shape[0], -1) if p.ndim > 1 else p[:, None]
         if q.shape[1] != d or p.shape != q.shape:
             raise SystemExit(f"q {q.shape} / p {p.shape} do not match d = {d}")
-        vpm = VPM(args.cells, args.length, args.alpha)
+        vpm = VPM(args.cells, [1.0] * d if args.length is None else args.length, args.alpha)
         steps = 100 if args.steps is None else args.steps
         e0 = vpm.energy(q, p)
         t0 = time.perf_counter()

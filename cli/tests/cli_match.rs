@@ -61,18 +61,6 @@ fn setup(t: &Tmp, target: &[f64], matching: &str) -> PathBuf {
     t.write("match.toml", &scene)
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn vpm_match(scene: &Path, out: &Path, sets: &[&str]) -> std::process::Output {
-    let mut args = vec!["match", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
-    for s in sets {
-        args.extend(["--set", s]);
-    }
-    vpm(&args)
-}
-
 /// (E(P0), Q(T)) from a `vpm run` shot of the template with momenta `p` (NPY).
 fn run_shot(t: &Tmp, p: &[f64], tag: &str) -> (f64, Vec<f64>) {
     let pf = t.path(&format!("p_{tag}.npy"));

@@ -38,9 +38,13 @@ fn every_scene_checks_and_runs_shrunk() {
             continue;
         }
         let two_d = text.contains("cells = [128, 128]");
+        let three_d = text.contains("length = [3.2, 3.2, 3.2]") || text.contains("length = [2.0, 2.0, 2.0]");
         let mut sets: Vec<&str> = vec!["time.t_end=0.04", "output.every=2"];
         if two_d {
             sets.extend(["domain.cells=[16, 16]", "particles.per_axis=[32, 32]", "time.dt=0.01"]);
+        } else if three_d {
+            // Fine enough a lattice that the 3D loop (radius 0.08) holds a dozen particles.
+            sets.extend(["domain.cells=[16, 16, 16]", "particles.per_axis=[64, 64, 64]", "time.dt=0.01"]);
         } else {
             sets.extend(["time.dt=0.01"]);
         }

@@ -12,21 +12,26 @@ pub const MAX_KEY_DEPTH: usize = 8;
 pub const MAX_LOOP_POINTS: i64 = 1_000_000;
 pub const MAX_PLOT_TIMES: usize = 64;
 
-/// Peak resident bytes per integrated particle, by dimension (1D, 2D), for a model without
+/// Peak resident bytes per integrated particle, by dimension (1D, 2D, 3D), for a model without
 /// and with masses, per scheme (in [`vpm::Scheme::NAMES`] order: symplectic-euler-a, -b,
 /// stormer-verlet, implicit-midpoint, composition-4, suzuki-4). Measured with
 /// `benches/tools/memory.sh` (GNU time's maximum resident size of two-step runs at 5·10⁵ and
 /// 10⁶ particles; the slope between them) on EPDiff-H¹, EPDiff with potential energy and
-/// shallow water, then rounded up. The fixed-point and Newton solvers differ by < 3 %.
-const PER_PARTICLE: [[[f64; 6]; 2]; 2] = [
+/// shallow water (1D, 2D), EPDiff-H¹ and EPDiff with potential energy (3D: the scenes
+/// `fig08-sheet-3d` with every particle moved and `epdiff-potential-3d`, 80³ and 100³
+/// particles), then rounded up. The fixed-point and Newton solvers differ by < 3 %.
+const PER_PARTICLE: [[[f64; 6]; 2]; 3] = [
     [[275.0, 275.0, 315.0, 325.0, 380.0, 440.0], [385.0, 385.0, 450.0, 385.0, 580.0, 705.0]],
     [[125.0, 200.0, 250.0, 200.0, 250.0, 255.0], [875.0, 875.0, 995.0, 875.0, 1250.0, 1505.0]],
+    [[165.0, 270.0, 365.0, 270.0, 365.0, 365.0], [1490.0, 1490.0, 1660.0, 1490.0, 2040.0, 2425.0]],
 ];
 /// What tracking J adds per particle (measured the same way, the largest over the schemes).
-const PER_PARTICLE_J: [f64; 2] = [35.0, 170.0];
-/// Peak resident bytes per grid node: 205 (2D) and 135 (1D) measured for EPDiff-H¹ (its
-/// Helmholtz solve), under 45 for the models with masses.
-const PER_NODE: f64 = 210.0;
+const PER_PARTICLE_J: [f64; 3] = [35.0, 170.0, 370.0];
+/// Peak resident bytes per grid node, by dimension: 205 (2D) and 135 (1D) measured for
+/// EPDiff-H¹ (its Helmholtz solve), under 45 for the models with masses; 3D: the 64³ sheet
+/// with 2,097,152 particles peaked at 424 MB, which less 162 bytes per particle and the base
+/// leaves 260 per node (three components, padded, each with its FFT scratch).
+const PER_NODE: [f64; 3] = [210.0, 210.0, 300.0];
 /// The program itself: code, thread pool, buffers of the outputs.
 const BASE: f64 = 16.0 * 1048576.0;
 /// Margin on the measured figures (other scenes, other allocators).
@@ -50,17 +55,12 @@ pub struct MemoryNeed {
 
 /// The estimate for `particles` integrated particles on `nodes` grid nodes in `dim`
 /// dimensions with scheme `scheme` (a [`vpm::Scheme::NAMES`] entry), `masses` for a model
-/// with masses, `j` when J is integrated. Three dimensions have no measurement yet: the 2D
-/// figures × 3 stand in (64 stencil weights per particle against 16).
+/// with masses, `j` when J is integrated.
 pub fn estimate(dim: usize, scheme: &str, masses: bool, j: bool, particles: f64, nodes: f64) -> MemoryNeed {
     let s = vpm::Scheme::NAMES.iter().position(|n| *n == scheme).unwrap_or(5).min(5);
-    let (d, scale) = match dim {
-        0 | 1 => (0, 1.0),
-        2 => (1, 1.0),
-        _ => (1, 3.0),
-    };
-    let per = scale * (PER_PARTICLE[d][usize::from(masses)][s] + if j { PER_PARTICLE_J[d] } else { 0.0 });
-    let resident = MARGIN * (per * particles + PER_NODE * scale * nodes) + BASE;
+    let d = dim.clamp(1, 3) - 1;
+    let per = PER_PARTICLE[d][usize::from(masses)][s] + if j { PER_PARTICLE_J[d] } else { 0.0 };
+    let resident = MARGIN * (per * particles + PER_NODE[d] * nodes) + BASE;
     let threads = pool_threads()
         .ok()
         .flatten()

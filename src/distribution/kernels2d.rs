@@ -75,7 +75,7 @@ fn split<const W: usize>(w: &[f64]) -> ([f64; W], [f64; W]) {
 
 /// Four doubles of `x` from `at` as one SIMD register.
 #[inline(always)]
-fn load4(x: &[f64], at: usize) -> f64x4 {
+pub(super) fn load4(x: &[f64], at: usize) -> f64x4 {
     let r: [f64; 4] = x[at..at + 4].try_into().expect("row of width 4");
     f64x4::from(r)
 }
@@ -83,7 +83,7 @@ fn load4(x: &[f64], at: usize) -> f64x4 {
 /// The four sums $\sum_l x_k[l]$ as one register, each added left to right (the order of
 /// the scalar dot products, so the same bits).
 #[inline(always)]
-fn sums4(x: [f64x4; 4]) -> [f64; 4] {
+pub(super) fn sums4(x: [f64x4; 4]) -> [f64; 4] {
     let t = f64x4::transpose(x);
     (((t[0] + t[1]) + t[2]) + t[3]).to_array()
 }

@@ -16,6 +16,8 @@
 
 use wide::f64x4;
 
+use super::kernels2d::{load4, sums4};
+
 /// The three axes' 1D weights of a 3D stencil, `[axis 0 | axis 1 | axis 2]`.
 #[inline(always)]
 fn split<const W: usize>(w: &[f64]) -> [[f64; W]; 3] {
@@ -90,20 +92,6 @@ pub(crate) fn scatter<const W: usize>(
             }
         }
     }
-}
-
-/// Four doubles of `x` from `at` as one SIMD register.
-#[inline(always)]
-fn load4(x: &[f64], at: usize) -> f64x4 {
-    let r: [f64; 4] = x[at..at + 4].try_into().expect("row of width 4");
-    f64x4::from(r)
-}
-
-/// The four sums $\sum_l x_k[l]$ as one register.
-#[inline(always)]
-fn sums4(x: [f64x4; 4]) -> [f64; 4] {
-    let t = f64x4::transpose(x);
-    (((t[0] + t[1]) + t[2]) + t[3]).to_array()
 }
 
 /// [`gather`] for the cubic (`W = 4`), one register per row and component, fused

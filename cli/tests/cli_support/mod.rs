@@ -45,6 +45,20 @@ pub fn vpm(args: &[&str]) -> Output {
     Command::new(BIN).args(args).output().expect("run vpm")
 }
 
+/// A JSON file (a run folder's `run.json`).
+pub fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `vpm match SCENE --out OUT --quiet` with `--set` overrides.
+pub fn vpm_match(scene: &Path, out: &Path, sets: &[&str]) -> Output {
+    let mut args = vec!["match", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    vpm(&args)
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

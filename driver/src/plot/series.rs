@@ -56,13 +56,13 @@ pub fn profiles(
 pub fn pj(dir: &Path, path: &Path) -> CliResult<()> {
     let t = Csv::read(&dir.join("pj.csv"))?;
     let ts = t.col("t").unwrap_or_default();
-    let mut comps: [Vec<Line>; 2] = [Vec::new(), Vec::new()];
+    let mut comps: [Vec<Line>; 3] = [Vec::new(), Vec::new(), Vec::new()];
     for (k, h) in t.header.iter().enumerate().skip(2) {
         let Some((particle, c)) = h.strip_prefix("pj_").and_then(|r| r.rsplit_once('_')) else {
             continue;
         };
         let Ok(c) = c.parse::<usize>() else { continue };
-        if c > 1 {
+        if c > 2 {
             continue;
         }
         let ys: Vec<f64> = t.rows.iter().map(|r| r[k]).collect();
@@ -71,11 +71,12 @@ pub fn pj(dir: &Path, path: &Path) -> CliResult<()> {
         let dev = ys.iter().map(|y| y - y0).collect();
         comps[c].push(Line::new(format!("particle {particle}"), ts.clone(), dev, color(i)));
     }
-    let d = if comps[1].is_empty() { 1 } else { 2 };
+    // One panel per component the log has (1D: one, 2D: two, 3D: three).
+    let d = comps.iter().rposition(|c| !c.is_empty()).map_or(1, |last| last + 1);
     let panels = comps
         .into_iter()
         .take(d)
-        .zip(["x", "y"])
+        .zip(["x", "y", "z"])
         .enumerate()
         .map(|(k, (lines, c))| {
             // No-break spaces: the PNG's glyph layout drops a plain space after "P·J".
