@@ -18,6 +18,7 @@ use realfft::num_complex::Complex64;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 
+use super::fft3d;
 use crate::grid::{Grid, GridField};
 
 /// One separable term `coef · s_0 ⊗ … ⊗ s_{D-1}`.
@@ -82,7 +83,8 @@ pub struct CirculantOperator<const D: usize> {
     /// $1 / (N \sigma)$ on the half spectrum, natural order (axis 0 fastest, length n_0/2+1).
     inv_symbol: Vec<f64>,
     /// In 2D, `inv_symbol` transposed (axis 1 fastest): the symbol is applied between the
-    /// axis-1 transforms, in their line layout, which saves two transposes per solve.
+    /// axis-1 transforms, in their line layout, which saves two transposes per solve. In 3D,
+    /// in the order of the axis-2 lines ([`fft3d::line_order`]).
     inv_symbol_t: Vec<f64>,
     spec_dims: [usize; D],
     scratch: Vec<Scratch>,
@@ -179,7 +181,9 @@ impl<const D: usize> CirculantOperator<D> {
             .chain([r2c.get_scratch_len(), c2r.get_scratch_len()])
             .max()
             .unwrap_or(0);
-        let scratch = (0..D)
+        // One scratch per component solved at once (3D: one, each solve parallel inside).
+        let slots = if D == 3 { 1 } else { D };
+        let scratch = (0..slots)
             .map(|_| Scratch {
                 real: vec![0.0; grid.nodes()],
                 spec: vec![Complex64::default(); spec_len],
@@ -187,13 +191,15 @@ impl<const D: usize> CirculantOperator<D> {
                 fft_scratch: vec![Complex64::default(); fft_scratch_len],
             })
             .collect();
-        let inv_symbol_t = if D == 2 {
-            let (m0, n1) = (spec_dims[0], spec_dims[1]);
-            let mut t = vec![0.0; spec_len];
-            transpose::transpose(&inv_symbol, &mut t, m0, n1);
-            t
-        } else {
-            Vec::new()
+        let inv_symbol_t = match D {
+            2 => {
+                let (m0, n1) = (spec_dims[0], spec_dims[1]);
+                let mut t = vec![0.0; spec_len];
+                transpose::transpose(&inv_symbol, &mut t, m0, n1);
+                t
+            }
+            3 => fft3d::line_order(&inv_symbol, spec_dims[0] * spec_dims[1], spec_dims[2]),
+            _ => Vec::new(),
         };
         Ok(Self { grid, terms, r2c, c2r, fwd, inv, inv_symbol, inv_symbol_t, spec_dims, scratch })
     }
@@ -254,8 +260,15 @@ impl<const D: usize> CirculantOperator<D> {
         }
     }
 
-    /// Solve `H u = b` for every component (components in parallel).
+    /// Solve `H u = b` for every component (components in parallel; in 3D each component
+    /// is parallel inside too, [`fft3d`]).
     pub fn solve(&mut self, b: &GridField<D>, u: &mut GridField<D>) {
+        if D == 3 {
+            for (c, out) in u.components_mut().into_iter().enumerate() {
+                self.solve_3d(0, b.component(c), out);
+            }
+            return;
+        }
         let inv_symbol = if D == 2 { &self.inv_symbol_t } else { &self.inv_symbol };
         let spec_dims = self.spec_dims;
         let r2c = &self.r2c;
@@ -271,10 +284,31 @@ impl<const D: usize> CirculantOperator<D> {
 
     /// Solve `H u = b` for one scalar field (`b`, `u`: one value per node).
     pub fn solve_scalar(&mut self, b: &[f64], u: &mut [f64]) {
+        if D == 3 {
+            return self.solve_3d(0, b, u);
+        }
         let inv_symbol = if D == 2 { &self.inv_symbol_t } else { &self.inv_symbol };
         let s = &mut self.scratch[0];
         s.real.copy_from_slice(b);
         solve_one(&self.r2c, &self.c2r, &self.fwd, &self.inv, inv_symbol, &self.spec_dims, s, u);
+    }
+}
+
+impl<const D: usize> CirculantOperator<D> {
+    /// The 3D solve of one field with scratch `slot` ([`fft3d::solve`]).
+    fn solve_3d(&mut self, slot: usize, b: &[f64], u: &mut [f64]) {
+        let cells = self.grid.cells();
+        let s = &mut self.scratch[slot];
+        let plans = fft3d::Plans {
+            r2c: &self.r2c,
+            c2r: &self.c2r,
+            fwd: [&self.fwd[0], &self.fwd[1]],
+            inv: [&self.inv[0], &self.inv[1]],
+            scratch_len: s.fft_scratch.len(),
+        };
+        s.real.copy_from_slice(b);
+        let dims = [cells[0], cells[1], cells[2]];
+        fft3d::solve(&plans, &self.inv_symbol_t, dims, &mut s.real, (&mut s.spec, &mut s.lines), u);
     }
 }
 
@@ -376,5 +410,46 @@ fn inverse_rows(
         }
         c2r.process_with_scratch(row, &mut out[r * n0..(r + 1) * n0], &mut s.fft_scratch)
             .expect("FFT buffer sizes are fixed at construction");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::fe;
+
+    /// The 3D solve (parallel inside each field) inverts the stencil apply, on grids with
+    /// odd and even axes, and gives the same bits on one thread and on two.
+    #[test]
+    fn solve_3d_inverts_the_operator_on_any_thread_count() {
+        for cells in [[8, 6, 10], [7, 5, 9], [4, 4, 4]] {
+            let grid = Grid::new(cells, [1.0, 0.8, 1.3]).unwrap();
+            let mut terms = fe::mass(&grid, 1.0);
+            terms.extend(fe::stiffness(&grid, 0.05));
+            let n = grid.nodes();
+            let b: Vec<f64> = (0..3 * n).map(|k| ((k as f64) * 0.37).sin() + 0.1).collect();
+            let b = GridField::<3>::from_vec(n, b);
+            let solve_on = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let mut op = CirculantOperator::new(grid.clone(), terms.clone()).unwrap();
+                let mut u = GridField::<3>::zeros(n);
+                pool.install(|| op.solve(&b, &mut u));
+                (op, u)
+            };
+            let (op, u) = solve_on(2);
+            let mut hu = GridField::<3>::zeros(n);
+            op.apply(&u, &mut hu);
+            let err = (0..3)
+                .flat_map(|c| {
+                    hu.component(c).iter().zip(b.component(c)).map(|(x, y)| (x - y).abs()).collect::<Vec<_>>()
+                })
+                .fold(0.0, f64::max);
+            assert!(err < 1e-12, "{cells:?}: |H u - b| = {err:e}");
+            assert_eq!(solve_on(1).1.as_slice(), u.as_slice(), "{cells:?}: thread count changed the bits");
+            let mut one = vec![0.0; n];
+            let mut op = op;
+            op.solve_scalar(b.component(1), &mut one);
+            assert_eq!(one.as_slice(), u.component(1), "{cells:?}: solve_scalar differs from solve");
+        }
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod circulant;
 pub mod fe;
+mod fft3d;
 pub mod gmres;
 pub mod small;
 pub mod smoothing;

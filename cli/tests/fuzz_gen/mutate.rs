@@ -51,6 +51,18 @@ pub const BASES: &[&str] = &[
      profile = \"gaussian\"\ncenter = [1.0, 1.0]\nwidth = 0.3\namplitude = [0.2, 0.0]\n[time]\n\
      scheme = \"symplectic-euler-b\"\ndt = 0.01\nsteps = 6\n[output]\nevery = 3\n\
      fields = [\"q\", \"rho\"]\ndiagnostics = [\"energy\", \"mass\", \"circulation\"]\n",
+    "[model]\nname = \"epdiff-h1\"\nalpha = 0.25\n[domain]\nlength = [1.0, 1.0, 1.0]\ncells = [8, 8, 8]\n\
+     [particles]\nper_axis = [12, 12, 12]\n[[initial.momentum]]\nprofile = \"tophat\"\n\
+     lower = [0.3, 0.3, 0.3]\nupper = [0.5, 0.7, 0.7]\namplitude = [0.5, 0.0, 0.0]\n[time]\n\
+     scheme = \"stormer-verlet\"\ndt = 0.02\nsteps = 6\n[output]\nevery = 3\nfields = [\"u\", \"j\"]\n\
+     diagnostics = [\"energy\", \"pj\", \"circulation\"]\nplots = [\"speed\", \"pj\"]\nvtk = true\n\
+     [[output.loops]]\ncenter = [0.4, 0.7, 0.5]\nradius = 0.15\nnormal = [0.0, 1.0, 1.0]\npoints = 24\n",
+    "[model]\nname = \"epdiff-h1-potential\"\nalpha = 0.3\ng = 0.5\nsmoothing = 0.1\n[domain]\n\
+     length = [1.0, 1.0, 1.0]\ncells = [8, 8, 8]\n[particles]\nper_axis = [8, 8, 8]\n\
+     [[initial.density]]\nprofile = \"constant\"\namplitude = 1.0\n[[initial.momentum]]\n\
+     profile = \"gaussian\"\ncenter = [0.5, 0.5, 0.5]\nwidth = 0.2\namplitude = [0.2, 0.0, 0.1]\n[time]\n\
+     scheme = \"symplectic-euler-a\"\ndt = 0.02\nsteps = 4\n[output]\nevery = 2\n\
+     fields = [\"rho\"]\ndiagnostics = [\"energy\", \"mass\"]\nplots = [\"density\"]\n",
     "[model]\nname = \"shallow-water\"\ng = 1.0\n[domain]\nlength = [4.0]\ncells = [16]\n\
      [initial]\nq_file = \"{Q}\"\np_file = \"{P}\"\nm_file = \"{M}\"\n[time]\nscheme = \"stormer-verlet\"\n\
      dt = 0.01\nsteps = 8\n[output]\nevery = 4\nfields = [\"q\", \"p\"]\n",
