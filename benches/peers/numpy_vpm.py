@@ -366,27 +366,34 @@ def time_sheet3d(n=32, steps=3, alpha=0.2, dt=1e-3, tol=1e-12, split=False, brea
             loc = vpm.locate(q)
             rs.append(time.perf_counter() - t0)
         parts["locate"] = 1e3 * float(np.median(rs))
-        for name, fn in [("spread", lambda: vpm.spread(p, loc)),
-                         ("fft solve", lambda: vpm.solve(b)),
-                         ("gather u, A", lambda: vpm.gather(u, loc)),
-                         ("P update", lambda: vpm._update(p, a, dt))]:
-            rs = []
-            for _ in range(3):
-                t0 = time.perf_counter()
-                out = fn()
-                rs.append(time.perf_counter() - t0)
-            parts[name] = 1e3 * float(np.median(rs))
-            if name == "spread":
-                b = out
-            elif name == "fft solve":
-                u = out
-            elif name == "gather u, A":
-                _, a = out
+        parts.update(pass_times(vpm, p, loc, dt, 3))
         del loc
     return dict(ms_per_step=1e3 * float(np.median(times)), times_ms=[1e3 * t for t in times],
                 cpu_over_wall=sum(cpu) / sum(times), iters=iters, warmup_iters=it0,
                 parts=parts, n_p=len(q), active=int(np.count_nonzero(np.any(p != 0, axis=1))),
                 e0=e0, e1=e1, peak_rss_mib=peak)
+
+
+def pass_times(vpm, p, loc, dt, reps):
+    """Median ms of each pass of one fixed-point iteration (spread, FFT solve, gather of u
+    and A, the P update), each timed `reps` times on the previous pass's output."""
+    parts, b, u, a = {}, None, None, None
+    for name in ["spread", "fft solve", "gather u, A", "P update"]:
+        fn = {"spread": lambda: vpm.spread(p, loc), "fft solve": lambda: vpm.solve(b),
+              "gather u, A": lambda: vpm.gather(u, loc), "P update": lambda: vpm._update(p, a, dt)}[name]
+        rs = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            out = fn()
+            rs.append(time.perf_counter() - t0)
+        parts[name] = 1e3 * float(np.median(rs))
+        if name == "spread":
+            b = out
+        elif name == "fft solve":
+            u = out
+        elif name == "gather u, A":
+            _, a = out
+    return parts
 
 
 def peakon_1d(length=1.0, alpha=0.25, c=1.0, x0=0.3):
@@ -408,23 +415,7 @@ def time_fig8(steps=7, n=128, alpha=0.2, dt=1e-3, tol=1e-12):
     loc_t = time.perf_counter()
     loc = vpm.locate(q)
     loc_t = time.perf_counter() - loc_t
-    parts = {}
-    for name, fn in [("spread", lambda: vpm.spread(p, loc)),
-                     ("fft solve", lambda: vpm.solve(b)),
-                     ("gather u, A", lambda: vpm.gather(u, loc)),
-                     ("P update", lambda: vpm._update(p, a, dt))]:
-        rs = []
-        for _ in range(5):
-            t0 = time.perf_counter()
-            out = fn()
-            rs.append(time.perf_counter() - t0)
-        parts[name] = 1e3 * float(np.median(rs))
-        if name == "spread":
-            b = out
-        elif name == "fft solve":
-            u = out
-        elif name == "gather u, A":
-            _, a = out
+    parts = pass_times(vpm, p, loc, dt, 5)
     e1 = vpm.energy(q, p)
     return dict(ms_per_step=1e3 * float(np.median(times)), times_ms=[1e3 * t for t in times],
                 iters=iters, locate_ms=1e3 * loc_t, parts=parts, n_p=len(q),

@@ -19,18 +19,20 @@ pub const MAX_PLOT_TIMES: usize = 64;
 /// 10⁶ particles; the slope between them) on EPDiff-H¹, EPDiff with potential energy and
 /// shallow water (1D, 2D), EPDiff-H¹ and EPDiff with potential energy (3D: the scenes
 /// `fig08-sheet-3d` with every particle moved and `epdiff-potential-3d`, 80³ and 100³
-/// particles), then rounded up. The fixed-point and Newton solvers differ by < 3 %.
+/// particles), then rounded up. The fixed-point and Newton solvers differ by < 3 %. The 1D
+/// and 2D rows were measured while `final/images.npy` was still built in memory (two copies
+/// of 8D bytes per particle at the end of a run), so they overestimate by up to 16D bytes.
 const PER_PARTICLE: [[[f64; 6]; 2]; 3] = [
     [[275.0, 275.0, 315.0, 325.0, 380.0, 440.0], [385.0, 385.0, 450.0, 385.0, 580.0, 705.0]],
     [[125.0, 200.0, 250.0, 200.0, 250.0, 255.0], [875.0, 875.0, 995.0, 875.0, 1250.0, 1505.0]],
-    [[165.0, 270.0, 365.0, 270.0, 365.0, 365.0], [1490.0, 1490.0, 1660.0, 1490.0, 2040.0, 2425.0]],
+    [[115.0, 210.0, 340.0, 210.0, 340.0, 340.0], [1465.0, 1465.0, 1655.0, 1465.0, 2040.0, 2425.0]],
 ];
 /// What tracking J adds per particle (measured the same way, the largest over the schemes).
-const PER_PARTICLE_J: [f64; 3] = [35.0, 170.0, 370.0];
+const PER_PARTICLE_J: [f64; 3] = [35.0, 170.0, 400.0];
 /// Peak resident bytes per grid node, by dimension: 205 (2D) and 135 (1D) measured for
 /// EPDiff-H¹ (its Helmholtz solve), under 45 for the models with masses; 3D: the 64³ sheet
-/// with 2,097,152 particles peaked at 424 MB, which less 162 bytes per particle and the base
-/// leaves 260 per node (three components, padded, each with its FFT scratch).
+/// with 2,097,152 particles peaked at 320 MB, which less 114 bytes per particle and the base
+/// leaves 250 per node (three components, padded, and the FFT's spectrum and lines).
 const PER_NODE: [f64; 3] = [210.0, 210.0, 300.0];
 /// The program itself: code, thread pool, buffers of the outputs.
 const BASE: f64 = 16.0 * 1048576.0;

@@ -151,7 +151,7 @@ pub fn list(program: Program) {
     println!("  {:<22} total mass sum m (in diagnostics.csv whenever particles carry mass)", "mass");
     println!("  {:<22} pj_drift column and pj.csv (P.J of output.pj_sample particles); tracks J", "pj");
     println!(
-        "  {:<22} Kelvin circulation of P (P/m with masses) around output.loops (2D); tracks J",
+        "  {:<22} Kelvin circulation of P (P/m with masses) around output.loops (2D, 3D); tracks J",
         "circulation"
     );
     for m in program.models {
@@ -161,9 +161,9 @@ pub fn list(program: Program) {
     }
     println!("plots (output.plots, plots/*.png):");
     println!("  {:<22} 1D u(x) at output.plot_times (Figs 4, 6)", "u");
-    println!("  {:<22} 2D |u| maps at output.plot_times (Figs 8, 9)", "speed");
+    println!("  {:<22} |u| maps at output.plot_times (Figs 8, 9; 3D: mid-planes and max over z)", "speed");
     println!("  {:<22} 1D grid density rho(x) at output.plot_times (models with masses)", "rho");
-    println!("  {:<22} 2D grid density maps at output.plot_times (models with masses)", "density");
+    println!("  {:<22} density maps at output.plot_times (models with masses; 2D, 3D)", "density");
     println!("  {:<22} P.J - (P.J)_0 of sampled particles against t (Fig 10)", "pj");
     println!("  {:<22} circulation change against t (Fig 13)", "circulation");
     println!("  {:<22} the advected loop at output.plot_times (Fig 11)", "loop");

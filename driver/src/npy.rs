@@ -25,6 +25,7 @@ fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
     out
 }
 
+#[cfg(test)]
 fn npy_bytes(descr: &str, shape: &[usize], payload: &[u8]) -> Vec<u8> {
     let mut out = npy_header(descr, shape);
     out.extend_from_slice(payload);
@@ -41,6 +42,22 @@ pub fn write_f64(mut out: impl std::io::Write, shape: &[usize], data: &[f64]) ->
     out.flush()
 }
 
+/// Stream an int64 array as NPY into `out`, its values from `data` (no copy in memory).
+pub fn write_i64(
+    mut out: impl std::io::Write,
+    shape: &[usize],
+    data: impl IntoIterator<Item = i64>,
+) -> std::io::Result<()> {
+    out.write_all(&npy_header("<i8", shape))?;
+    let mut count = 0usize;
+    for x in data {
+        out.write_all(&x.to_le_bytes())?;
+        count += 1;
+    }
+    debug_assert_eq!(shape.iter().product::<usize>(), count);
+    out.flush()
+}
+
 /// NPY bytes of a float64 array.
 #[cfg(test)]
 pub fn f64_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
@@ -50,15 +67,6 @@ pub fn f64_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
         payload.extend_from_slice(&x.to_le_bytes());
     }
     npy_bytes("<f8", shape, &payload)
-}
-
-/// NPY bytes of an int64 array.
-pub fn i64_bytes(shape: &[usize], data: &[i64]) -> Vec<u8> {
-    let mut payload = Vec::with_capacity(8 * data.len());
-    for x in data {
-        payload.extend_from_slice(&x.to_le_bytes());
-    }
-    npy_bytes("<i8", shape, &payload)
 }
 
 /// A float64 array read from disk: shape and C-order data.
@@ -187,5 +195,15 @@ mod tests {
         assert!(read_particles(&f, "initial.q_file", 1).is_err());
         assert_eq!(read_particles(&f, "initial.q_file", 2).unwrap(), data);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn streamed_int64_is_a_valid_npy_file() {
+        let mut bytes = Vec::new();
+        write_i64(&mut bytes, &[2, 3], [1i64, -2, 0, i64::MAX, i64::MIN, 7]).unwrap();
+        let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
+        assert_eq!(npy.shape(), &[2, 3]);
+        assert_eq!(npy.dtype().descr(), "'<i8'");
+        assert_eq!(npy.into_vec::<i64>().unwrap(), vec![1, -2, 0, i64::MAX, i64::MIN, 7]);
     }
 }

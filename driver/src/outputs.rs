@@ -13,7 +13,6 @@ use crate::checkpoint::{self, CheckpointRef};
 use crate::diag::Loop;
 use crate::error::{CliError, CliResult};
 use crate::model::{RunLog, View};
-use crate::npy;
 use crate::output::{self, step_tag, write_file, write_npy, CsvLog};
 use crate::scene::Resolved;
 use crate::vtk;
@@ -363,12 +362,13 @@ impl<const D: usize> Outputs<D> {
     pub fn final_files(&mut self, res: &Resolved, state: &ParticleState<D>) -> CliResult<()> {
         let dir = self.dir.join("final");
         self.write_particles(&dir, "", state, [true; 4])?;
+        // Streamed: a copy of 16.8M particles' images would be 400 MB at the run's peak.
         if !self.all_integrated {
-            let idx: Vec<i64> = self.idx.iter().map(|&i| i as i64).collect();
-            write_file(&dir.join("index.npy"), &npy::i64_bytes(&[idx.len()], &idx))?;
+            let idx = self.idx.iter().map(|&i| i as i64);
+            output::write_npy_i64(&dir.join("index.npy"), &[self.idx.len()], idx)?;
         }
         if let Some(images) = state.images() {
-            write_file(&dir.join("images.npy"), &npy::i64_bytes(&[state.len(), D], images))?;
+            output::write_npy_i64(&dir.join("images.npy"), &[state.len(), D], images.iter().copied())?;
         }
         self.write_u(&dir.join("u.npy"))?;
         if res.masses {
