@@ -244,10 +244,23 @@ fn bad_3d_input_exits_2_naming_the_key() {
     bad(&t, SCENE, &["output.plots=[\"loop\"]"], &["output.plots", "loop", "2D", "3D"]);
     bad(&t, SCENE, &["domain.cells=[12, 12, 3]"], &["domain.cells", "bspline3"]);
     bad(&t, SCENE, &["initial.momentum[0].amplitude=[1.0, 0.0]"], &["initial.momentum[0].amplitude", "3"]);
-    // A 3D run that cannot fit is refused before anything is allocated (a lattice of 7.3e8).
-    let start = std::time::Instant::now();
+    // A 3D run that cannot fit is refused before anything is allocated (a lattice of 7.3e8
+    // particles, ≈ 80 GB): under a 4 GB address-space limit an allocation would abort, not
+    // exit 2 with the key.
     bad(&t, SCENE, &["particles.per_axis=[900, 900, 900]"], &["particles.per_axis", "memory"]);
-    assert!(start.elapsed().as_secs_f64() < 5.0, "the refusal allocated first");
+    let sp = t.write("big.toml", SCENE);
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 4000000; exec {BIN} check {} --set 'particles.per_axis=[900, 900, 900]'",
+            sp.display()
+        ))
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("particles.per_axis") && !err.contains("panicked"), "{err}");
     // A 2D scene may not give a loop normal.
     let two = "[model]\nname = \"epdiff-h1\"\n[domain]\nlength = [1.0, 1.0]\ncells = [16, 16]\n[[initial.momentum]]\nprofile = \"tophat\"\nlower = [0.3, 0.3]\nupper = [0.5, 0.7]\namplitude = [1.0, 0.0]\n[time]\ndt = 0.01\nsteps = 2\n[output]\ndiagnostics = [\"circulation\"]\n[[output.loops]]\ncenter = [0.5, 0.5]\nradius = 0.2\nnormal = [0.0, 0.0, 1.0]\n";
     bad(&t, two, &[], &["output.loops[0].normal", "only for 3D"]);

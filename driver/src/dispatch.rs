@@ -26,7 +26,7 @@ pub trait Generic {
 /// The dimensions the program runs (scenes of others are refused when they are read).
 pub const DIMENSIONS: [usize; 3] = [1, 2, 3];
 
-/// [`DIMENSIONS`] in words: `"1 or 2"`.
+/// [`DIMENSIONS`] in words: `"1, 2 or 3"`.
 pub fn dimensions_in_words() -> String {
     let d: Vec<String> = DIMENSIONS.iter().map(|d| d.to_string()).collect();
     match d.split_last() {
