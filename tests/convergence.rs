@@ -36,18 +36,6 @@ fn error(a: &ParticleState<1>, b: &ParticleState<1>) -> f64 {
     max_abs_diff(a.q(), b.q()).max(max_abs_diff(a.p(), b.p()) * 10.0)
 }
 
-/// Least-squares slope of log(err) against log(dt).
-fn slope(dts: &[f64], errs: &[f64]) -> f64 {
-    let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
-    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
-    let n = xs.len() as f64;
-    let mx = xs.iter().sum::<f64>() / n;
-    let my = ys.iter().sum::<f64>() / n;
-    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
-    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
-    sxy / sxx
-}
-
 fn measured_order(
     scheme: &str,
     t_end: f64,

@@ -30,16 +30,6 @@ fn run<K: Basis1d>(
     s
 }
 
-/// Least-squares slope of log(err) against log(dt).
-fn slope(dts: &[f64], errs: &[f64]) -> f64 {
-    let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
-    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
-    let n = xs.len() as f64;
-    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
-    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
-    sxy / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>()
-}
-
 #[test]
 fn orders_match_nominal_in_3d() {
     // 8³ grid, 4³ lattice particles with smooth momenta that stay inside their cells.

@@ -97,3 +97,13 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 
 pub const SCHEMES: [&str; 5] =
     ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint", "composition-4"];
+
+/// Least-squares slope of log(err) against log(dt): a measured order.
+pub fn slope(dts: &[f64], errs: &[f64]) -> f64 {
+    let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
+    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    sxy / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>()
+}
