@@ -21,6 +21,8 @@
 //! - [`Integrator`]: the loop that steps a [`ParticleState`];
 //! - [`adjoint`]: the tangent-linear and discrete adjoint models of every scheme (exact
 //!   gradients of functions of the final state, checkpointed reverse sweeps);
+//! - [`nearfield`]: the exact short-range kernel on top of the mesh (P3M-style), which keeps
+//!   the momentum maps;
 //! - [`init`]: particle lattices and momenta from profiles, point particles;
 //! - [`diagnostics`]: energy, momenta, $P\cdot J$, Kelvin circulation around material loops.
 //!
@@ -56,6 +58,7 @@ pub mod init;
 pub mod integrator;
 pub mod lagrangian;
 pub mod linalg;
+pub mod nearfield;
 pub mod phi;
 pub mod predictor;
 pub mod quadratic;

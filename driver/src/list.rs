@@ -108,6 +108,12 @@ pub fn list(program: Program) {
     for (i, b) in scene::BASES.iter().enumerate() {
         println!("  {b:<22} B-spline of degree {}, {} nodes per axis", i + 1, i + 2);
     }
+    println!("corrections (discretization.correction):");
+    println!("  {:<22} the mesh alone (the paper's scheme)", "none");
+    println!(
+        "  {:<22} the exact kernel for pairs closer than discretization.cutoff cells (default 4), switched off smoothly from discretization.switch_from (default 2); P.J kept exactly (epdiff-h1 in 1D)",
+        "p3m"
+    );
     println!("models (model.name; their keys as model.<key>):");
     for m in program.models {
         println!("  {:<22} {}", m.name(), m.about());

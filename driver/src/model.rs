@@ -116,6 +116,11 @@ pub trait Configured: ModelFor<1> + ModelFor<2> + ModelFor<3> + Send + Sync + fm
     fn check_dimension(&self, _dim: usize) -> CliResult<()> {
         Ok(())
     }
+    /// The dimensions in which [`ModelFor::exact_kernel`] gives the exact near field
+    /// (`discretization.correction = "p3m"`); none by default.
+    fn near_field_dims(&self) -> &'static [usize] {
+        &[]
+    }
     /// Check that a diagnostic of [`Model::diagnostics`] fits the scene (e.g. its dimension).
     fn check_diagnostic(&self, _name: &str, _dim: usize) -> CliResult<()> {
         Ok(())
@@ -132,6 +137,11 @@ pub trait Configured: ModelFor<1> + ModelFor<2> + ModelFor<3> + Send + Sync + fm
 pub trait ModelFor<const D: usize> {
     /// The Lagrangian on the scene's grid.
     fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>>;
+    /// The exact Green's function of the Lagrangian's metric on `grid`, for the near field
+    /// (in the dimensions of [`Configured::near_field_dims`]).
+    fn exact_kernel(&self, _grid: &Grid<D>) -> CliResult<Box<dyn vpm::nearfield::ExactKernel<D>>> {
+        Err(CliError::input(format!("discretization.correction: this model has no exact kernel in {D}D")))
+    }
     /// The log of diagnostic `name` (one of [`Model::diagnostics`], checked by
     /// [`Configured::check_diagnostic`]).
     fn log(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {

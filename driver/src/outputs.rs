@@ -141,7 +141,7 @@ impl<const D: usize> Outputs<D> {
         self.u.as_mut_slice().copy_from_slice(u.as_slice());
         self.rho.clear();
         self.rho.extend_from_slice(rho);
-        Ok(integ.lagrangian().energy(&self.b, &self.u, &self.rho))
+        Ok(integ.lagrangian().energy(&self.b, &self.u, &self.rho) + integ.near_energy(state))
     }
 
     /// One row of every log at `state`.

@@ -15,6 +15,11 @@
 //! "time.dt" = [0.08, 0.04, 0.02, 0.01]
 //! ```
 //!
+//! A `[sweep.series]` key with a list of values repeats the runs once per value, e.g.
+//! `"discretization.correction" = ["none", "p3m"]` (the paper's scheme and the near field):
+//! one table, fit and curve per value in the same `sweep.csv` (its `series` column) and plot;
+//! the runs go to `OUT/s0-run00`, `OUT/s1-run00`, ….
+//!
 //! `sweep.csv`, `sweep.png` and `sweep.svg` are listed in `OUT/manifest.txt`; a file of these
 //! names that an earlier sweep did not list (the user's) makes the sweep refuse to start.
 //! Runs go to `OUT/run00`, `OUT/run01`, …; a finished run whose `scene.toml` equals the
@@ -77,6 +82,38 @@ fn swept(spec: &Sweep) -> CliResult<Vec<(String, Vec<toml::Value>)>> {
     Ok(keys)
 }
 
+/// The `[sweep.series]` key and its values (one series of the `vary` runs each).
+fn series_of(spec: &Sweep) -> CliResult<Option<(String, Vec<toml::Value>)>> {
+    let Some(table) = &spec.series else { return Ok(None) };
+    let mut keys = Vec::new();
+    flatten("", table, &mut keys)
+        .map_err(|e| CliError::input(e.msg.replace("sweep.vary", "sweep.series")))?;
+    match keys.len() {
+        1 => {}
+        n => {
+            return Err(CliError::input(format!(
+                "sweep.series has {n} keys: give exactly one key with a list of values (one series each)"
+            )))
+        }
+    }
+    let (key, values) = keys.pop().expect("one key");
+    if values.is_empty() {
+        return Err(CliError::input(format!("sweep.series.{key} is empty: give at least one value")));
+    }
+    if spec.vary.contains_key(&key) {
+        return Err(CliError::input(format!("sweep.series.{key}: this key is also swept in sweep.vary")));
+    }
+    Ok(Some((key, values)))
+}
+
+/// A series' value as a legend label and CSV field (a string without its TOML quotes).
+fn series_label(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
 /// The x value of a swept value: a number, or an array's first number.
 fn x_value(key: &str, v: &toml::Value) -> CliResult<f64> {
     let x = match v {
@@ -137,38 +174,75 @@ pub fn run(path: &Path, overrides: &[String], out: &Path, program: Program) -> C
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let base = if base.as_os_str().is_empty() { PathBuf::from(".") } else { base };
     let base = std::fs::canonicalize(&base).unwrap_or(base);
+    let series = series_of(&spec)?;
+    let groups: Vec<Option<&toml::Value>> = match &series {
+        Some((_, values)) => values.iter().map(Some).collect(),
+        None => vec![None],
+    };
     let runs = xs.len();
+    if runs * groups.len() > MAX_RUNS {
+        return Err(CliError::input(format!(
+            "sweep: {} runs ({runs} per series, {} series); a sweep has at most {MAX_RUNS}",
+            runs * groups.len(),
+            groups.len()
+        )));
+    }
     // Every run is resolved (and so validated) before the first one starts.
-    let mut resolved = Vec::with_capacity(runs);
-    for i in 0..runs {
-        let mut t = table.clone();
-        for (k, v) in &keys {
-            scene::set_key(&mut t, k, v[i].clone(), "sweep.vary")?;
+    let mut resolved = Vec::with_capacity(runs * groups.len());
+    for (g, value) in groups.iter().enumerate() {
+        for i in 0..runs {
+            let mut t = table.clone();
+            for (k, v) in &keys {
+                scene::set_key(&mut t, k, v[i].clone(), "sweep.vary")?;
+            }
+            if let (Some((k, _)), Some(v)) = (&series, value) {
+                scene::set_key(&mut t, k, (*v).clone(), "sweep.series")?;
+            }
+            let res = scene::from_table(t, &origin, program)?
+                .resolve(&base, program)
+                .map_err(|e| CliError::input(format!("{origin}, sweep run {i} of series {g}: {}", e.msg)))?;
+            check_result(&spec.result, &res)?;
+            resolved.push(res);
         }
-        let res = scene::from_table(t, &origin, program)?
-            .resolve(&base, program)
-            .map_err(|e| CliError::input(format!("{origin}, sweep run {i}: {}", e.msg)))?;
-        check_result(&spec.result, &res)?;
-        resolved.push(res);
     }
     check_sweep_folder(out)?;
     std::fs::create_dir_all(out)
         .map_err(|e| CliError::input(format!("sweep folder {}: cannot create: {e}", out.display())))?;
     // The sweep's table and plot are listed in the folder's manifest (each run has its own).
     let _files = crate::manifest::Tracked::new(out)?;
-    let mut points = Vec::with_capacity(runs);
-    for (i, res) in resolved.iter().enumerate() {
-        let dir = out.join(format!("run{i:02}"));
-        let values: Vec<String> = keys.iter().map(|(_, v)| v[i].to_string()).collect();
-        eprintln!("sweep run {}/{runs}: {}", i + 1, describe(&keys, &values));
-        if !finished_same(&dir, res) {
-            crate::session::run_resolved(res, dir.clone(), true, false, false, program)?;
+    let mut curves: Vec<Series> = Vec::with_capacity(groups.len());
+    for (g, value) in groups.iter().enumerate() {
+        let label = value.map(series_label);
+        let mut points = Vec::with_capacity(runs);
+        for i in 0..runs {
+            let res = &resolved[g * runs + i];
+            let name = if series.is_some() { format!("s{g}-run{i:02}") } else { format!("run{i:02}") };
+            let dir = out.join(name);
+            let values: Vec<String> = keys.iter().map(|(_, v)| v[i].to_string()).collect();
+            let what = match &label {
+                Some(l) => format!("{} (series {l})", describe(&keys, &values)),
+                None => describe(&keys, &values),
+            };
+            eprintln!("sweep run {}/{}: {what}", g * runs + i + 1, runs * groups.len());
+            if !finished_same(&dir, res) {
+                crate::session::run_resolved(res, dir.clone(), true, false, false, program)?;
+            }
+            let result = result_of(&spec.result, &dir, res)?;
+            let error = spec.exact.map_or(result, |e| (result - e).abs());
+            points.push(Point { values, x: xs[i], result, error, wall_s: wall_time(&dir)? });
         }
-        let result = result_of(&spec.result, &dir, res)?;
-        let error = spec.exact.map_or(result, |e| (result - e).abs());
-        points.push(Point { values, x: xs[i], result, error, wall_s: wall_time(&dir)? });
+        curves.push(Series { label, value: value.map(|v| v.to_string()), points });
     }
-    report(out, &spec, &keys, &x_key, &points)
+    let series_key = series.as_ref().map(|(k, _)| k.as_str());
+    report(out, &spec, &keys, (&x_key, series_key), &curves)
+}
+
+/// The runs of one series (`label` is its value; `None` without `[sweep.series]`).
+struct Series {
+    label: Option<String>,
+    /// The value as TOML text (for the CSV field).
+    value: Option<String>,
+    points: Vec<Point>,
 }
 
 /// A swept value (TOML text) as a CSV field: a number bare (so a spreadsheet or pandas reads
@@ -294,63 +368,95 @@ fn report(
     out: &Path,
     spec: &Sweep,
     keys: &[(String, Vec<toml::Value>)],
-    x_key: &str,
-    points: &[Point],
+    (x_key, series_key): (&str, Option<&str>),
+    curves: &[Series],
 ) -> CliResult<()> {
     let err_name = if spec.exact.is_some() { "error" } else { "result" };
     let mut csv = String::from("run");
+    if let Some(k) = series_key {
+        let _ = write!(csv, ",series ({k})");
+    }
     for (k, _) in keys {
         let _ = write!(csv, ",{k}");
     }
     let _ = writeln!(csv, ",x,{},error,order,wall_s", spec.result);
-    println!("sweep of {} ({} runs), x = {x_key}", spec.result, points.len());
-    println!("{:>4} {:>14} {:>22} {:>12} {:>7} {:>9}", "run", "x", spec.result, err_name, "order", "wall s");
-    for (i, p) in points.iter().enumerate() {
-        let order = (i > 0)
-            .then(|| {
-                let q = &points[i - 1];
-                (q.error / p.error).ln() / (p.x / q.x).ln()
-            })
-            .filter(|o| o.is_finite());
-        let _ = write!(csv, "{i}");
-        for v in &p.values {
-            let _ = write!(csv, ",{}", csv_field(v));
+    let mut fits = Vec::with_capacity(curves.len());
+    for c in curves {
+        let points = &c.points;
+        match &c.label {
+            Some(l) => println!("sweep of {} ({} runs), x = {x_key}, series {l}", spec.result, points.len()),
+            None => println!("sweep of {} ({} runs), x = {x_key}", spec.result, points.len()),
         }
-        for x in [p.x, p.result, p.error] {
+        println!(
+            "{:>4} {:>14} {:>22} {:>12} {:>7} {:>9}",
+            "run", "x", spec.result, err_name, "order", "wall s"
+        );
+        for (i, p) in points.iter().enumerate() {
+            let order = (i > 0)
+                .then(|| {
+                    let q = &points[i - 1];
+                    (q.error / p.error).ln() / (p.x / q.x).ln()
+                })
+                .filter(|o| o.is_finite());
+            let _ = write!(csv, "{i}");
+            if let Some(v) = &c.value {
+                let _ = write!(csv, ",{}", csv_field(v));
+            }
+            for v in &p.values {
+                let _ = write!(csv, ",{}", csv_field(v));
+            }
+            for x in [p.x, p.result, p.error] {
+                csv.push(',');
+                num(&mut csv, x);
+            }
             csv.push(',');
-            num(&mut csv, x);
+            if let Some(o) = order {
+                num(&mut csv, o);
+            }
+            csv.push(',');
+            num(&mut csv, p.wall_s);
+            csv.push('\n');
+            let o = order.map_or(String::new(), |o| format!("{o:.3}"));
+            println!("{i:>4} {:>14} {:>22.15e} {:>12.4e} {o:>7} {:>9.2}", p.x, p.result, p.error, p.wall_s);
         }
-        csv.push(',');
-        if let Some(o) = order {
-            num(&mut csv, o);
+        let xs: Vec<f64> = points.iter().map(|p| p.x).collect();
+        let es: Vec<f64> = points.iter().map(|p| p.error).collect();
+        let fit = loglog_fit(&xs, &es);
+        match fit {
+            Some((slope, _)) => {
+                println!(
+                    "fitted slope of log {err_name} against log {x_key}: {slope:.3} (order {:.3})",
+                    -slope
+                )
+            }
+            None => println!("no fit: fewer than two positive values"),
         }
-        csv.push(',');
-        num(&mut csv, p.wall_s);
-        csv.push('\n');
-        let o = order.map_or(String::new(), |o| format!("{o:.3}"));
-        println!("{i:>4} {:>14} {:>22.15e} {:>12.4e} {o:>7} {:>9.2}", p.x, p.result, p.error, p.wall_s);
+        fits.push((xs, es, fit));
     }
     write_file(&out.join("sweep.csv"), csv.as_bytes())?;
-    let xs: Vec<f64> = points.iter().map(|p| p.x).collect();
-    let es: Vec<f64> = points.iter().map(|p| p.error).collect();
-    let fit = loglog_fit(&xs, &es);
-    match fit {
-        Some((slope, _)) => {
-            println!("fitted slope of log {err_name} against log {x_key}: {slope:.3} (order {:.3})", -slope)
-        }
-        None => println!("no fit: fewer than two positive values"),
-    }
     let x_label = spec.x_label.clone().unwrap_or_else(|| x_key.to_string());
     let y_label = spec.y_label.clone().unwrap_or_else(|| match spec.exact {
         Some(e) => format!("|{} − {}|", spec.result, crate::outputs::approx(e)),
         None => spec.result.clone(),
     });
     #[cfg(feature = "plot")]
-    for f in crate::plot::sweep_plot(out, (&x_label, &y_label), &xs, &es, fit, spec.order)? {
-        println!("{}", f.display());
+    {
+        let plotted: Vec<crate::plot::SweepCurve> = curves
+            .iter()
+            .zip(&fits)
+            .map(|(c, (xs, es, fit))| crate::plot::SweepCurve {
+                label: c.label.as_deref(),
+                xs,
+                ys: es,
+                fit: *fit,
+            })
+            .collect();
+        for f in crate::plot::sweep_plot(out, (&x_label, &y_label), &plotted, spec.order)? {
+            println!("{}", f.display());
+        }
     }
     #[cfg(not(feature = "plot"))]
-    let _ = (x_label, y_label, spec.order);
+    let _ = (x_label, y_label, spec.order, fits);
     println!("table: {}", out.join("sweep.csv").display());
     Ok(())
 }
@@ -385,6 +491,7 @@ mod tests {
             "[vary]\n\"domain.cells\" = [[8], [16]]\ntime.dt = [0.1, 0.05]\n".parse().unwrap();
         let spec = Sweep {
             vary: a["vary"].as_table().unwrap().clone(),
+            series: None,
             result: "energy-drift".into(),
             exact: None,
             x: None,

@@ -47,12 +47,17 @@ pub struct Gradient {
 
 impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L, X> {
     /// The shooting map of `integ` (its scheme and solver). Fails for a Lagrangian with
-    /// density or a scheme with custom φ maps.
+    /// density, a near field or a scheme with custom φ maps.
     pub fn new(integ: Integrator<D, L, X>, params: AdjointParams) -> Result<Self, AdjointError> {
         params.validate()?;
         let mut integ = integ;
         if integ.parts_mut().0.uses_density() {
             return Err(AdjointError::Unsupported { reason: "the Lagrangian uses a density".into() });
+        }
+        if integ.near_field().is_some() {
+            return Err(AdjointError::Unsupported {
+                reason: "the near field (vpm::nearfield) is not linearised by the adjoint".into(),
+            });
         }
         let mut stages = Vec::new();
         for (i, st) in integ.scheme().stages().iter().enumerate() {

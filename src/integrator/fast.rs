@@ -22,7 +22,9 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         state: &mut ParticleState<D>,
     ) -> Result<SolveInfo, SolveError> {
         let midpoint = matches!(sample, ConstraintSample::Midpoint);
-        if !matches!(sample, ConstraintSample::Custom(_)) && self.tracers.select(&state.p) {
+        // With the near field every particle feels the carriers' exact kernel: no split.
+        let plain = self.near.is_none() && !matches!(sample, ConstraintSample::Custom(_));
+        if plain && self.tracers.select(&state.p) {
             // Zero-momentum particles are passive tracers: solve for the others only.
             return match sample {
                 ConstraintSample::Left => self.left_with_tracers(index, tau, state),
@@ -41,7 +43,8 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         let at = (index, tau);
         match sample {
             ConstraintSample::Left => {
-                solver.run(&mut LeftStage { lag, dist, q0: q, p0: p, tau, buf }, at, qn, pn, j)
+                let near = self.near.as_mut();
+                solver.run(&mut LeftStage { lag, dist, q0: q, p0: p, tau, buf, near }, at, qn, pn, j)
             }
             ConstraintSample::Right => {
                 solver.run(&mut RightStage { lag, dist, q0: q, p0: p, tau, buf }, at, qn, pn, j)
@@ -73,7 +76,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         tr.compact(q, p, j.as_deref());
         let tracked = j.is_some();
         let TracerSplit { active, q: qa, p: pa, q_next: qa_next, p_next: pa_next, j: ja, .. } = &mut *tr;
-        let mut st = LeftStage { lag, dist, q0: qa, p0: pa, tau, buf };
+        let mut st = LeftStage { lag, dist, q0: qa, p0: pa, tau, buf, near: None };
         let info = solver
             .run(&mut st, (index, tau), qa_next, pa_next, tracked.then_some(ja.as_mut_slice()))
             .map_err(|e| original_indices(active, e))?;

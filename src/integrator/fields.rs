@@ -68,9 +68,24 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         }
     }
 
-    /// The Hamiltonian $H(Q, P) = \langle b, u \rangle - L(u, \rho)$ (eq 11).
+    /// The Hamiltonian $H(Q, P) = \langle b, u \rangle - L(u, \rho)$ (eq 11), plus the near
+    /// field's $\tfrac12\sum_{a,b} P_a\cdot P_b\,\delta K(Q_a, Q_b)$ when one is set.
     pub fn energy(&mut self, state: &ParticleState<D>) -> Result<f64, LagrangianError> {
         self.grid_fields(state)?;
-        Ok(self.lagrangian.energy(&self.b, &self.u, &self.rho))
+        let mesh = self.lagrangian.energy(&self.b, &self.u, &self.rho);
+        Ok(mesh + self.near_energy(state))
+    }
+
+    /// The near field's part of the Hamiltonian, $\tfrac12\sum_{a,b} P_a\cdot P_b\,\delta K(Q_a,
+    /// Q_b)$ (0 without one): what a caller that forms the mesh part from
+    /// [`grid_state`](Self::grid_state) adds to get [`energy`](Self::energy).
+    pub fn near_energy(&mut self, state: &ParticleState<D>) -> f64 {
+        match self.near.as_mut() {
+            Some(near) => {
+                near.prepare(&state.q);
+                near.energy(&state.p)
+            }
+            None => 0.0,
+        }
     }
 }

@@ -13,6 +13,7 @@ pub use error::{IntegratorError, StepError};
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::lagrangian::FluidLagrangian;
+use crate::nearfield::NearField;
 use crate::predictor::{GuessHistory, Predictor};
 use crate::scheme::{ConstraintSample, Scheme};
 use crate::solver::{self, FixedPointProblem, SolveError, SolveInfo, SolverParams, SolverWorkspace};
@@ -69,6 +70,8 @@ pub struct Integrator<const D: usize, L, X> {
     /// The full-length Π of the last split stage, when recording.
     last_pi: Vec<f64>,
     force_generic: bool,
+    /// The exact near field ([`crate::nearfield`]), when the scene asks for it.
+    near: Option<NearField<D>>,
 }
 
 impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D, L, X> {
@@ -106,6 +109,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             records: None,
             last_pi: Vec::new(),
             force_generic: false,
+            near: None,
         })
     }
 
@@ -165,6 +169,21 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
     pub fn set_force_generic(&mut self, on: bool) {
         self.force_generic = on;
         self.history.clear();
+    }
+
+    /// Add the exact near field to every stage (or remove it, with `None`): the particles
+    /// then move with $u_{\text{tot}} = [u]^P + \sum_b \delta K(\cdot, Q_b) P_b$ (see
+    /// [`crate::nearfield`]). Build it with [`NearField::new`] from this integrator's
+    /// Lagrangian ([`parts_mut`](Self::parts_mut)) and distribution's basis. Stages other than
+    /// `Left` then run the generic stage, and zero-momentum particles are not split off.
+    pub fn set_near_field(&mut self, near: Option<NearField<D>>) {
+        self.near = near;
+        self.history.clear();
+    }
+
+    /// The near field, if one is set.
+    pub fn near_field(&self) -> Option<&NearField<D>> {
+        self.near.as_ref()
     }
 
     /// Start (or stop, with `false`) keeping a [`StageRecord`] of every successful stage.
@@ -227,7 +246,9 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         self.q_next.resize(n, 0.0);
         self.p_next.resize(n, 0.0);
         let density = self.lagrangian.uses_density() && state.has_mass();
-        let generic = density || self.force_generic || matches!(sample, ConstraintSample::Custom(_));
+        let near_generic = self.near.is_some() && !matches!(sample, ConstraintSample::Left);
+        let generic =
+            density || self.force_generic || near_generic || matches!(sample, ConstraintSample::Custom(_));
         let info = if generic {
             self.generic_stage(index, sample, tau, state, density)?
         } else {
@@ -277,6 +298,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             m,
             tau,
             buf: &mut self.generic,
+            near: self.near.as_mut(),
         };
         let mut solver = StageSolver {
             params: &self.solver,

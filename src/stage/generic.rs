@@ -17,12 +17,18 @@
 //! $\delta v = \[\delta u\]^P + A\,\delta\bar Q$, $\delta A = \nabla\[\delta u\]^P + \nabla\nabla\[u\]^P\delta\bar Q$,
 //! $\delta F = m(\nabla\[\delta s\]^P + \nabla\nabla\[s\]^P \delta\bar Q)$ with $s = \partial_\rho L / V$:
 //! $$\delta G = \Big(\Phi_1^{-1}\delta v,\; \tau(\delta F C_0 - G_\Pi\,\delta A\, C_0) M^{-1}\Big).$$
+//!
+//! With the near field ([`crate::nearfield`]) the pairs are found at each map's $\bar Q$ and
+//! $v$, $A$ are $u_{\text{tot}}$ and $\nabla u_{\text{tot}}$; the derivative adds the
+//! correction's terms in $\delta\Pi$ and in $\delta\bar Q$ (its $\nabla_1$ part of $\delta v$
+//! is already in $A\,\delta\bar Q$).
 
 use super::{check_finite, StageProblem};
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::lagrangian::FluidLagrangian;
 use crate::linalg::small::{inverse, mat, row_times, store_mat, store_vector, vector, Vector};
+use crate::nearfield::NearField;
 use crate::phi::DiscretePhi;
 use crate::solver::{FixedPointProblem, MapError};
 
@@ -127,6 +133,7 @@ pub(crate) struct GenericStage<'a, const D: usize, L, X> {
     pub m: &'a [f64],
     pub tau: f64,
     pub buf: &'a mut GenericBuffers<D>,
+    pub near: Option<&'a mut NearField<D>>,
 }
 
 impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> GenericStage<'a, D, L, X> {
@@ -248,6 +255,10 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
         self.dist.spread(xp, &mut buf.b);
         self.lag.velocity(&buf.b, &buf.rho, &mut buf.u)?;
         self.dist.gather(&buf.u, Some(&mut buf.v), Some(&mut buf.a));
+        if let Some(near) = self.near.as_deref_mut() {
+            near.prepare(&buf.qbar);
+            near.add(xp, Some(&mut buf.v), Some(&mut buf.a));
+        }
         self.force();
         let buf = &mut *self.buf;
         let (gq, gp) = gx.split_at_mut(n);
@@ -291,6 +302,12 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
         self.lag.velocity_derivative(&buf.u, &buf.rho, &buf.db, &buf.drho, &mut buf.du)?;
         self.dist.gather(&buf.du, Some(&mut buf.dv), Some(&mut buf.da));
         self.dist.gradient_position_derivative(&buf.u, &buf.dqbar, &mut buf.da2);
+        if let Some(near) = self.near.as_deref_mut() {
+            // The second derivatives at the last map's Q̄ (a rebuild of its pairs).
+            near.prepare_second(&buf.qbar);
+            near.add(dpi, Some(&mut buf.dv), Some(&mut buf.da));
+            near.add_position_derivative(&buf.pi, &buf.dqbar, &mut buf.dv, &mut buf.da2);
+        }
         if density {
             self.lag.density_derivative_derivative(&buf.u, &buf.rho, &buf.du, &buf.drho, &mut buf.ds);
             buf.ds.iter_mut().for_each(|x| *x /= vol);

@@ -10,6 +10,11 @@
 //! `finish` needs for $Q'$): $A$ at the last iterate is recomputed from the cached grid
 //! velocity when Newton or the $J$ update needs it (one gather), which keeps the fixed-point
 //! sweep to the minimum of memory traffic.
+//!
+//! With the near field ([`crate::nearfield`]) the positions' pairs are found once in
+//! `prepare`; each map adds $\sum_b\delta K_{ab}x_b$ to the velocity and
+//! $\sum_b x_b\otimes\nabla_1\delta K_{ab}$ to $A$ before the update, and the derivative adds
+//! the same sums of $\delta x$ (they are linear in $x$ at fixed $Q$).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -17,6 +22,7 @@ use super::{check_finite, StageBuffers, StageProblem};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::FluidLagrangian;
 use crate::linalg::small::{mat, row_solve_shifted, row_times, store_vector, vector, Mat};
+use crate::nearfield::NearField;
 use crate::solver::{FixedPointProblem, MapError};
 
 /// The Euler-A stage problem.
@@ -27,6 +33,7 @@ pub(crate) struct LeftStage<'a, const D: usize, L, X> {
     pub p0: &'a [f64],
     pub tau: f64,
     pub buf: &'a mut StageBuffers<D>,
+    pub near: Option<&'a mut NearField<D>>,
 }
 
 impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProblem
@@ -39,6 +46,18 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProb
         self.buf.weights.clear();
         self.buf.weights.resize(self.p0.len(), super::momentum_weight(self.p0));
         guess.copy_from_slice(self.p0);
+        let n = self.p0.len() / D;
+        match self.near.as_deref_mut() {
+            Some(near) => {
+                near.prepare(self.q0);
+                self.buf.near_v.resize(n * D, 0.0);
+                self.buf.near_a.resize(n * D * D, 0.0);
+            }
+            None => {
+                self.buf.near_v.clear();
+                self.buf.near_a.clear();
+            }
+        }
     }
 
     /// Form $Q' = Q + \tau [u]^P(Q)$, $P' = G(x)$ and $J' = (I + \tau A) J$ from the last map.
@@ -54,6 +73,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProb
         // The last map left $[u]^P(Q)$ in `buf.v`; J also needs A.
         if let Some(j) = j {
             self.dist.gather(&buf.u, None, Some(&mut buf.da));
+            add_into(&mut buf.da, &buf.near_a);
             let da = &buf.da;
             super::left_multiply_j::<D>(j, |beta| Mat::<D>::identity() + mat::<D>(&da[beta * D * D..]) * tau);
         }
@@ -85,13 +105,32 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
         }
         buf.b_next_valid = false;
         self.lag.velocity(&buf.b, &[], &mut buf.u)?;
+        if let Some(near) = self.near.as_deref() {
+            buf.near_v.iter_mut().for_each(|x| *x = 0.0);
+            buf.near_a.iter_mut().for_each(|x| *x = 0.0);
+            near.add(x, Some(&mut buf.near_v), Some(&mut buf.near_a));
+        }
         let tau = self.tau;
         let p0 = self.p0;
         let singular = AtomicUsize::new(usize::MAX);
+        let (near_v, near_a) = (&buf.near_v, &buf.near_a);
         self.dist.gradient_map_spread(
             &buf.u,
             |beta, v, a, out, vb| {
                 vb.copy_from_slice(v);
+                let mut total = [0.0; 9];
+                let a = if near_v.is_empty() {
+                    a
+                } else {
+                    for (c, w) in vb.iter_mut().zip(&near_v[beta * D..beta * D + D]) {
+                        *c += w;
+                    }
+                    for ((t, x), w) in total.iter_mut().zip(a).zip(&near_a[beta * D * D..(beta + 1) * D * D])
+                    {
+                        *t = x + w;
+                    }
+                    &total[..D * D]
+                };
                 if !row_solve_shifted::<D>(&p0[beta * D..beta * D + D], a, tau, out) {
                     singular.fetch_min(beta, Ordering::Relaxed);
                     out.iter_mut().for_each(|o| *o = 0.0);
@@ -117,6 +156,7 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
         if !buf.a_valid {
             // A at the last iterate, and the local inverses, for this and later products.
             self.dist.gather(&buf.u, None, Some(&mut buf.da));
+            add_into(&mut buf.da, &buf.near_a);
             let a_all = std::mem::take(&mut buf.da);
             let res = buf.store_a_and_inverse(&a_all, self.tau);
             buf.da = a_all;
@@ -126,6 +166,9 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
         self.dist.spread(dx, &mut buf.db);
         self.lag.velocity_derivative(&buf.u, &[], &buf.db, &[], &mut buf.du)?;
         self.dist.gather(&buf.du, None, Some(&mut buf.da));
+        if let Some(near) = self.near.as_deref() {
+            near.add(dx, None, Some(&mut buf.da));
+        }
         let dd = D * D;
         for (beta, ob) in out.chunks_exact_mut(D).enumerate() {
             let inv = buf.local_inverse(beta);
@@ -134,5 +177,12 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
             store_vector(&(-row_times(&row_times(&g, &da), &inv) * self.tau), ob);
         }
         Ok(())
+    }
+}
+
+/// `x += y` elementwise (nothing when `y` is empty).
+fn add_into(x: &mut [f64], y: &[f64]) {
+    for (a, b) in x.iter_mut().zip(y) {
+        *a += b;
     }
 }

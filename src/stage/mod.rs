@@ -59,6 +59,9 @@ pub(crate) struct StageBuffers<const D: usize> {
     /// $\bar P$ of the last midpoint map.
     pub pbar: Vec<f64>,
     pub weights: Vec<f64>,
+    /// The near field's velocity and gradient of the last map (empty without one).
+    pub near_v: Vec<f64>,
+    pub near_a: Vec<f64>,
 }
 
 impl<const D: usize> StageBuffers<D> {
@@ -79,6 +82,8 @@ impl<const D: usize> StageBuffers<D> {
             da2: Vec::new(),
             pbar: Vec::new(),
             weights: Vec::new(),
+            near_v: Vec::new(),
+            near_a: Vec::new(),
         }
     }
 
@@ -208,7 +213,8 @@ mod tests {
         let mut buf = StageBuffers::<D>::new(lag.operator().grid().nodes());
         let tau = 0.3;
         let mut x = vec![0.0; n];
-        let mut st = LeftStage { lag: &mut lag, dist: &mut dist, q0: &q, p0: &p, tau, buf: &mut buf };
+        let mut st =
+            LeftStage { lag: &mut lag, dist: &mut dist, q0: &q, p0: &p, tau, buf: &mut buf, near: None };
         st.prepare(&mut x);
         let x: Vec<f64> = p.iter().map(|v| v * 0.9).collect();
         let e = check(&mut st, &x);
@@ -225,6 +231,64 @@ mod tests {
         let x: Vec<f64> = q.iter().map(|v| v + 0.01).chain(p.iter().map(|v| v * 0.9)).collect();
         let e = check(&mut st, &x);
         assert!(e < 1e-6, "midpoint stage derivative error {e:e}");
+    }
+
+    /// The Left and generic stages' derivatives with the near field (Gaussian test kernel).
+    fn near_stages<const D: usize>(cells: [usize; D]) {
+        use crate::nearfield::{tests::Gauss, NearField, NearFieldParams};
+        let (mut lag, mut dist, q, p) = setup::<D>(cells);
+        let h = 1.0 / cells[0] as f64;
+        let params = NearFieldParams { cutoff: 3.0, switch_from: 1.0 };
+        let mut near =
+            NearField::new::<BSpline3, _>(&mut lag, Box::new(Gauss { s: 2.0 * h }), params).unwrap();
+        let n = q.len();
+        let tau = 0.3;
+        let mut buf = StageBuffers::<D>::new(lag.operator().grid().nodes());
+        let mut x = vec![0.0; n];
+        let mut st = LeftStage {
+            lag: &mut lag,
+            dist: &mut dist,
+            q0: &q,
+            p0: &p,
+            tau,
+            buf: &mut buf,
+            near: Some(&mut near),
+        };
+        st.prepare(&mut x);
+        let x: Vec<f64> = p.iter().map(|v| v * 0.9).collect();
+        let e = check(&mut st, &x);
+        assert!(e < 1e-6, "left stage with near field: derivative error {e:e}");
+        let mut gbuf = GenericBuffers::<D>::new(lag.operator().grid().nodes());
+        for theta in [0.0, 0.5, 1.0] {
+            let phi = crate::phi::ThetaPhi { theta };
+            let mut st = GenericStage {
+                lag: &mut lag,
+                dist: &mut dist,
+                phi: &phi,
+                q0: &q,
+                p0: &p,
+                m: &[],
+                tau,
+                buf: &mut gbuf,
+                near: Some(&mut near),
+            };
+            let mut guess = vec![0.0; 2 * n];
+            st.prepare(&mut guess);
+            let x: Vec<f64> = q.iter().map(|v| v + 0.01).chain(p.iter().map(|v| v * 0.9)).collect();
+            let e = check(&mut st, &x);
+            assert!(e < 1e-6, "generic stage θ = {theta} with near field: derivative error {e:e}");
+        }
+        assert!(
+            near.pairs() > n / D + 4,
+            "only {} pairs: nothing tested beyond the self terms",
+            near.pairs()
+        );
+    }
+
+    #[test]
+    fn near_field_stage_derivatives_match_finite_differences() {
+        near_stages::<1>([16]);
+        near_stages::<2>([8, 8]);
     }
 
     #[test]
@@ -354,6 +418,7 @@ mod tests {
                 m: &m,
                 tau: 0.05,
                 buf: &mut buf,
+                near: None,
             };
             st.prepare(&mut guess);
             let e = check(&mut st, &x);
@@ -367,6 +432,7 @@ mod tests {
                 m: &[],
                 tau: 0.3,
                 buf: &mut buf,
+                near: None,
             };
             st.prepare(&mut guess);
             let e = check(&mut st, &x);

@@ -252,32 +252,49 @@ fn plot_line_elements(dir: &Path, res: &Resolved, path: &Path) -> CliResult<()> 
     Ok(())
 }
 
-/// The log-log plot of a sweep: `ys` against `xs` as points, with the fitted line
-/// `log y = slope log x + intercept` labelled by its slope and, for an expected `order` p, a
-/// dashed reference line of slope ±p (the fit's sign) through the first point. Returns the files written
-/// (`sweep.png`, `sweep.svg`).
+/// One curve of a sweep plot: its runs' x and error, the fitted line (slope, intercept of
+/// log e against log x) and a legend label (`None` for a sweep of one series).
+pub struct SweepCurve<'a> {
+    pub label: Option<&'a str>,
+    pub xs: &'a [f64],
+    pub ys: &'a [f64],
+    pub fit: Option<(f64, f64)>,
+}
+
+/// The log-log plot of a sweep: each curve's runs and fitted line, and a dashed reference of
+/// slope ±`order` through the first curve's first run.
 pub fn sweep_plot(
     dir: &Path,
     (xlabel, ylabel): (&str, &str),
-    xs: &[f64],
-    ys: &[f64],
-    fit: Option<(f64, f64)>,
+    curves: &[SweepCurve<'_>],
     order: Option<f64>,
 ) -> CliResult<Vec<PathBuf>> {
-    let mut lines = vec![Line::new("runs", xs.to_vec(), ys.to_vec(), color(0)).mark(Mark::Dots)];
-    let pos = ticks::extent(xs.iter().copied().filter(|x| *x > 0.0));
+    let all_x: Vec<f64> = curves.iter().flat_map(|c| c.xs.iter().copied()).collect();
+    let pos = ticks::extent(all_x.iter().copied().filter(|x| *x > 0.0));
     let along =
         |x0: f64, x1: f64| -> Vec<f64> { (0..=32).map(|k| x0 * (x1 / x0).powf(k as f64 / 32.0)).collect() };
-    if let (Some((slope, icpt)), Some((x0, x1))) = (fit, pos) {
-        let fx = along(x0, x1);
-        let fy = fx.iter().map(|&x| (icpt + slope * x.ln()).exp()).collect();
-        lines.push(Line::new(format!("fit: slope {}", number(slope, 3)), fx, fy, color(1)));
+    let mut lines = Vec::new();
+    for (g, c) in curves.iter().enumerate() {
+        let runs = c.label.map_or("runs".to_string(), |l| l.to_string());
+        lines.push(Line::new(runs, c.xs.to_vec(), c.ys.to_vec(), color(2 * g)).mark(Mark::Dots));
+        if let (Some((slope, icpt)), Some((x0, x1))) = (c.fit, pos) {
+            let fx = along(x0, x1);
+            let fy = fx.iter().map(|&x| (icpt + slope * x.ln()).exp()).collect();
+            let name = match c.label {
+                Some(l) => format!("{l} fit: slope {}", number(slope, 3)),
+                None => format!("fit: slope {}", number(slope, 3)),
+            };
+            lines.push(Line::new(name, fx, fy, color(2 * g + 1)));
+        }
     }
-    let first = xs.iter().zip(ys).find(|(x, y)| **x > 0.0 && **y > 0.0 && x.is_finite() && y.is_finite());
+    let first = curves.first().and_then(|c| {
+        c.xs.iter().zip(c.ys).find(|(x, y)| **x > 0.0 && **y > 0.0 && x.is_finite() && y.is_finite())
+    });
+    let falling = !curves.first().and_then(|c| c.fit).is_some_and(|(s, _)| s > 0.0);
     if let (Some(p), Some((&xa, &ya)), Some((x0, x1))) = (order, first, pos) {
         // The error falls with resolution (x in cells) and grows with a step (x in Δt): the
-        // reference takes the fitted slope's sign (falling without a fit).
-        let slope = if fit.is_some_and(|(s, _)| s > 0.0) { p.abs() } else { -p.abs() };
+        // reference takes the first fitted slope's sign (falling without a fit).
+        let slope = if falling { -p.abs() } else { p.abs() };
         let fx = along(x0, x1);
         let fy = fx.iter().map(|&x| ya * (x / xa).powf(slope)).collect();
         let name = format!("order {}: slope {}", number(p, 3), number(slope, 3));
@@ -287,10 +304,14 @@ pub fn sweep_plot(
     panel.log = (true, true);
     panel.x_tight = false;
     // A tick at each run's x (a sweep has a few), so every point reads off its axis.
-    if xs.len() <= 10 {
-        panel.x_ticks_at = xs.to_vec();
+    let mut ticks_at = all_x.clone();
+    ticks_at.sort_by(f64::total_cmp);
+    ticks_at.dedup();
+    if ticks_at.len() <= 10 {
+        panel.x_ticks_at = ticks_at;
     }
-    save(&dir.join("sweep.png"), &Stack { panels: vec![panel], width: 560, panel_h: 440 })
+    // Wide enough for the title "y label against x label" of the shipped sweeps.
+    save(&dir.join("sweep.png"), &Stack { panels: vec![panel], width: 760, panel_h: 480 })
 }
 
 #[cfg(test)]
@@ -334,7 +355,13 @@ mod tests {
         ];
         assert_written(&save(&d.join("lines.png"), &Stack { panels, width: 400, panel_h: 200 }).unwrap());
         assert_written(
-            &sweep_plot(&d, ("x", "y"), &[-1.0, 0.0], &[nan, 2.0], Some((nan, nan)), Some(nan)).unwrap(),
+            &sweep_plot(
+                &d,
+                ("x", "y"),
+                &[SweepCurve { label: None, xs: &[-1.0, 0.0], ys: &[nan, 2.0], fit: Some((nan, nan)) }],
+                Some(nan),
+            )
+            .unwrap(),
         );
         let maps = Maps {
             title: "maps".into(),

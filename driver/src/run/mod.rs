@@ -213,7 +213,16 @@ where
 {
     let grid = res.grid::<D>()?;
     res.check_grid::<D, K>(&grid)?;
-    let lag: DynLagrangian<D> = res.lagrangian(&grid)?;
+    let mut lag: DynLagrangian<D> = res.lagrangian(&grid)?;
+    let near = match res.scene.discretization.near_field() {
+        Some(params) => {
+            let kernel = ModelFor::<D>::exact_kernel(res.model.as_ref(), &grid)?;
+            let near = vpm::nearfield::NearField::new::<K, _>(&mut lag, kernel, params)
+                .map_err(|e| CliError::input(format!("discretization.correction: {e}")))?;
+            Some(near)
+        }
+        None => None,
+    };
     let scheme = res.scheme()?;
     let params = res.solver.clone();
     let start = start_state::<D>(res, &grid)?;
@@ -222,7 +231,8 @@ where
     crate::limits::check_memory(res.memory_need(start.idx.len() as f64), &what)?;
     let dist = BSplineDistribution::<D, K>::try_new(grid.clone())
         .map_err(|e| CliError::input(format!("domain.cells: {e}")))?;
-    let integ = Integrator::new(lag, dist, scheme, params).map_err(|e| CliError::input(e.to_string()))?;
+    let mut integ = Integrator::new(lag, dist, scheme, params).map_err(|e| CliError::input(e.to_string()))?;
+    integ.set_near_field(near);
     Ok((grid, integ, start))
 }
 

@@ -36,7 +36,7 @@ pub fn initial_energy<const D: usize, X: VpmDistribution<D>>(
     let (b, u, rho) = integ.grid_state(state).map_err(|e| CliError::input(format!("initial state: {e}")))?;
     let u_max = u.as_slice().iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let (b, u, rho) = (b.clone(), u.clone(), rho.to_vec());
-    let e0 = integ.lagrangian().energy(&b, &u, &rho);
+    let e0 = integ.lagrangian().energy(&b, &u, &rho) + integ.near_energy(state);
     if !e0.is_finite() || !u_max.is_finite() {
         return Err(CliError::input(format!(
             "the initial energy is {} and the largest grid velocity {}: the initial condition overflows double precision; scale down {}",

@@ -66,6 +66,11 @@ pub struct Sweep {
     /// Scene keys (dotted, e.g. `domain.cells`) and their values, one per run; every list
     /// has the same length.
     pub vary: toml::Table,
+    /// One more scene key with its values, each a series of its own over the same `vary`
+    /// runs (e.g. `"discretization.correction" = ["none", "p3m"]`): one curve, table and fit
+    /// per value.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub series: Option<toml::Table>,
     /// The scalar result of each run (`vpm list` shows the names).
     pub result: String,
     /// Its exact value: the error is |result − exact| (without it the result itself is
@@ -102,11 +107,48 @@ pub struct Domain {
 pub struct Discretization {
     #[serde(default = "default_basis")]
     pub basis: String,
+    /// `"none"` or `"p3m"`: the exact near field of [`vpm::nearfield`] on top of the mesh.
+    #[serde(default = "default_correction")]
+    pub correction: String,
+    /// The near field's cutoff radius, in cells.
+    #[serde(default = "default_cutoff")]
+    pub cutoff: f64,
+    /// Where its switch starts to fall from 1, in cells (below `cutoff`).
+    #[serde(default = "default_switch_from")]
+    pub switch_from: f64,
 }
 
 impl Default for Discretization {
     fn default() -> Self {
-        Self { basis: default_basis() }
+        Self {
+            basis: default_basis(),
+            correction: default_correction(),
+            cutoff: default_cutoff(),
+            switch_from: default_switch_from(),
+        }
+    }
+}
+
+/// `discretization.correction` values.
+pub const CORRECTIONS: [&str; 2] = ["none", "p3m"];
+
+fn default_correction() -> String {
+    "none".into()
+}
+
+fn default_cutoff() -> f64 {
+    vpm::nearfield::NearFieldParams::default().cutoff
+}
+
+fn default_switch_from() -> f64 {
+    vpm::nearfield::NearFieldParams::default().switch_from
+}
+
+impl Discretization {
+    /// The near field's parameters when `correction = "p3m"`.
+    pub fn near_field(&self) -> Option<vpm::nearfield::NearFieldParams> {
+        (self.correction == "p3m")
+            .then_some(vpm::nearfield::NearFieldParams { cutoff: self.cutoff, switch_from: self.switch_from })
     }
 }
 

@@ -23,6 +23,7 @@ fn main() {
             sample_dt: 0.05,
             scheme: Scheme::by_name("stormer-verlet").unwrap(),
             solver: SolverParams::with_kind(SolverKind::Auto),
+            near: None,
         };
         let mut state = ParticleState::<1>::new(vec![3.0], vec![p]);
         let refines = [Refine::Node, Refine::Parabolic, Refine::Exponential { alpha }, Refine::Kink];

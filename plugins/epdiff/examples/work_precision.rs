@@ -84,6 +84,7 @@ fn line_cfg(
         sample_dt: sample,
         scheme: Scheme::by_name(scheme).expect("scheme"),
         solver: solver(kind),
+        near: None,
     }
 }
 

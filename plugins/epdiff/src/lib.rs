@@ -26,4 +26,4 @@ pub use vpm::diagnostics;
 /// Particle lattices and momenta (moved to the framework; kept here for existing paths).
 pub use vpm::init;
 
-pub use model::{h1_lagrangian, H1Potential, ModelError, SparseH1};
+pub use model::{h1_lagrangian, H1Kernel1d, H1Potential, ModelError, SparseH1};

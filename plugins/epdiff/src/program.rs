@@ -233,11 +233,51 @@ impl Configured for H1Keys {
     fn result(&self, name: &str, dir: &Path, res: &Resolved) -> CliResult<f64> {
         peak_result(name, dir, res)
     }
+    fn near_field_dims(&self) -> &'static [usize] {
+        &[1]
+    }
+}
+
+/// The 1D kernel as a kernel of the program's generic dimension; built only where `D = 1`
+/// ([`H1Keys::exact_kernel`]), so `d[0]` is the whole displacement.
+struct OneD(crate::H1Kernel1d);
+
+impl<const D: usize> vpm::nearfield::ExactKernel<D> for OneD {
+    fn value(&self, d: [f64; D]) -> f64 {
+        self.0.eval(d[0]).0
+    }
+    fn gradient(&self, d: [f64; D]) -> [f64; D] {
+        std::array::from_fn(|_| self.0.eval(d[0]).1)
+    }
+    fn value_and_gradient(&self, d: [f64; D]) -> (f64, [f64; D]) {
+        let (g, dg) = self.0.eval(d[0]);
+        (g, std::array::from_fn(|_| dg))
+    }
+    fn hessian(&self, d: [f64; D]) -> [[f64; D]; D] {
+        let g = vpm::nearfield::ExactKernel::<1>::hessian(&self.0, [d[0]])[0][0];
+        std::array::from_fn(|_| std::array::from_fn(|_| g))
+    }
+    fn self_value(&self) -> Option<f64> {
+        vpm::nearfield::ExactKernel::<1>::self_value(&self.0)
+    }
+    fn name(&self) -> &'static str {
+        vpm::nearfield::ExactKernel::<1>::name(&self.0)
+    }
 }
 
 impl<const D: usize> ModelFor<D> for H1Keys {
     fn lagrangian(&self, grid: &Grid<D>) -> CliResult<DynLagrangian<D>> {
         h1(grid, self.alpha)
+    }
+    fn exact_kernel(&self, grid: &Grid<D>) -> CliResult<Box<dyn vpm::nearfield::ExactKernel<D>>> {
+        if D != 1 {
+            return Err(CliError::input(format!(
+                "discretization.correction: the H1 kernel of the near field is built in 1D; this scene is {D}D"
+            )));
+        }
+        let kernel = crate::H1Kernel1d::new(self.alpha, grid.length()[0])
+            .map_err(|e| CliError::input(format!("discretization.correction: {e}")))?;
+        Ok(Box::new(OneD(kernel)))
     }
     fn log(&self, name: &str, _res: &Resolved) -> CliResult<Box<dyn RunLog<D>>> {
         peak_log(name, self.peakons_max)

@@ -5,5 +5,6 @@
 mod filament;
 mod init;
 mod model;
+mod nearfield;
 mod peakons;
 mod stress;

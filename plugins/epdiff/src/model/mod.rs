@@ -8,6 +8,7 @@
 //! - [`SparseH1`]: element-by-element assembly into a sparse CSC matrix, factored once by
 //!   faer's sparse Cholesky $H = L L^\top$ (the path that carries over to non-uniform grids).
 
+mod exact;
 mod potential;
 mod sparse;
 
@@ -16,6 +17,7 @@ use std::fmt;
 use vpm::linalg::circulant::{CirculantError, SeparableTerm};
 use vpm::{CirculantLagrangian, Grid};
 
+pub use exact::H1Kernel1d;
 pub use potential::H1Potential;
 pub use sparse::SparseH1;
 
@@ -35,6 +37,8 @@ pub enum ModelError {
     BadGravity { g: f64 },
     /// The smoothing length $\ell$ must be a finite number $\ge 0$.
     BadSmoothing { ell: f64 },
+    /// A period must be a positive finite number.
+    BadPeriod { period: f64 },
 }
 
 impl fmt::Display for ModelError {
@@ -51,6 +55,9 @@ impl fmt::Display for ModelError {
             ModelError::BadGravity { g } => write!(f, "g = {g}: gravity must be a finite number >= 0"),
             ModelError::BadSmoothing { ell } => {
                 write!(f, "smoothing = {ell}: the smoothing length must be a finite number >= 0")
+            }
+            ModelError::BadPeriod { period } => {
+                write!(f, "period = {period}: the domain length must be a positive finite number")
             }
         }
     }

@@ -1,9 +1,10 @@
 //! A 1D EPDiff-H¹ run on a periodic line with the grid velocity sampled for peak tracking.
 
+use vpm::nearfield::{NearField, NearFieldParams};
 use vpm::{BSpline3, BSplineDistribution, Grid, Integrator, ParticleState, Scheme, SolverParams};
 
 use super::RunError;
-use crate::model::h1_lagrangian;
+use crate::model::{h1_lagrangian, H1Kernel1d};
 
 /// Parameters of a 1D run (cubic B-splines, P1 elements, as in the paper).
 #[derive(Clone, Debug)]
@@ -24,6 +25,8 @@ pub struct Line1d {
     pub scheme: Scheme,
     /// Implicit solver.
     pub solver: SolverParams,
+    /// The exact near field ([`vpm::nearfield`]) with these radii, or none.
+    pub near: Option<NearFieldParams>,
 }
 
 /// What a run did.
@@ -55,10 +58,21 @@ where
         .map_err(|e| RunError::BadParameter { reason: format!("grid: {e}") })?;
     BSplineDistribution::<1, BSpline3>::check_grid(&grid)
         .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
-    let lag = h1_lagrangian(&grid, cfg.alpha)?;
+    let mut lag = h1_lagrangian(&grid, cfg.alpha)?;
+    let near = match cfg.near {
+        Some(params) => {
+            let kernel = Box::new(H1Kernel1d::new(cfg.alpha, cfg.length)?);
+            Some(
+                NearField::new::<BSpline3, _>(&mut lag, kernel, params)
+                    .map_err(|e| RunError::BadParameter { reason: e.to_string() })?,
+            )
+        }
+        None => None,
+    };
     let dist = BSplineDistribution::<1, BSpline3>::new(grid);
     let mut integ = Integrator::new(lag, dist, cfg.scheme.clone(), cfg.solver.clone())
         .map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
+    integ.set_near_field(near);
     let steps = (cfg.t_end / cfg.dt).round() as u64;
     let every = ((cfg.sample_dt / cfg.dt).round() as u64).max(1);
     let energy0 = integ.energy(state).map_err(crate::diagnostics::DiagnosticsError::from)?;

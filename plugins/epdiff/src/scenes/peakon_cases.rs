@@ -24,6 +24,7 @@ fn line(alpha: f64, length: f64, per_alpha: usize, dt_over_h: f64, t_end: f64, s
         sample_dt,
         scheme: Scheme::by_name("stormer-verlet").expect("built-in scheme"),
         solver: SolverParams::with_kind(SolverKind::Auto),
+        near: None,
     }
 }
 

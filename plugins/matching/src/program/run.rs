@@ -15,7 +15,7 @@ use std::time::{Instant, SystemTime};
 
 use vpm::Basis1d;
 use vpm_driver::kit::{self, write_file, write_npy, Progress};
-use vpm_driver::{CliResult, Configured, Generic, ModelFor, Resolved, StepHook};
+use vpm_driver::{CliError, CliResult, Configured, Generic, ModelFor, Resolved, StepHook};
 
 use super::inputs::{load_spec, Spec};
 use super::section::Matching;
@@ -37,12 +37,24 @@ pub fn check(res: &Resolved) -> CliResult<(usize, usize)> {
             self.0.lagrangian(&grid).map(drop)
         }
     }
+    no_correction(res)?;
     let spec = load_spec(res)?;
     res.dispatch(Build(res))??;
     Ok((spec.template.len() / res.dim, spec.target.len() / res.dim))
 }
 
+/// Matching shoots through the adjoint, which does not linearise the near field.
+fn no_correction(res: &Resolved) -> CliResult<()> {
+    match res.scene.discretization.correction.as_str() {
+        "none" => Ok(()),
+        c => Err(CliError::input(format!(
+            "discretization.correction = {c:?}: vpm match has no adjoint of the near field; use \"none\""
+        ))),
+    }
+}
+
 fn dispatch(res: &Resolved, spec: &Spec, log: solve::Log) -> CliResult<Outcome> {
+    no_correction(res)?;
     struct Match<'a>(&'a Resolved, &'a Spec, solve::Log<'a>);
     impl Generic for Match<'_> {
         type Output = CliResult<Outcome>;

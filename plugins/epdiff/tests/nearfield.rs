@@ -1,0 +1,140 @@
+//! The exact near field (`vpm::nearfield`) with the periodic H¹ kernel: the momentum maps,
+//! the energy, symplecticity and reversibility of every scheme, and the Fig 5 peakon speed
+//! against the plain scheme.
+use epdiff::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
+use epdiff::peakons::{find_peaks, fit_line, PeakTrack, Refine};
+use epdiff::scenes::{run_1d, Line1d};
+use epdiff::{h1_lagrangian, H1Kernel1d};
+use vpm::nearfield::{NearField, NearFieldParams};
+use vpm::{BSpline3, BSplineDistribution, Grid, Integrator, ParticleState, Scheme, SolverKind, SolverParams};
+
+type H1Integrator = Integrator<1, vpm::CirculantLagrangian<1>, BSplineDistribution<1, BSpline3>>;
+
+/// An integrator on `cells` nodes of a ring of length `length` (α = 1) with the near field.
+fn corrected(cells: usize, length: f64, scheme: &str, tol: f64) -> H1Integrator {
+    let grid = Grid::new([cells], [length]).unwrap();
+    let mut lag = h1_lagrangian(&grid, 1.0).unwrap();
+    let kernel = Box::new(H1Kernel1d::new(1.0, length).unwrap());
+    let near = NearField::new::<BSpline3, _>(&mut lag, kernel, NearFieldParams::default()).unwrap();
+    let mut solver = SolverParams::with_kind(SolverKind::FixedPoint);
+    solver.tol = tol;
+    solver.max_iter = 500;
+    let dist = BSplineDistribution::<1, BSpline3>::new(grid);
+    let mut integ = Integrator::new(lag, dist, Scheme::by_name(scheme).unwrap(), solver).unwrap();
+    integ.set_near_field(Some(near));
+    integ
+}
+
+/// Two particles per cell carrying a sech² momentum (Fig 5's datum) on a ring of 20.
+fn sech2_state(cells: usize, length: f64) -> ParticleState<1> {
+    let grid = Grid::new([cells], [length]).unwrap();
+    let q = lattice(&grid, 2).unwrap();
+    let prof = MomentumProfile::Sech2 { center: [5.0], amplitude: [1.0] };
+    let p = momenta_from_profile(&grid, &q, &prof, particle_volume(&grid, 2)).unwrap();
+    ParticleState::<1>::new(q, p).with_deformation()
+}
+
+#[test]
+fn near_field_keeps_p_dot_j_and_the_energy_over_ten_thousand_steps() {
+    for scheme in ["symplectic-euler-a", "stormer-verlet"] {
+        let mut integ = corrected(40, 20.0, scheme, 1e-13);
+        let mut s = sech2_state(40, 20.0);
+        let pj0 = s.p_dot_j().unwrap();
+        let e0 = integ.energy(&s).unwrap();
+        let (mut first, mut second) = (0.0f64, 0.0f64);
+        let steps = 10_000;
+        for k in 1..=steps {
+            integ.step(&mut s, 0.05).unwrap();
+            if k % 100 == 0 {
+                let rel = ((integ.energy(&s).unwrap() - e0) / e0).abs();
+                if k <= steps / 2 {
+                    first = first.max(rel);
+                } else {
+                    second = second.max(rel);
+                }
+            }
+        }
+        let pj = s.p_dot_j().unwrap();
+        let scale = pj0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let dpj = pj.iter().zip(&pj0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        println!("{scheme}: max |ΔP·J| = {dpj:e} (scale {scale:e}); energy error {first:e} then {second:e}");
+        // Euler A runs the Left stage: P·J to round-off. Störmer–Verlet's Right stage runs the
+        // generic stage, whose J update (a product with an inverted local matrix) accumulates
+        // ≈ 5e-13 relative over 10⁴ steps, with the correction as without it
+        // (examples/nearfield_pj.rs: 7e-14 and 1.1e-13 on P·J of 0.12): round-off, not drift.
+        let bound = if scheme == "symplectic-euler-a" { 1e-13 } else { 1e-12 };
+        assert!(dpj <= bound * scale, "{scheme}: P·J moved by {dpj:e} (scale {scale:e})");
+        // Bounded, not drifting: the second half's error is not above the first half's by more
+        // than the oscillation (a secular drift would double it).
+        assert!(second < 1.5 * first + 1e-12, "{scheme}: energy error {first:e} then {second:e}");
+        assert!(first < 1e-2, "{scheme}: energy error {first:e}");
+    }
+}
+
+#[test]
+fn near_field_steps_are_symplectic_and_the_symmetric_ones_reversible() {
+    // A few particles within the cutoff of each other (pairs in the switch and the plateau).
+    let q = vec![1.0, 1.45, 1.9, 2.6, 3.3, 5.0];
+    let p = vec![0.4, -0.2, 0.3, 0.1, -0.25, 0.2];
+    let state = ParticleState::<1>::new(q.clone(), p.clone());
+    for scheme in ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint"] {
+        let mut integ = corrected(32, 8.0, scheme, 1e-15);
+        let d = vpm::symplectic::symplecticity_defect(&mut integ, &state, 0.1, 1e-6).unwrap();
+        println!("{scheme}: symplecticity defect {d:e}");
+        assert!(d <= 1e-9, "{scheme}: defect {d:e}");
+        assert!(integ.near_field().unwrap().pairs() > 6 + 8, "too few pairs to test the correction");
+    }
+    for scheme in ["stormer-verlet", "implicit-midpoint"] {
+        let mut integ = corrected(32, 8.0, scheme, 1e-15);
+        let mut s = state.clone();
+        for _ in 0..20 {
+            integ.step(&mut s, 0.1).unwrap();
+        }
+        for _ in 0..20 {
+            integ.step(&mut s, -0.1).unwrap();
+        }
+        let back =
+            s.q().iter().zip(&q).chain(s.p().iter().zip(&p)).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        println!("{scheme}: 20 steps forward and back: {back:e}");
+        assert!(back < 1e-12, "{scheme}: not reversible ({back:e})");
+    }
+}
+
+/// Fig 5 (sech² datum, α = 1, L = 50, two particles per cell, symplectic Euler A, Δt = h/5):
+/// the first peakon's speed error at `per_alpha` nodes per α.
+fn fig5_error(per_alpha: usize, near: Option<NearFieldParams>) -> f64 {
+    let (length, alpha) = (50.0, 1.0);
+    let cells = 50 * per_alpha;
+    let h = length / cells as f64;
+    let mut solver = SolverParams::with_kind(SolverKind::FixedPoint);
+    solver.tol = 1e-12;
+    solver.max_iter = 200;
+    let scheme = Scheme::by_name("symplectic-euler-a").unwrap();
+    let cfg = Line1d { alpha, length, cells, dt: 0.2 * h, t_end: 50.0, sample_dt: 0.1, scheme, solver, near };
+    let grid = Grid::new([cells], [length]).unwrap();
+    let q = lattice(&grid, 2).unwrap();
+    let prof = MomentumProfile::Sech2 { center: [10.0], amplitude: [1.0] };
+    let p = momenta_from_profile(&grid, &q, &prof, particle_volume(&grid, 2)).unwrap();
+    let mut state = ParticleState::<1>::new(q, p);
+    let mut track = PeakTrack::new();
+    run_1d(&cfg, &mut state, |t, u, _| {
+        if let Some(pk) = find_peaks(u, h, 0.0, Refine::Exponential { alpha }).first() {
+            track.push(t, pk.position, pk.height, length);
+        }
+    })
+    .unwrap();
+    fit_line(&track.t, &track.x, (30.0, 50.0)).unwrap().slope - 2.0 / 3.0
+}
+
+#[test]
+fn near_field_makes_the_fig5_peakon_speed_second_order() {
+    // 16 nodes per α takes minutes with the correction: the example `nearfield_fig5` runs it
+    // (BENCHMARKS.md); here 4 and 8.
+    let plain: Vec<f64> = [4, 8].iter().map(|&r| fig5_error(r, None)).collect();
+    let near: Vec<f64> = [4, 8].iter().map(|&r| fig5_error(r, Some(NearFieldParams::default()))).collect();
+    let order = (near[0] / near[1]).abs().log2();
+    println!("Fig 5 speed error: plain {plain:?}, corrected {near:?} (order {order:.2})");
+    assert!(near[1].abs() < 1.2e-3, "corrected error at 8 per α: {:e}", near[1]);
+    assert!(near[1].abs() * 15.0 < plain[1].abs(), "correction gains less than 15×: {near:?} vs {plain:?}");
+    assert!(order > 1.1, "order {order}");
+}

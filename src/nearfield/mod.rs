@@ -1,0 +1,266 @@
+//! The exact near field: a short-range correction of the mesh kernel (VPM with a
+//! P3M-style correction).
+//!
+//! The mesh part of the particle Hamiltonian is $H_{\text{mesh}} = \tfrac12 b\cdot H^{-1} b
+//! = \tfrac12\sum_{a,b} P_a\cdot P_b\, K_h(Q_a, Q_b)$ with the mesh kernel
+//! $K_h(x, y) = \psi(x)^\top H^{-1}\psi(y)$ ([`mesh`](self) computes it from the lattice
+//! Green's function). Its cusp at the particle is blunted over a few $h$, which makes peakon
+//! speeds first order in $h$. The correction adds the exact kernel $G$ for near pairs,
+//! $$H = H_{\text{mesh}} + \tfrac12\sum_{a,b} P_a\cdot P_b\,\delta K(Q_a, Q_b),\qquad
+//! \delta K(x, y) = S(\lvert x - y\rvert)\,\big(G(x - y) - K_h(x, y)\big),$$
+//! with $S$ a smooth switch from 1 (below $r_1$) to 0 (from $r_c$ on). Every particle still
+//! moves with one velocity field,
+//! $$u_{\text{tot}}(x) = [u]^P(x) + \sum_b \delta K(x, Q_b)\,P_b,\qquad
+//! \nabla u_{\text{tot}}(x) = \nabla[u]^P(x) + \sum_b P_b \otimes \nabla_x\delta K(x, Q_b),$$
+//! and $\partial H/\partial P_a = u_{\text{tot}}(Q_a)$, $\partial H/\partial Q_a = P_a\cdot
+//! \nabla u_{\text{tot}}(Q_a)$ (the self term's gradient is $\nabla_1 \delta K(Q_a, Q_a)$ by
+//! the symmetry of $\delta K$). The discrete action of every φ map is
+//! $\tau[\Pi\cdot\phi(Q^n, Q^{n+1}) - H(\bar Q, \Pi)]$, so each stage is its uncorrected
+//! fixed-point problem with $u_{\text{tot}}$ and $\nabla u_{\text{tot}}$ in place of $[u]^P$
+//! and $\nabla[u]^P$; symplectic Euler A reads $P' = P - \tau P'\cdot\nabla u_{\text{tot}}(Q)$,
+//! $Q' = Q + \tau u_{\text{tot}}(Q)$, $J' = (I + \tau\nabla u_{\text{tot}}(Q))J$, and
+//! $P'\cdot J' = P\cdot J$ exactly, as without the correction.
+//!
+//! Files: `kernel.rs` (the [`ExactKernel`] trait and the [`Switch`]), `mesh.rs` (the mesh
+//! kernel), `pairs.rs` (near pairs by cells, the entries of $\delta K$).
+
+mod kernel;
+mod mesh;
+mod pairs;
+
+pub use kernel::{ExactKernel, Switch};
+
+use std::fmt;
+
+use rayon::prelude::*;
+
+use crate::basis::Basis1d;
+use crate::lagrangian::{FluidLagrangian, LagrangianError};
+use mesh::MeshKernel;
+use pairs::{PairContext, PairTable};
+
+/// Parameters of the correction, in cells of the grid's smallest spacing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearFieldParams {
+    /// Cutoff radius $r_c$: pairs farther apart are left to the mesh.
+    pub cutoff: f64,
+    /// Radius $r_1 < r_c$ where the switch starts to fall from 1.
+    pub switch_from: f64,
+}
+
+impl Default for NearFieldParams {
+    /// $r_c = 4h$, switching from $r_1 = 2h$.
+    fn default() -> Self {
+        Self { cutoff: 4.0, switch_from: 2.0 }
+    }
+}
+
+/// Why a correction could not be set up.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum NearFieldError {
+    /// The radii are not finite, or not $0 \le r_1 < r_c$.
+    InvalidParams { cutoff: f64, switch_from: f64 },
+    /// The cutoff reaches half the domain along `axis` (the minimum image would be ambiguous).
+    CutoffTooLarge { axis: usize, cutoff: f64, half_length: f64 },
+    /// The Lagrangian uses a density: its velocity is not $H^{-1}b$ with a fixed $H$.
+    UsesDensity,
+    /// $H^{-1}$ is not circulant (two solves at different nodes disagree by this much,
+    /// relative).
+    NotTranslationInvariant { deviation: f64 },
+    /// The inverse Legendre solve for the lattice Green's function failed.
+    Lagrangian(LagrangianError),
+}
+
+impl fmt::Display for NearFieldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NearFieldError::InvalidParams { cutoff, switch_from } => write!(
+                f,
+                "near-field cutoff {cutoff} and switch radius {switch_from} (in cells) must be \
+                 finite with 0 <= switch < cutoff"
+            ),
+            NearFieldError::CutoffTooLarge { axis, cutoff, half_length } => write!(
+                f,
+                "near-field cutoff {cutoff} reaches half the domain ({half_length}) along axis {axis}"
+            ),
+            NearFieldError::UsesDensity => {
+                write!(f, "the near-field correction needs a Lagrangian without density (u = H⁻¹ b)")
+            }
+            NearFieldError::NotTranslationInvariant { deviation } => write!(
+                f,
+                "the near-field correction needs a circulant H (its inverse differs between \
+                 nodes by {deviation:e} relative)"
+            ),
+            NearFieldError::Lagrangian(e) => write!(f, "lattice Green's function: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for NearFieldError {}
+
+/// The correction $\delta K$ of a quadratic circulant Lagrangian on its grid, with the near
+/// pairs of the positions it was last prepared at.
+pub struct NearField<const D: usize> {
+    kernel: Box<dyn ExactKernel<D>>,
+    params: NearFieldParams,
+    switch: Switch,
+    mesh: MeshKernel<D>,
+    table: PairTable<D>,
+}
+
+impl<const D: usize> fmt::Debug for NearField<D> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("NearField")
+            .field("kernel", &self.kernel.name())
+            .field("params", &self.params)
+            .finish()
+    }
+}
+
+impl<const D: usize> NearField<D> {
+    /// The correction of `lag` (whose inverse Legendre map must be a circulant $H^{-1}$) with
+    /// the exact kernel `kernel`, for particles spread with the basis `B`.
+    pub fn new<B: Basis1d, L: FluidLagrangian<D>>(
+        lag: &mut L,
+        kernel: Box<dyn ExactKernel<D>>,
+        params: NearFieldParams,
+    ) -> Result<Self, NearFieldError> {
+        let NearFieldParams { cutoff, switch_from } = params;
+        if !(cutoff.is_finite() && switch_from.is_finite() && 0.0 <= switch_from && switch_from < cutoff) {
+            return Err(NearFieldError::InvalidParams { cutoff, switch_from });
+        }
+        let grid = lag.grid().clone();
+        let h = grid.min_spacing();
+        let switch = Switch { r1: switch_from * h, rc: cutoff * h };
+        for (axis, len) in grid.length().iter().enumerate() {
+            if switch.rc >= 0.5 * len {
+                return Err(NearFieldError::CutoffTooLarge {
+                    axis,
+                    cutoff: switch.rc,
+                    half_length: 0.5 * len,
+                });
+            }
+        }
+        let mesh = MeshKernel::new(lag, B::weights, B::WIDTH)?;
+        Ok(Self { kernel, params, switch, mesh, table: PairTable::default() })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> NearFieldParams {
+        self.params
+    }
+
+    /// The exact kernel.
+    pub fn kernel(&self) -> &dyn ExactKernel<D> {
+        &*self.kernel
+    }
+
+    /// Find the near pairs of positions `q` and their entries (kept until the next call; a
+    /// call at the same positions reuses them).
+    pub fn prepare(&mut self, q: &[f64]) {
+        self.build(q, false);
+    }
+
+    /// [`prepare`](Self::prepare) with the second derivatives that
+    /// [`add_position_derivative`](Self::add_position_derivative) needs.
+    pub fn prepare_second(&mut self, q: &[f64]) {
+        self.build(q, true);
+    }
+
+    fn build(&mut self, q: &[f64], second: bool) {
+        let ctx = PairContext { mesh: &self.mesh, kernel: &*self.kernel, switch: self.switch };
+        self.table.build(&ctx, q, second);
+    }
+
+    /// Number of ordered pairs (self pairs included) found by the last [`prepare`](Self::prepare).
+    pub fn pairs(&self) -> usize {
+        self.table.entries.len()
+    }
+
+    /// Add the correction at the prepared positions for momenta `p`: to `v` (`n D`)
+    /// $\sum_b \delta K_{ab} P_b$, to `a` (`n D²`, row-major $A_{ij} = \partial_j u_i$)
+    /// $\sum_b P_{b,i}\,\partial_{1j}\delta K_{ab}$.
+    pub fn add(&self, p: &[f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>) {
+        let t = &self.table;
+        let row = |i: usize| &t.entries[t.start[i]..t.start[i + 1]];
+        match (v, a) {
+            (Some(v), Some(a)) => {
+                // One pass over the pairs for both.
+                v.par_chunks_mut(D).zip(a.par_chunks_mut(D * D)).enumerate().for_each(|(i, (vi, ai))| {
+                    for e in row(i) {
+                        let pb = &p[e.b * D..e.b * D + D];
+                        for r in 0..D {
+                            vi[r] += e.value * pb[r];
+                            for c in 0..D {
+                                ai[r * D + c] += pb[r] * e.g1[c];
+                            }
+                        }
+                    }
+                });
+            }
+            (Some(v), None) => v.par_chunks_mut(D).enumerate().for_each(|(i, vi)| {
+                for e in row(i) {
+                    for r in 0..D {
+                        vi[r] += e.value * p[e.b * D + r];
+                    }
+                }
+            }),
+            (None, Some(a)) => a.par_chunks_mut(D * D).enumerate().for_each(|(i, ai)| {
+                for e in row(i) {
+                    for r in 0..D {
+                        for c in 0..D {
+                            ai[r * D + c] += p[e.b * D + r] * e.g1[c];
+                        }
+                    }
+                }
+            }),
+            (None, None) => {}
+        }
+    }
+
+    /// Add the derivative of the correction along position perturbations `dq` at fixed
+    /// momenta `p`: to `dv` $\sum_b (\nabla_2\delta K_{ab}\cdot\delta q_b) P_b$ (the
+    /// $\nabla_1$ part, $A_{\text{corr}}\,\delta q_a$, comes with the caller's total $A$), to `da` $\sum_b P_{b,i}(\partial_{1k}\partial_{1j}\delta
+    /// K_{ab}\,\delta q_{a,k} + \partial_{2k}\partial_{1j}\delta K_{ab}\,\delta q_{b,k})$.
+    ///
+    /// The positions must have been prepared by [`prepare_second`](Self::prepare_second).
+    pub fn add_position_derivative(&self, p: &[f64], dq: &[f64], dv: &mut [f64], da: &mut [f64]) {
+        let t = &self.table;
+        assert_eq!(t.second.len(), t.entries.len(), "add_position_derivative needs prepare_second");
+        dv.par_chunks_mut(D).zip(da.par_chunks_mut(D * D)).enumerate().for_each(|(i, (vi, ai))| {
+            let dqa = &dq[i * D..i * D + D];
+            let range = t.start[i]..t.start[i + 1];
+            for (e, e2) in t.entries[range.clone()].iter().zip(&t.second[range]) {
+                let dqb = &dq[e.b * D..e.b * D + D];
+                let s: f64 = (0..D).map(|k| e2.g2[k] * dqb[k]).sum();
+                for r in 0..D {
+                    let pb = p[e.b * D + r];
+                    vi[r] += s * pb;
+                    for c in 0..D {
+                        let h: f64 = (0..D).map(|k| e2.h11[c][k] * dqa[k] + e2.h21[c][k] * dqb[k]).sum();
+                        ai[r * D + c] += pb * h;
+                    }
+                }
+            }
+        });
+    }
+
+    /// The correction's energy $\tfrac12\sum_{a,b} P_a\cdot P_b\,\delta K_{ab}$ at the prepared
+    /// positions.
+    pub fn energy(&self, p: &[f64]) -> f64 {
+        let t = &self.table;
+        let n = t.start.len().saturating_sub(1);
+        let row = |i: usize| -> f64 {
+            t.entries[t.start[i]..t.start[i + 1]]
+                .iter()
+                .map(|e| e.value * (0..D).map(|c| p[i * D + c] * p[e.b * D + c]).sum::<f64>())
+                .sum()
+        };
+        // Summed in index order (thread-count independent).
+        0.5 * (0..n).map(row).sum::<f64>()
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests;
