@@ -311,3 +311,104 @@ fn a_signal_keeps_the_last_iterate() {
     }
     assert!(!out.join(".vpm.lock").exists());
 }
+
+/// Issue #26's landmark problem: 24 landmarks on a circle of radius 0.15, 64² grid, α = 0.1,
+/// symplectic Euler A, Δt = 0.02 to T = 1, fixed point at 1e-14.
+const CIRCLE24: &str = r#"
+[model]
+name = "epdiff-h1"
+alpha = 0.1
+
+[domain]
+length = [1.0, 1.0]
+cells = [64, 64]
+
+[time]
+scheme = "symplectic-euler-a"
+dt = 0.02
+t_end = 1.0
+
+[solver]
+kind = "fixed-point"
+tol = 1e-14
+"#;
+
+/// (E(P0), Q(T)) of a `vpm run` shot of the CIRCLE24 template `template.npy` with momenta `p`.
+fn shot24(t: &Tmp, p: &[f64], tag: &str) -> (f64, Vec<f64>) {
+    let pf = t.path(&format!("p_{tag}.npy"));
+    write_npy_f64(&pf, &[p.len() / 2, 2], p);
+    let scene = format!(
+        "{CIRCLE24}\n[initial]\nq_file = \"template.npy\"\np_file = \"{}\"\n[output]\nevery = 50\nfields = [\"q\"]\n",
+        pf.display()
+    );
+    let sp = t.write(&format!("run_{tag}.toml"), &scene);
+    let out = t.path(&format!("run_{tag}"));
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    let energy: f64 = diag.lines().nth(1).unwrap().split(',').nth(2).unwrap().parse().unwrap();
+    (energy, npy_f64(&out.join("final/q.npy")))
+}
+
+/// Issue #26: the problem on which L-BFGS stopped at |∇J| ≈ 1e-6 ("Search direction must be
+/// a descent direction") reaches gtol = 1e-9 by Gauss–Newton (the default for landmarks), and
+/// the P0 it returns is stationary by central differences of J through `vpm run` shots:
+/// |dJ·d| ≤ 1e-4 |dE·d| along random directions.
+#[test]
+fn the_24_landmark_problem_reaches_gtol_1e_9_at_a_stationary_point() {
+    let t = Tmp::new("match-gn24");
+    let n = 24;
+    let theta = |i: usize| std::f64::consts::TAU * i as f64 / n as f64;
+    let template: Vec<f64> =
+        (0..n).flat_map(|i| [0.5 + 0.15 * theta(i).cos(), 0.5 + 0.15 * theta(i).sin()]).collect();
+    write_npy_f64(&t.path("template.npy"), &[n, 2], &template);
+    let p_true: Vec<f64> = (0..n)
+        .flat_map(|i| {
+            let th = theta(i);
+            [4e-4 * th.cos() * (1.0 + 0.5 * (2.0 * th).sin()), 4e-4 * th.sin()]
+        })
+        .collect();
+    let (_, shot) = shot24(&t, &p_true, "true");
+    let target: Vec<f64> = (0..n)
+        .flat_map(|i| {
+            let th = theta(i);
+            [shot[2 * i] + 0.01 * (5.0 * th).sin(), shot[2 * i + 1] + 0.01 * (4.0 * th).cos()]
+        })
+        .collect();
+    write_npy_f64(&t.path("target.npy"), &[n, 2], &target);
+    let sigma = 0.02;
+    let scene = format!(
+        "{CIRCLE24}\n[matching]\ntemplate_file = \"template.npy\"\ntarget_file = \"target.npy\"\nsigma = {sigma}\ngtol = 1e-9\nmax_iter = 500\n"
+    );
+    let sp = t.write("match.toml", &scene);
+    let out = t.path("out");
+    let o = ok(&vpm_match(&sp, &out, &[]));
+    let info = json(&out.join("run.json"));
+    eprintln!("{o}");
+    assert_eq!(info["converged"], true, "{info}");
+    assert_eq!(info["optimizer"], "gauss-newton", "{info}");
+    let g = info["grad_norm"].as_f64().unwrap();
+    let rel = info["grad_norm_relative"].as_f64().unwrap();
+    assert!(g <= 1e-9, "{info}");
+    assert!((rel - g / info["grad_norm_initial"].as_f64().unwrap()).abs() <= 1e-12 * rel, "{info}");
+    assert!(info["iterations"].as_u64().unwrap() <= 20, "{info}");
+    // Stationarity through independent `vpm run` shots.
+    let p0 = npy_f64(&out.join("final/p0.npy"));
+    let j_of = |e: f64, q: &[f64]| {
+        e + q.iter().zip(&target).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / (2.0 * sigma * sigma)
+    };
+    let (e0, q0) = shot24(&t, &p0, "p0");
+    let jm = info["objective"].as_f64().unwrap();
+    assert!((j_of(e0, &q0) - jm).abs() <= 1e-12 * jm, "J: run {} match {jm}", j_of(e0, &q0));
+    let eps = 1e-7;
+    for k in 0..3 {
+        let d = noise(200 + k, 2 * n);
+        let dn = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let shift = |s: f64| p0.iter().zip(&d).map(|(a, b)| a + s * eps * b / dn).collect::<Vec<_>>();
+        let (ep, qp) = shot24(&t, &shift(1.0), &format!("p{k}"));
+        let (em, qm) = shot24(&t, &shift(-1.0), &format!("m{k}"));
+        let dj = (j_of(ep, &qp) - j_of(em, &qm)) / (2.0 * eps);
+        let de = (ep - em) / (2.0 * eps);
+        eprintln!("direction {k}: dJ.d = {dj:.3e}, dE.d = {de:.3e}, ratio {:.2e}", (dj / de).abs());
+        assert!(dj.abs() <= 1e-4 * de.abs(), "direction {k}: dJ.d = {dj:e}, dE.d = {de:e}");
+    }
+}

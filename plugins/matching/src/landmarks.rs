@@ -173,6 +173,14 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Landmarks<D, 
         Ok(Evaluation { objective: energy + g.value, energy, data: g.value, gradient, q_final: g.q })
     }
 
+    /// $J(P_0)$ alone (one forward sweep and one energy evaluation).
+    pub fn objective(&mut self, p0: &[f64]) -> Result<f64, MatchError> {
+        let (energy, _) = self.energy(p0)?;
+        let q = self.shooting.shoot(&self.template, p0, self.dt, self.steps)?.0;
+        let d2: f64 = q.iter().zip(&self.target).map(|(a, y)| (a - y) * (a - y)).sum();
+        Ok(energy + 0.5 * d2 / (self.sigma * self.sigma))
+    }
+
     pub(crate) fn check(&self, p0: &[f64]) -> Result<(), MatchError> {
         if p0.len() != self.template.len() || p0.iter().any(|v| !v.is_finite()) {
             return Err(MatchError::BadInput {

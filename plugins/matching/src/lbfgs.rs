@@ -5,9 +5,14 @@
 //! one row at the initial guess (iteration 0) and one after each iteration k: iteration, objective, energy, data term, gradient norm
 //! ($\lvert\nabla J\rvert_2$, the quantity L-BFGS stops on) and wall time, and hands each row
 //! to the caller's [`IterHook`] (a progress bar, a Ctrl-C check), which may stop the run.
+//!
+//! The unknowns are scaled, $P_0 = c\,x$ with $c = \kappa^{-1/2}$ and $\kappa$ the curvature
+//! estimate [`MatchingProblem::curvature`] along the first gradient, so that the first step
+//! is of the right length. When the line search fails before convergence the run is
+//! restarted from its last iterate with the memory cleared (steepest descent first), at
+//! most [`MatchParams::max_restarts`] times (see [`minimize_observed`]).
 
 use std::cell::RefCell;
-use std::io::Write;
 use std::path::PathBuf;
 use std::rc::Rc;
 use std::time::Instant;
@@ -18,6 +23,7 @@ use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
 use vpm::{FluidLagrangian, VpmDistribution};
 
+use crate::history::{norm, CsvLog, IterHook, IterRow, MatchResult, Optimizer};
 use crate::landmarks::{Evaluation, Landmarks, MatchError};
 
 /// A matching objective $J(P_0)$ for [`minimize`].
@@ -52,63 +58,25 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MatchingProbl
     }
 }
 
-/// Parameters of [`match_landmarks`].
+/// Parameters of [`minimize`] (L-BFGS).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatchParams {
-    /// Most L-BFGS iterations.
+    /// Most L-BFGS iterations, all restarts together.
     pub max_iter: u64,
     /// Stop when $\lvert\nabla J\rvert_2 <$ `gtol`.
     pub gtol: f64,
     /// L-BFGS memory.
     pub memory: usize,
+    /// Most restarts from steepest descent (memory cleared) after the line search fails.
+    pub max_restarts: usize,
     /// Where to write the per-iteration CSV (none: rows are only returned).
     pub csv: Option<PathBuf>,
 }
 
 impl Default for MatchParams {
     fn default() -> Self {
-        Self { max_iter: 200, gtol: 1e-6, memory: 7, csv: None }
+        Self { max_iter: 200, gtol: 1e-6, memory: 7, max_restarts: 10, csv: None }
     }
-}
-
-/// Called with each row as it is logged (row 0 included); `false` stops the optimiser with
-/// [`MatchError::Interrupted`].
-pub type IterHook = Box<dyn FnMut(&IterRow) -> bool + Send>;
-
-/// One iteration as the observer saw it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct IterRow {
-    pub iteration: u64,
-    pub objective: f64,
-    pub energy: f64,
-    pub data: f64,
-    pub grad_norm: f64,
-    pub wall_s: f64,
-}
-
-/// The result of [`match_landmarks`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct MatchResult {
-    /// The initial momenta of the last iterate.
-    pub p0: Vec<f64>,
-    /// Their evaluation ($J$, $E$, $D$, gradient, $Q(T)$).
-    pub best: Evaluation,
-    /// L-BFGS iterations.
-    pub iterations: u64,
-    /// Objective-and-gradient evaluations (forward plus reverse sweeps).
-    pub evaluations: usize,
-    /// Why the optimiser stopped.
-    pub reason: String,
-    /// Whether $\lvert\nabla_{P_0} J\rvert_2 \le$ `gtol` at [`Self::p0`] (argmin's cost-change
-    /// test is switched off: only the gradient counts).
-    pub converged: bool,
-    /// Wall time in seconds.
-    pub wall_s: f64,
-    /// One row per iteration, after the row of the initial guess (iteration 0).
-    pub history: Vec<IterRow>,
-    /// The iteration hook asked to stop: [`Self::p0`] is the last iterate it saw, not a
-    /// minimiser (`converged` says whether it happens to pass the gradient test).
-    pub interrupted: bool,
 }
 
 struct Shared<P> {
@@ -121,7 +89,9 @@ struct Shared<P> {
     last: Option<Vec<f64>>,
     /// $c$ in $P_0 = c\,x$.
     scale: f64,
-    csv: Option<std::io::BufWriter<std::fs::File>>,
+    /// Iterations of the runs before the current one (restarts number on from them).
+    offset: u64,
+    csv: Option<CsvLog>,
     hook: Option<IterHook>,
     start: Instant,
 }
@@ -184,22 +154,12 @@ impl<P: MatchingProblem> Observer<P> {
     fn log(&mut self, iteration: u64, x: &[f64]) -> Result<(), Error> {
         let mut sh = self.0.borrow_mut();
         let e = sh.eval_x(x)?;
-        let row = IterRow {
-            iteration,
-            objective: e.objective,
-            energy: e.energy,
-            data: e.data,
-            grad_norm: e.gradient.iter().map(|g| g * g).sum::<f64>().sqrt(),
-            wall_s: sh.start.elapsed().as_secs_f64(),
-        };
+        let row = IterRow::of(iteration, &e, sh.start.elapsed().as_secs_f64());
         if let Some(w) = sh.csv.as_mut() {
-            let line = format!(
-                "{},{:e},{:e},{:e},{:e},{:.6}\n",
-                row.iteration, row.objective, row.energy, row.data, row.grad_norm, row.wall_s
-            );
-            if let Err(err) = w.write_all(line.as_bytes()).and_then(|_| w.flush()) {
-                sh.error = Some(MatchError::Io { reason: err.to_string() });
-                return Err(Error::msg(err.to_string()));
+            if let Err(err) = w.write(&row) {
+                let msg = err.to_string();
+                sh.error = Some(err);
+                return Err(Error::msg(msg));
             }
         }
         let go_on = match sh.hook.as_mut() {
@@ -217,23 +177,28 @@ impl<P: MatchingProblem> Observer<P> {
 }
 
 impl<P: MatchingProblem> Observe<St> for Observer<P> {
-    /// Row 0: the initial guess.
+    /// Row 0: the initial guess (a restart's initial guess is the last row already logged).
     fn observe_init(&mut self, _name: &str, state: &St, _kv: &KV) -> Result<(), Error> {
+        if self.0.borrow().offset > 0 || !self.0.borrow().history.is_empty() {
+            return Ok(());
+        }
         match state.get_param() {
             Some(p) => self.log(0, p),
             None => Ok(()),
         }
     }
 
-    /// Row k: after iteration k.
+    /// Row k: after iteration k (counted over all restarts).
     fn observe_iter(&mut self, state: &St, _kv: &KV) -> Result<(), Error> {
         // A failed line search hands back a state without parameters: nothing to log.
         let Some(p) = state.get_param() else { return Ok(()) };
-        self.log(state.get_iter() + 1, p)
+        let k = self.0.borrow().offset + state.get_iter() + 1;
+        self.log(k, p)
     }
 }
 
-/// Landmark matching: [`minimize`] for [`Landmarks`] (σ > 0).
+/// Landmark matching by L-BFGS: [`minimize`] for [`Landmarks`] (σ > 0); see also
+/// [`Landmarks::gauss_newton`], the default for landmarks in `vpm match`.
 pub fn match_landmarks<const D: usize, L, X>(
     landmarks: Landmarks<D, L, X>,
     p_init: &[f64],
@@ -258,7 +223,62 @@ pub fn minimize<P: MatchingProblem + 'static>(
     minimize_observed(problem, p_init, params, None)
 }
 
+/// How one L-BFGS run (between restarts) ended.
+enum RunEnd {
+    /// Its last iterate $x$ (if any) and argmin's termination reason.
+    Stopped(Option<Vec<f64>>, TerminationReason),
+    /// The hook stopped it after `iteration`, at $x$.
+    Interrupted(Vec<f64>, u64),
+}
+
+/// One L-BFGS run from `x0` (scaled) for at most `max_iters` iterations.
+fn run_once<P: MatchingProblem + 'static>(
+    shared: &Rc<RefCell<Shared<P>>>,
+    x0: Vec<f64>,
+    params: &MatchParams,
+    max_iters: u64,
+) -> Result<RunEnd, MatchError> {
+    let opt = |e: Error| MatchError::Optimizer { reason: e.to_string() };
+    let scale = shared.borrow().scale;
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), params.memory)
+        .with_tolerance_grad(scale * params.gtol)
+        .and_then(|s| s.with_tolerance_cost(0.0))
+        .map_err(opt)?;
+    let run = Executor::new(Problem(shared.clone()), solver)
+        .configure(|s| s.param(x0).max_iters(max_iters))
+        .add_observer(Observer(shared.clone()), ObserverMode::Always)
+        .run();
+    match run {
+        // The last iterate (the one argmin's gradient test saw; L-BFGS with a Wolfe line
+        // search decreases J, so it is also the best up to round-off).
+        Ok(r) => {
+            let reason = r
+                .state
+                .get_termination_reason()
+                .cloned()
+                .unwrap_or(TerminationReason::SolverExit("none".into()));
+            Ok(RunEnd::Stopped(r.state.get_param().or(r.state.get_best_param()).cloned(), reason))
+        }
+        Err(e) => {
+            let mut sh = shared.borrow_mut();
+            match (sh.error.take(), sh.last.take()) {
+                (Some(MatchError::Interrupted { iteration }), Some(x)) => {
+                    Ok(RunEnd::Interrupted(x, iteration))
+                }
+                (stored, _) => Err(stored.unwrap_or_else(|| opt(e))),
+            }
+        }
+    }
+}
+
 /// [`minimize`], with `hook` called on every logged row.
+///
+/// A run that stops neither converged nor at `max_iter` (in practice: the More–Thuente line
+/// search fails, "Search direction must be a descent direction", when the curvature pairs in
+/// memory no longer describe an ill-conditioned $J$) is restarted from its last iterate with
+/// the memory cleared, so that its first step is steepest descent, and the unknowns scaled
+/// anew from the curvature along the gradient there, at most
+/// `params.max_restarts` times; the iteration count and the rows go on across restarts.
 pub fn minimize_observed<P: MatchingProblem + 'static>(
     problem: P,
     p_init: &[f64],
@@ -269,17 +289,7 @@ pub fn minimize_observed<P: MatchingProblem + 'static>(
     if !(params.gtol.is_finite() && params.gtol > 0.0) || params.memory == 0 {
         return Err(MatchError::BadInput { reason: "gtol must be > 0 and memory >= 1".into() });
     }
-    let csv = match &params.csv {
-        Some(path) => {
-            let f = std::fs::File::create(path)
-                .map_err(|e| MatchError::Io { reason: format!("{}: {e}", path.display()) })?;
-            let mut w = std::io::BufWriter::new(f);
-            w.write_all(b"iteration,objective,energy,data,grad_norm,wall_s\n")
-                .map_err(|e| MatchError::Io { reason: e.to_string() })?;
-            Some(w)
-        }
-        None => None,
-    };
+    let csv = params.csv.as_deref().map(CsvLog::create).transpose()?;
     let start = Instant::now();
     let mut problem = problem;
     let scale = initial_scale(&mut problem, p_init)?;
@@ -291,56 +301,67 @@ pub fn minimize_observed<P: MatchingProblem + 'static>(
         history: Vec::new(),
         last: None,
         scale,
+        offset: 0,
         csv,
         hook,
         start,
     }));
     let opt = |e: Error| MatchError::Optimizer { reason: e.to_string() };
-    let solver = LBFGS::new(MoreThuenteLineSearch::new(), params.memory)
-        .with_tolerance_grad(scale * params.gtol)
-        .and_then(|s| s.with_tolerance_cost(0.0))
-        .map_err(opt)?;
-    let run = Executor::new(Problem(shared.clone()), solver)
-        .configure(|s| s.param(p_init.iter().map(|v| v / scale).collect()).max_iters(params.max_iter))
-        .add_observer(Observer(shared.clone()), ObserverMode::Always)
-        .run();
-    // The last iterate (the one argmin's gradient test saw; L-BFGS with a Wolfe line search
-    // decreases J, so it is also the best up to round-off), or the one the hook stopped at.
-    let (x, reason, interrupted) = match run {
-        Ok(r) => {
-            let reason = r
-                .state
-                .get_termination_reason()
-                .cloned()
-                .unwrap_or(TerminationReason::SolverExit("none".into()));
-            (r.state.get_param().or(r.state.get_best_param()).cloned(), reason.text().to_string(), false)
-        }
-        Err(e) => {
-            let mut sh = shared.borrow_mut();
-            match (sh.error.take(), sh.last.take()) {
-                (Some(MatchError::Interrupted { iteration }), Some(x)) => {
-                    (Some(x), format!("interrupted by the caller after iteration {iteration}"), true)
+    let mut x: Vec<f64> = p_init.iter().map(|v| v / scale).collect();
+    let mut restarts = 0;
+    let (reason, interrupted) = loop {
+        let done = shared.borrow().history.last().map_or(0, |r| r.iteration);
+        shared.borrow_mut().offset = done;
+        match run_once(&shared, x.clone(), params, params.max_iter.saturating_sub(done))? {
+            RunEnd::Interrupted(xi, it) => {
+                x = xi;
+                break (format!("interrupted by the caller after iteration {it}"), true);
+            }
+            RunEnd::Stopped(xe, why) => {
+                if let Some(xe) = xe {
+                    x = xe;
                 }
-                (stored, _) => return Err(stored.unwrap_or_else(|| opt(e))),
+                let now = shared.borrow().history.last().map_or(0, |r| r.iteration);
+                let g = shared.borrow_mut().eval_x(&x).map_err(opt)?.gradient;
+                let settled =
+                    matches!(why, TerminationReason::MaxItersReached | TerminationReason::SolverConverged);
+                let text = why.text().to_string();
+                if settled
+                    || norm(&g) <= params.gtol
+                    || now >= params.max_iter
+                    || restarts == params.max_restarts
+                {
+                    let after =
+                        if restarts > 0 { format!(" (after {restarts} restarts)") } else { String::new() };
+                    break (format!("{text}{after}"), false);
+                }
+                restarts += 1;
+                // The scale anew from the curvature along the current gradient.
+                let mut sh = shared.borrow_mut();
+                let p: Vec<f64> = x.iter().map(|v| sh.scale * v).collect();
+                sh.scale = initial_scale(&mut sh.problem, &p)?;
+                x = p.iter().map(|v| v / sh.scale).collect();
             }
         }
     };
-    let p0: Vec<f64> = match x {
-        Some(x) => x.iter().map(|v| scale * v).collect(),
-        None => p_init.to_vec(),
-    };
+    let scale = shared.borrow().scale;
+    let p0: Vec<f64> = x.iter().map(|v| scale * v).collect();
     let best = shared.borrow_mut().eval(&p0).map_err(opt)?;
-    let converged = best.gradient.iter().map(|g| g * g).sum::<f64>().sqrt() <= params.gtol;
+    let converged = norm(&best.gradient) <= params.gtol;
     let sh = Rc::try_unwrap(shared)
         .map_err(|_| MatchError::Optimizer { reason: "problem still shared after the run".into() })?
         .into_inner();
     let result = MatchResult {
+        optimizer: Optimizer::Lbfgs,
         p0,
         best,
         iterations: sh.history.last().map_or(0, |r| r.iteration),
         evaluations: sh.evaluations,
         converged,
         reason,
+        grad_norm_initial: sh.history.first().map_or(f64::NAN, |r| r.grad_norm),
+        restarts,
+        tangent_directions: 0,
         wall_s: start.elapsed().as_secs_f64(),
         history: sh.history,
         interrupted,

@@ -7,8 +7,13 @@
 //! - inexact matching ([`match_landmarks`]): minimise
 //!   $$J(P_0) = E(P_0) + \frac{1}{2\sigma^2}\,\lvert Q(T) - Y\rvert^2,\qquad E(P_0) = H(Q_0, P_0) = \tfrac12\, b\cdot u,$$
 //!   with $\nabla_{P_0} E = \[u\]^P(Q_0)$ (Hamilton's equation) and the data term's gradient
-//!   from the discrete adjoint ([`vpm::adjoint`]), by argmin's L-BFGS with the More–Thuente
-//!   line search; an observer keeps (and optionally writes as CSV) one row per iteration;
+//!   from the discrete adjoint ([`vpm::adjoint`]), by Levenberg–Marquardt on the
+//!   Gauss–Newton model $H = K + A^\top A/\sigma^2$ with the exact Jacobian
+//!   $A = \partial Q(T)/\partial P_0$ of the tangent-linear model
+//!   ([`Landmarks::gauss_newton`], dense up to 256 unknowns, matrix-free CG above), or by
+//!   argmin's L-BFGS with the More–Thuente line search, restarted from steepest descent when
+//!   the line search fails ([`match_landmarks`]); one row per iteration is kept (and
+//!   optionally written as CSV);
 //! - exact matching, $\sigma = 0$ ([`Landmarks::shoot_exact`]): solve $Q(T; P_0) = Y$ by
 //!   Gauss–Newton with the Jacobian $\partial Q(T)/\partial P_0$ from the tangent-linear
 //!   model (one forward sweep with $nD$ directions, a dense LU solve).
@@ -26,6 +31,8 @@
 
 mod curves;
 mod exact;
+mod gauss_newton;
+mod history;
 mod landmarks;
 mod lbfgs;
 /// `vpm match`, the command of the `vpm` program (cargo feature `program`).
@@ -34,8 +41,7 @@ pub mod program;
 
 pub use curves::{Curves, Polyline};
 pub use exact::{ExactInfo, ExactParams};
+pub use gauss_newton::GaussNewtonParams;
+pub use history::{IterHook, IterRow, MatchResult, Optimizer};
 pub use landmarks::{Evaluation, Landmarks, MatchError};
-pub use lbfgs::{
-    match_landmarks, minimize, minimize_observed, IterHook, IterRow, MatchParams, MatchResult,
-    MatchingProblem,
-};
+pub use lbfgs::{match_landmarks, minimize, minimize_observed, MatchParams, MatchingProblem};

@@ -3,4 +3,5 @@
 //! One file's tests: `cargo test --release -p vpm-matching --test integration -- MODULE::`.
 
 mod curves;
+mod gauss_newton;
 mod landmarks;

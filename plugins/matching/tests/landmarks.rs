@@ -9,9 +9,14 @@ use vpm::prelude::*;
 
 use vpm_matching::{match_landmarks, minimize, minimize_observed, ExactParams, Landmarks, MatchParams};
 
-type Lm<const D: usize> = Landmarks<D, CirculantLagrangian<D>, BSplineDistribution<D, BSpline3>>;
+pub(crate) type Lm<const D: usize> = Landmarks<D, CirculantLagrangian<D>, BSplineDistribution<D, BSpline3>>;
 
-fn landmarks<const D: usize>(cells: [usize; D], scheme: &str, n: usize, sigma: f64) -> (Lm<D>, Vec<f64>) {
+pub(crate) fn landmarks<const D: usize>(
+    cells: [usize; D],
+    scheme: &str,
+    n: usize,
+    sigma: f64,
+) -> (Lm<D>, Vec<f64>) {
     let grid = Grid::new(cells, [1.0; D]).unwrap();
     let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
     terms.extend(vpm::linalg::fe::stiffness(&grid, 0.1f64.powi(2)));

@@ -7,6 +7,7 @@ use vpm_driver::kit::read_particles;
 use vpm_driver::{CliError, CliResult, Resolved};
 
 use super::section::Matching;
+use crate::Optimizer;
 
 /// The `[matching]` inputs read from their files and checked against the domain.
 pub struct Spec {
@@ -20,6 +21,8 @@ pub struct Spec {
     pub gtol: f64,
     pub curves: bool,
     pub closed: bool,
+    /// The optimiser `matching.optimizer` resolves to for this problem.
+    pub optimizer: Optimizer,
 }
 
 /// Points of `key = path`: shape (n, d), finite, inside the periodic box [0, L).
@@ -102,5 +105,11 @@ pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
         gtol: m.gtol,
         curves,
         closed: m.closed,
+        optimizer: match m.optimizer.as_str() {
+            "lbfgs" => Optimizer::Lbfgs,
+            "gauss-newton" => Optimizer::GaussNewton,
+            _ if curves => Optimizer::Lbfgs,
+            _ => Optimizer::GaussNewton,
+        },
     })
 }

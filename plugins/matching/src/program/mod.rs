@@ -39,7 +39,7 @@ impl Command for MatchCommand {
         "match"
     }
     fn about(&self) -> &'static str {
-        "Match a template to a target by geodesic shooting: the scene's [matching] section (template_file, target_file, kind, sigma, max_iter, gtol, initial_p_file)"
+        "Match a template to a target by geodesic shooting: the scene's [matching] section (template_file, target_file, kind, sigma, optimizer, max_iter, gtol, initial_p_file)"
     }
     fn section(&self) -> &'static str {
         section::SECTION

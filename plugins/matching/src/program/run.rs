@@ -87,6 +87,7 @@ impl Info<'_> {
             "end_time": if status == "running" { serde_json::Value::Null } else { kit::rfc3339(SystemTime::now()).into() },
             "wall_time_s": wall_s,
             "kind": m.kind,
+            "optimizer_key": m.optimizer,
             "sigma": m.sigma,
             "gtol": m.gtol,
             "max_iter": m.max_iter,
@@ -99,6 +100,7 @@ impl Info<'_> {
         });
         if let Some(o) = o {
             let extra = serde_json::json!({
+                "optimizer": o.optimizer,
                 "termination_reason": o.reason,
                 "converged": o.converged,
                 "iterations": o.iterations,
@@ -107,6 +109,10 @@ impl Info<'_> {
                 "energy": finite(o.energy),
                 "data": finite(o.data),
                 "grad_norm": finite(o.grad_norm),
+                "grad_norm_initial": finite(o.grad_norm_initial),
+                "grad_norm_relative": finite(o.grad_norm / o.grad_norm_initial),
+                "restarts": o.restarts,
+                "tangent_directions": o.tangent_directions,
                 "residual": o.residuals.last().copied().map_or(serde_json::Value::Null, finite),
             });
             v.as_object_mut().expect("object").extend(extra.as_object().expect("object").clone());
@@ -215,7 +221,8 @@ fn print_summary(o: &Outcome, wall_s: f64, out: &Path) {
     let state = if o.converged { "converged" } else { "NOT converged" };
     if o.residuals.is_empty() {
         println!(
-            "{} iterations ({} evaluations) in {wall_s:.2} s, {state} ({}): J = {:e} (energy {:e}, data {:e}), |grad J| = {:e}; results in {}",
+            "{}: {} iterations ({} evaluations) in {wall_s:.2} s, {state} ({}): J = {:e} (energy {:e}, data {:e}), |grad J| = {:e} ({:.2e} of the initial {:e}); results in {}",
+            o.optimizer,
             o.iterations,
             o.evaluations,
             o.reason,
@@ -223,6 +230,8 @@ fn print_summary(o: &Outcome, wall_s: f64, out: &Path) {
             o.energy,
             o.data,
             o.grad_norm,
+            o.grad_norm / o.grad_norm_initial,
+            o.grad_norm_initial,
             out.display()
         );
     } else {

@@ -14,8 +14,11 @@ pub const SECTION: &str = "matching";
 /// Matching kinds (`matching.kind`).
 pub const KINDS: [&str; 2] = ["landmarks", "curves"];
 
+/// Optimisers (`matching.optimizer`).
+pub const OPTIMIZERS: [&str; 3] = ["auto", "lbfgs", "gauss-newton"];
+
 /// The keys of `[matching]`, for `vpm list`.
-pub const KEYS: [KeyDoc; 8] = [
+pub const KEYS: [KeyDoc; 9] = [
     KeyDoc { key: "template_file", kind: "path", default: "required", doc: "template points, NPY float64 (n, d): the shot particles" },
     KeyDoc { key: "target_file", kind: "path", default: "required", doc: "target points, NPY float64 (m, d)" },
     KeyDoc {
@@ -25,6 +28,12 @@ pub const KEYS: [KeyDoc; 8] = [
         doc: "landmarks: m = n, J = E(P0) + |Q(T) - Y|^2 / (2 sigma^2), sigma = 0 exact shooting; curves: 2D polylines of any sampling compared as currents on the grid (sigma > 0)",
     },
     KeyDoc { key: "sigma", kind: "float >= 0", default: "required", doc: "data-term width; 0: exact shooting (landmarks)" },
+    KeyDoc {
+        key: "optimizer",
+        kind: "auto | lbfgs | gauss-newton",
+        default: "auto",
+        doc: "auto: gauss-newton (Levenberg-Marquardt with the exact shooting Jacobian) for landmarks with sigma > 0, lbfgs (restarted from steepest descent when its line search fails) for curves; sigma = 0 is exact shooting",
+    },
     KeyDoc { key: "max_iter", kind: "integer >= 0", default: "200", doc: "most optimiser (Gauss-Newton) iterations; 0 evaluates J only" },
     KeyDoc { key: "gtol", kind: "float > 0", default: "1e-6", doc: "stop when |grad J| <= gtol (exact shooting: max |Q(T) - Y|)" },
     KeyDoc { key: "initial_p_file", kind: "path", default: "zero", doc: "initial guess of P0, NPY float64 (n, d)" },
@@ -45,6 +54,10 @@ pub struct Matching {
     pub kind: String,
     /// Data-term width σ ≥ 0; 0: exact shooting (landmarks only).
     pub sigma: f64,
+    /// `auto` (Gauss–Newton for landmarks with σ > 0, L-BFGS for curves), `lbfgs` or
+    /// `gauss-newton`.
+    #[serde(default = "default_optimizer")]
+    pub optimizer: String,
     /// Most optimiser (or Gauss–Newton) iterations; 0 evaluates J and its gradient only.
     #[serde(default = "default_max_iter")]
     pub max_iter: i64,
@@ -61,6 +74,9 @@ pub struct Matching {
 
 fn default_kind() -> String {
     "landmarks".into()
+}
+fn default_optimizer() -> String {
+    "auto".into()
 }
 fn default_max_iter() -> i64 {
     200
@@ -94,6 +110,17 @@ pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Tab
         )));
     }
     check_name("matching.kind", &m.kind, &KINDS)?;
+    check_name("matching.optimizer", &m.optimizer, &OPTIMIZERS)?;
+    if m.kind == "curves" && m.optimizer == "gauss-newton" {
+        return Err(CliError::input(
+            "matching.optimizer = \"gauss-newton\": the Gauss-Newton model is for landmarks (a residual per point); curves use optimizer = \"lbfgs\" (or \"auto\")",
+        ));
+    }
+    if m.sigma == 0.0 && m.optimizer == "lbfgs" {
+        return Err(CliError::input(
+            "matching.optimizer = \"lbfgs\": sigma = 0 is exact shooting, solved by Newton's method on Q(T) = Y; use optimizer = \"auto\" or a sigma > 0",
+        ));
+    }
     non_negative("matching.sigma", m.sigma)?;
     positive("matching.gtol", m.gtol)?;
     if m.max_iter < 0 {
@@ -155,10 +182,23 @@ mod tests {
             ("matching.gtol=0", "matching.gtol"),
             ("matching.max_iter=-1", "matching.max_iter"),
             ("matching.kind=\"curve\"", "matching.kind"),
+            (
+                "matching.optimizer=\"bfgs\"",
+                "matching.optimizer = \"bfgs\": unknown name; did you mean \"lbfgs\"",
+            ),
+            ("matching.optimizer=3", "matching.optimizer"),
             ("matching.tol=1", "did you mean \"matching.gtol\""),
         ] {
             let e = resolve(&[set]).unwrap_err();
             assert!(e.msg.contains(key), "{set}: {}", e.msg);
+        }
+        assert_eq!(m.optimizer, "auto");
+        for sets in [
+            &["matching.kind=\"curves\"", "matching.optimizer=\"gauss-newton\""][..],
+            &["matching.sigma=0", "matching.optimizer=\"lbfgs\""],
+        ] {
+            let e = resolve(sets).unwrap_err();
+            assert!(e.msg.contains("matching.optimizer"), "{sets:?}: {}", e.msg);
         }
         let e = resolve(&["matching.kind=\"curves\"", "matching.sigma=0"]).unwrap_err();
         assert!(e.msg.contains("matching.sigma = 0"), "{}", e.msg);

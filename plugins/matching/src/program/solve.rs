@@ -11,14 +11,16 @@ use vpm_driver::{CliError, CliResult, Configured, DynLagrangian, ModelFor, Resol
 
 use super::inputs::Spec;
 use crate::{
-    minimize_observed, Curves, Evaluation, ExactParams, IterHook, IterRow, Landmarks, MatchError,
-    MatchParams, MatchResult, MatchingProblem, Polyline,
+    minimize_observed, Curves, Evaluation, ExactParams, GaussNewtonParams, IterHook, IterRow, Landmarks,
+    MatchError, MatchParams, MatchResult, MatchingProblem, Optimizer, Polyline,
 };
 
 type Shoot<const D: usize, K> = Shooting<D, DynLagrangian<D>, BSplineDistribution<D, K>>;
 
 /// What a matching run found.
 pub struct Outcome {
+    /// `lbfgs`, `gauss-newton` or `exact-shooting`.
+    pub optimizer: &'static str,
     /// The initial momenta found (n d) and the template shot with them to T.
     pub p0: Vec<f64>,
     pub q: Vec<f64>,
@@ -41,6 +43,12 @@ pub struct Outcome {
     pub energy: f64,
     pub data: f64,
     pub grad_norm: f64,
+    /// $\lvert\nabla J\rvert_2$ at the initial guess (NaN for exact shooting).
+    pub grad_norm_initial: f64,
+    /// L-BFGS restarts after a failed line search, or rejected Gauss–Newton trial steps.
+    pub restarts: usize,
+    /// Tangent-linear directions swept (Gauss–Newton).
+    pub tangent_directions: usize,
 }
 
 /// A matching error as the program's: bad input exits 2, anything else 3.
@@ -72,6 +80,7 @@ where
 fn from_evaluation(e: Evaluation, p0: Vec<f64>, rows: Vec<IterRow>, reason: String) -> Outcome {
     let grad_norm = norm(&e.gradient);
     Outcome {
+        optimizer: "none",
         p0,
         q: e.q_final,
         gradient: e.gradient,
@@ -87,6 +96,9 @@ fn from_evaluation(e: Evaluation, p0: Vec<f64>, rows: Vec<IterRow>, reason: Stri
         energy: e.energy,
         data: e.data,
         grad_norm,
+        grad_norm_initial: grad_norm,
+        restarts: 0,
+        tangent_directions: 0,
     }
 }
 
@@ -96,6 +108,10 @@ fn from_result(r: MatchResult) -> Outcome {
     o.evaluations = r.evaluations;
     o.converged = r.converged;
     o.csv_written = true;
+    o.optimizer = r.optimizer.name();
+    o.grad_norm_initial = r.grad_norm_initial;
+    o.restarts = r.restarts;
+    o.tangent_directions = r.tangent_directions;
     o
 }
 
@@ -105,29 +121,38 @@ pub struct Log<'a> {
     pub hook: Option<IterHook>,
 }
 
-/// Minimise J from the spec's initial guess, or evaluate it only (`max_iter = 0`).
+/// `max_iter = 0`: J and its gradient at the initial guess, one row.
+fn evaluate_only<P: MatchingProblem>(
+    problem: &mut P,
+    spec: &Spec,
+    hook: Option<IterHook>,
+) -> CliResult<Outcome> {
+    let mut hook = hook;
+    let e = problem.evaluate(&spec.p_init).map_err(match_err)?;
+    let row = IterRow {
+        iteration: 0,
+        objective: e.objective,
+        energy: e.energy,
+        data: e.data,
+        grad_norm: norm(&e.gradient),
+        wall_s: 0.0,
+    };
+    if let Some(h) = hook.as_mut() {
+        if !h(&row) {
+            return Err(match_err(MatchError::Interrupted { iteration: 0 }));
+        }
+    }
+    let mut o = from_evaluation(e, spec.p_init.clone(), vec![row], "max_iter = 0: evaluation only".into());
+    o.converged = o.grad_norm <= spec.gtol;
+    Ok(o)
+}
+
+/// Minimise J by L-BFGS from the spec's initial guess, or evaluate it only (`max_iter = 0`).
 fn optimise<P: MatchingProblem + 'static>(problem: P, spec: &Spec, log: Log) -> CliResult<(Outcome, P)> {
-    let Log { csv, mut hook } = log;
+    let Log { csv, hook } = log;
     let mut problem = problem;
     if spec.max_iter == 0 {
-        let e = problem.evaluate(&spec.p_init).map_err(match_err)?;
-        let row = IterRow {
-            iteration: 0,
-            objective: e.objective,
-            energy: e.energy,
-            data: e.data,
-            grad_norm: norm(&e.gradient),
-            wall_s: 0.0,
-        };
-        if let Some(h) = hook.as_mut() {
-            if !h(&row) {
-                return Err(match_err(MatchError::Interrupted { iteration: 0 }));
-            }
-        }
-        let mut o =
-            from_evaluation(e, spec.p_init.clone(), vec![row], "max_iter = 0: evaluation only".into());
-        o.converged = o.grad_norm <= spec.gtol;
-        return Ok((o, problem));
+        return Ok((evaluate_only(&mut problem, spec, hook)?, problem));
     }
     let params = MatchParams {
         max_iter: spec.max_iter,
@@ -137,6 +162,25 @@ fn optimise<P: MatchingProblem + 'static>(problem: P, spec: &Spec, log: Log) -> 
     };
     let (r, problem) = minimize_observed(problem, &spec.p_init, &params, hook).map_err(match_err)?;
     Ok((from_result(r), problem))
+}
+
+/// Minimise J of landmarks (σ > 0) by Gauss–Newton, or evaluate it only (`max_iter = 0`).
+fn gauss_newton<const D: usize, K: Basis1d>(
+    lm: &mut Landmarks<D, DynLagrangian<D>, BSplineDistribution<D, K>>,
+    spec: &Spec,
+    log: Log,
+) -> CliResult<Outcome> {
+    if spec.max_iter == 0 {
+        return evaluate_only(lm, spec, log.hook);
+    }
+    let params = GaussNewtonParams {
+        max_iter: spec.max_iter,
+        gtol: spec.gtol,
+        csv: Some(log.csv.to_path_buf()),
+        ..Default::default()
+    };
+    let r = lm.gauss_newton(&spec.p_init, &params, log.hook).map_err(match_err)?;
+    Ok(from_result(r))
 }
 
 /// Exact shooting (σ = 0) by Gauss–Newton; `max_iter = 0` shoots the initial guess only.
@@ -157,6 +201,7 @@ fn exact<const D: usize, K: Basis1d>(
     let last = *residuals.last().unwrap_or(&f64::INFINITY);
     let (energy, _) = lm.energy(&p0).map_err(match_err)?;
     Ok(Outcome {
+        optimizer: "exact-shooting",
         p0,
         q,
         gradient: Vec::new(),
@@ -176,6 +221,9 @@ fn exact<const D: usize, K: Basis1d>(
         energy,
         data: f64::NAN,
         grad_norm: f64::NAN,
+        grad_norm_initial: f64::NAN,
+        restarts: 0,
+        tangent_directions: 0,
     })
 }
 
@@ -204,6 +252,8 @@ where
         Landmarks::new(sh, spec.template.clone(), target, spec.sigma, t_end, steps).map_err(match_err)?;
     let mut o = if spec.sigma == 0.0 {
         exact(&mut lm, spec)?
+    } else if spec.optimizer == Optimizer::GaussNewton {
+        gauss_newton(&mut lm, spec, log)?
     } else {
         let (o, l) = optimise(lm, spec, log)?;
         lm = l;
