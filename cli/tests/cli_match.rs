@@ -130,7 +130,18 @@ fn landmark_matching_converges_to_gtol() {
     assert_eq!(info["program"], "vpm");
     assert_eq!(info["status"], "finished");
     assert_eq!(info["converged"], true, "{info}");
+    assert_eq!(
+        (&info["optimizer"], &info["optimizer_key"]),
+        (&"gauss-newton".into(), &"auto".into()),
+        "{info}"
+    );
     assert!(info["grad_norm"].as_f64().unwrap() <= 1e-6, "{info}");
+    // L-BFGS on the same problem reaches the same gtol (1e-6) and says so.
+    let lb = t.path("lbfgs");
+    ok(&vpm_match(&sp, &lb, &["matching.optimizer=\"lbfgs\""]));
+    let li = json(&lb.join("run.json"));
+    assert_eq!((&li["optimizer"], &li["converged"]), (&"lbfgs".into(), &true.into()), "{li}");
+    assert!(li["grad_norm"].as_f64().unwrap() <= 1e-6, "{li}");
     let csv = std::fs::read_to_string(out.join("matching.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(lines.next().unwrap(), "iteration,objective,energy,data,grad_norm,wall_s");
@@ -230,6 +241,9 @@ fn bad_matching_input_exits_2_naming_the_key_or_file() {
         (&["matching.gtol=0"], "matching.gtol"),
         (&["matching.max_iter=-3"], "matching.max_iter"),
         (&["matching.kind=\"curvs\""], "did you mean \"curves\""),
+        (&["matching.optimizer=\"newton\""], "matching.optimizer = \"newton\""),
+        (&["matching.kind=\"curves\"", "matching.optimizer=\"gauss-newton\""], "matching.optimizer"),
+        (&["matching.sigma=0", "matching.optimizer=\"lbfgs\""], "matching.optimizer"),
         (&["matching.sigmaa=1"], "did you mean \"matching.sigma\""),
         (&["matching.kind=\"curves\"", "matching.sigma=0"], "matching.sigma"),
         (&["model.name=\"epdiff-h1-potential\"", "model.g=1.0"], "model.name"),

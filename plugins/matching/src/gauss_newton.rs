@@ -244,7 +244,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Landmarks<D, 
         let Ok(jt) = self.objective(&p) else { return Ok(None) };
         if pred > floor {
             let rho = (j - jt) / pred;
-            if !(rho > params.eta) {
+            if rho.is_nan() || rho <= params.eta {
                 return Ok(None);
             }
             return Ok(Some((self.iterate(p, kernel, n)?, Some(rho))));
@@ -303,7 +303,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Landmarks<D, 
     fn rayleigh(&mut self, it: &Iterate, n: &mut Counts) -> Result<f64, MatchError> {
         let g = &it.e.gradient;
         let gg: f64 = g.iter().map(|v| v * v).sum();
-        if !(gg > 0.0) {
+        if gg.is_nan() || gg <= 0.0 {
             return Ok(1.0);
         }
         let hg = match &it.hess {

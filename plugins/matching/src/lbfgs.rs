@@ -307,12 +307,47 @@ pub fn minimize_observed<P: MatchingProblem + 'static>(
         start,
     }));
     let opt = |e: Error| MatchError::Optimizer { reason: e.to_string() };
-    let mut x: Vec<f64> = p_init.iter().map(|v| v / scale).collect();
+    let x0: Vec<f64> = p_init.iter().map(|v| v / scale).collect();
+    let (x, reason, interrupted, restarts) = with_restarts(&shared, x0, params)?;
+    let scale = shared.borrow().scale;
+    let p0: Vec<f64> = x.iter().map(|v| scale * v).collect();
+    let best = shared.borrow_mut().eval(&p0).map_err(opt)?;
+    let converged = norm(&best.gradient) <= params.gtol;
+    let sh = Rc::try_unwrap(shared)
+        .map_err(|_| MatchError::Optimizer { reason: "problem still shared after the run".into() })?
+        .into_inner();
+    let result = MatchResult {
+        optimizer: Optimizer::Lbfgs,
+        p0,
+        best,
+        iterations: sh.history.last().map_or(0, |r| r.iteration),
+        evaluations: sh.evaluations,
+        converged,
+        reason,
+        grad_norm_initial: sh.history.first().map_or(f64::NAN, |r| r.grad_norm),
+        restarts,
+        tangent_directions: 0,
+        wall_s: start.elapsed().as_secs_f64(),
+        history: sh.history,
+        interrupted,
+    };
+    Ok((result, sh.problem))
+}
+
+/// L-BFGS runs from `x` (scaled), restarted as [`minimize_observed`] says: the last iterate,
+/// the reason, whether the hook stopped it, and the restarts.
+fn with_restarts<P: MatchingProblem + 'static>(
+    shared: &Rc<RefCell<Shared<P>>>,
+    x: Vec<f64>,
+    params: &MatchParams,
+) -> Result<(Vec<f64>, String, bool, usize), MatchError> {
+    let opt = |e: Error| MatchError::Optimizer { reason: e.to_string() };
+    let mut x = x;
     let mut restarts = 0;
     let (reason, interrupted) = loop {
         let done = shared.borrow().history.last().map_or(0, |r| r.iteration);
         shared.borrow_mut().offset = done;
-        match run_once(&shared, x.clone(), params, params.max_iter.saturating_sub(done))? {
+        match run_once(shared, x.clone(), params, params.max_iter.saturating_sub(done))? {
             RunEnd::Interrupted(xi, it) => {
                 x = xi;
                 break (format!("interrupted by the caller after iteration {it}"), true);
@@ -344,29 +379,7 @@ pub fn minimize_observed<P: MatchingProblem + 'static>(
             }
         }
     };
-    let scale = shared.borrow().scale;
-    let p0: Vec<f64> = x.iter().map(|v| scale * v).collect();
-    let best = shared.borrow_mut().eval(&p0).map_err(opt)?;
-    let converged = norm(&best.gradient) <= params.gtol;
-    let sh = Rc::try_unwrap(shared)
-        .map_err(|_| MatchError::Optimizer { reason: "problem still shared after the run".into() })?
-        .into_inner();
-    let result = MatchResult {
-        optimizer: Optimizer::Lbfgs,
-        p0,
-        best,
-        iterations: sh.history.last().map_or(0, |r| r.iteration),
-        evaluations: sh.evaluations,
-        converged,
-        reason,
-        grad_norm_initial: sh.history.first().map_or(f64::NAN, |r| r.grad_norm),
-        restarts,
-        tangent_directions: 0,
-        wall_s: start.elapsed().as_secs_f64(),
-        history: sh.history,
-        interrupted,
-    };
-    Ok((result, sh.problem))
+    Ok((x, reason, interrupted, restarts))
 }
 
 /// $c = \kappa^{-1/2}$ (see the module docs); 1 where the estimate is not positive.
