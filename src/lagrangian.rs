@@ -21,6 +21,9 @@ pub enum LagrangianError {
     /// A grid node carries no mass where the Lagrangian needs one (e.g. shallow water,
     /// whose inverse Legendre map divides by the grid mass).
     NoMass { node: usize },
+    /// A Lagrangian density evaluated to NaN or infinity (or its inverse Legendre map met
+    /// one): the first grid node (cell) where it did, and the value there.
+    NonFiniteAt { node: usize, value: f64 },
 }
 
 impl fmt::Display for LagrangianError {
@@ -32,6 +35,9 @@ impl fmt::Display for LagrangianError {
                  (residual {residual:e})"
             ),
             LagrangianError::NonFinite => write!(f, "inverse Legendre map produced NaN or Inf"),
+            LagrangianError::NonFiniteAt { node, value } => {
+                write!(f, "the Lagrangian density is {value} at grid node {node}")
+            }
             LagrangianError::NoMass { node } => write!(
                 f,
                 "grid node {node} carries no mass; every node must be covered by particles with mass"

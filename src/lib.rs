@@ -21,6 +21,8 @@
 //! - [`Integrator`]: the loop that steps a [`ParticleState`];
 //! - [`adjoint`]: the tangent-linear and discrete adjoint models of every scheme (exact
 //!   gradients of functions of the final state, checkpointed reverse sweeps);
+//! - [`density`]: a fluid Lagrangian from one density $\ell(u, \nabla u, \rho, \nabla\rho)$ generic
+//!   over its scalar, with every derivative by forward-mode automatic differentiation;
 //! - [`init`]: particle lattices and momenta from profiles, point particles;
 //! - [`diagnostics`]: energy, momenta, $P\cdot J$, Kelvin circulation around material loops.
 //!
@@ -49,6 +51,7 @@
 pub mod action;
 pub mod adjoint;
 pub mod basis;
+pub mod density;
 pub mod diagnostics;
 pub mod distribution;
 pub mod grid;

@@ -6,6 +6,7 @@ mod common;
 
 mod adjoint;
 mod convergence;
+mod density;
 mod generic_stage;
 mod operators;
 mod predictor;

@@ -1,0 +1,259 @@
+//! [`DensityLagrangian`]: a [`Density`] as a [`FluidLagrangian`].
+//!
+//! | method | how |
+//! |---|---|
+//! | `value` | $V\sum w_q\,\ell(p_q)$ in `f64` |
+//! | `momentum`, `density_derivative` | one dual pass per point, tangents on the $u$ (or $\rho$) variables |
+//! | `density_derivative_derivative` | one dual-of-dual pass per point |
+//! | `velocity`, `velocity_derivative` | FFT solve with the circulant $H$ ([`LegendreMap::Circulant`]), or Newton–Krylov ([`super::legendre`]) |
+//!
+//! On the circulant path `momentum` is $Hu$ by its stencil, so a constant-coefficient
+//! quadratic density costs what [`crate::CirculantLagrangian`] costs for everything but
+//! $\partial L/\partial \rho$ and its derivative.
+
+use std::fmt;
+
+use super::eval::{Evaluator, Part};
+use super::legendre::{self, NewtonKrylovInfo, NewtonKrylovParams, Workspace};
+use super::quadratic::{self, NotCirculant};
+use super::Density;
+use crate::grid::{Grid, GridField};
+use crate::lagrangian::{FluidLagrangian, LagrangianError};
+use crate::linalg::circulant::{CirculantError, CirculantOperator};
+
+/// How the inverse Legendre map is solved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LegendreMap {
+    /// Circulant when the density passes the check of [`Circulant`](Self::Circulant),
+    /// Newton–Krylov otherwise.
+    #[default]
+    Auto,
+    /// The density is declared quadratic in $u$ with constant coefficients: FFT solve; the
+    /// constructor fails if the check ($\partial L/\partial u = Hu$ at a random point) does.
+    Circulant,
+    /// Newton–Krylov on the Hessian–vector products.
+    NewtonKrylov,
+}
+
+/// Parameters of [`DensityLagrangian::new`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DensityParams {
+    /// The inverse Legendre map.
+    pub legendre: LegendreMap,
+    /// Its Newton–Krylov parameters.
+    pub newton: NewtonKrylovParams,
+}
+
+/// Why a [`DensityLagrangian`] could not be built.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum DensityError {
+    /// Only $D \le 3$ is supported.
+    Dimension { d: usize },
+    /// Every axis needs at least 3 nodes (the cell stencil would alias).
+    GridTooSmall { axis: usize, cells: usize },
+    /// [`LegendreMap::Circulant`] was asked for but the density's Hessian is not a
+    /// constant-coefficient separable circulant (`defect` relative).
+    NotCirculant { reason: &'static str, defect: f64 },
+    /// The circulant Hessian is not positive definite.
+    Circulant(CirculantError),
+    /// A parameter is out of range.
+    BadParameter { name: &'static str, value: f64 },
+}
+
+impl fmt::Display for DensityError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DensityError::Dimension { d } => write!(f, "densities support D <= 3, not D = {d}"),
+            DensityError::GridTooSmall { axis, cells } => {
+                write!(f, "axis {axis} has {cells} nodes; a density needs at least 3")
+            }
+            DensityError::NotCirculant { reason, defect } => {
+                write!(f, "the density is not quadratic with constant coefficients in u: {reason} (defect {defect:e})")
+            }
+            DensityError::Circulant(e) => write!(f, "the density's Hessian: {e}"),
+            DensityError::BadParameter { name, value } => write!(f, "{name} = {value} is out of range"),
+        }
+    }
+}
+
+impl std::error::Error for DensityError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            DensityError::Circulant(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+/// The grid Lagrangian of a [`Density`] (module docs of [`super`]).
+pub struct DensityLagrangian<const D: usize, L> {
+    grid: Grid<D>,
+    density: L,
+    ev: Evaluator<D>,
+    circulant: Option<CirculantOperator<D>>,
+    params: NewtonKrylovParams,
+    ws: Workspace,
+    last: NewtonKrylovInfo,
+}
+
+impl<const D: usize, L> fmt::Debug for DensityLagrangian<D, L> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("DensityLagrangian")
+            .field("grid", &self.grid)
+            .field("circulant", &self.circulant.is_some())
+            .field("params", &self.params)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<const D: usize, L: Density<D>> DensityLagrangian<D, L> {
+    /// The Lagrangian of `density` on `grid`.
+    pub fn new(grid: &Grid<D>, density: L, params: DensityParams) -> Result<Self, DensityError> {
+        if D == 0 || D > 3 {
+            return Err(DensityError::Dimension { d: D });
+        }
+        if let Some((axis, &cells)) = grid.cells().iter().enumerate().find(|(_, &c)| c < 3) {
+            return Err(DensityError::GridTooSmall { axis, cells });
+        }
+        let p = params.newton;
+        for (name, value) in [("tol", p.tol), ("linear_rtol", p.linear_rtol)] {
+            if !(value.is_finite() && value > 0.0 && value < 1.0) {
+                return Err(DensityError::BadParameter { name, value });
+            }
+        }
+        if p.restart == 0 || p.max_matvecs == 0 {
+            return Err(DensityError::BadParameter { name: "restart/max_matvecs", value: 0.0 });
+        }
+        let parts = density.parts();
+        let ev = Evaluator::new(grid, parts.cell, parts.node);
+        let circulant = match params.legendre {
+            LegendreMap::NewtonKrylov => None,
+            mode => match Self::circulant(grid, &ev, &density) {
+                Ok(op) => Some(op),
+                Err(_) if mode == LegendreMap::Auto => None,
+                Err(NotCirculant::Defect { what, defect }) => {
+                    return Err(DensityError::NotCirculant { reason: what, defect })
+                }
+                Err(NotCirculant::Operator(e)) => return Err(DensityError::Circulant(e)),
+            },
+        };
+        Ok(Self {
+            grid: grid.clone(),
+            density,
+            ev,
+            circulant,
+            params: p,
+            ws: Workspace::default(),
+            last: Default::default(),
+        })
+    }
+
+    fn circulant(
+        grid: &Grid<D>,
+        ev: &Evaluator<D>,
+        density: &L,
+    ) -> Result<CirculantOperator<D>, NotCirculant> {
+        let op = quadratic::detect(grid, ev, density)?;
+        let defect = quadratic::verify(ev, density, &op, grid.nodes());
+        if defect > 1e-12 {
+            return Err(NotCirculant::Defect { what: "dL/du differs from Hu at a random (u, rho)", defect });
+        }
+        Ok(op)
+    }
+
+    /// The density.
+    pub fn density(&self) -> &L {
+        &self.density
+    }
+
+    /// The circulant $H$ when the FFT path is used.
+    pub fn circulant_operator(&self) -> Option<&CirculantOperator<D>> {
+        self.circulant.as_ref()
+    }
+
+    /// What the last Newton–Krylov inverse Legendre map did (empty on the circulant path).
+    pub fn last_solve(&self) -> &NewtonKrylovInfo {
+        &self.last
+    }
+
+    /// $L(u, \rho)$, or the first node where the density is not finite.
+    pub fn try_value(&self, u: &GridField<D>, rho: &[f64]) -> Result<f64, LagrangianError> {
+        self.ev
+            .value(&self.density, u.as_slice(), rho)
+            .map_err(|(node, value)| LagrangianError::NonFiniteAt { node, value })
+    }
+}
+
+impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, L> {
+    fn grid(&self) -> &Grid<D> {
+        &self.grid
+    }
+    fn uses_density(&self) -> bool {
+        self.density.uses_density()
+    }
+    fn value(&self, u: &GridField<D>, rho: &[f64]) -> f64 {
+        self.try_value(u, rho).unwrap_or(f64::NAN)
+    }
+    fn momentum(&self, u: &GridField<D>, rho: &[f64], b: &mut GridField<D>) {
+        match &self.circulant {
+            Some(op) => op.apply(u, b),
+            None => self.ev.gradient(&self.density, u.as_slice(), rho, Part::Velocity, b.as_mut_slice()),
+        }
+    }
+    fn velocity(
+        &mut self,
+        b: &GridField<D>,
+        rho: &[f64],
+        u: &mut GridField<D>,
+    ) -> Result<(), LagrangianError> {
+        if let Some(op) = &mut self.circulant {
+            op.solve(b, u);
+            return Ok(());
+        }
+        let n = self.grid.nodes();
+        self.last = legendre::solve(
+            &self.ev,
+            &self.density,
+            rho,
+            b.as_slice(),
+            u.as_mut_slice(),
+            n,
+            &self.params,
+            &mut self.ws,
+        )?;
+        Ok(())
+    }
+    fn velocity_derivative(
+        &mut self,
+        u: &GridField<D>,
+        rho: &[f64],
+        db: &GridField<D>,
+        drho: &[f64],
+        du: &mut GridField<D>,
+    ) -> Result<(), LagrangianError> {
+        if let Some(op) = &mut self.circulant {
+            // Verified: ∂L/∂u = Hu does not depend on ρ, so ∂²L/∂u∂ρ = 0.
+            op.solve(db, du);
+            return Ok(());
+        }
+        let n = self.grid.nodes();
+        let ws = &mut self.ws;
+        let (ev, dens, p) = (&self.ev, &self.density, &self.params);
+        legendre::derivative(ev, dens, u.as_slice(), rho, db.as_slice(), drho, du.as_mut_slice(), n, p, ws)?;
+        Ok(())
+    }
+    fn density_derivative(&self, u: &GridField<D>, rho: &[f64], out: &mut [f64]) {
+        self.ev.gradient(&self.density, u.as_slice(), rho, Part::Density, out);
+    }
+    fn density_derivative_derivative(
+        &self,
+        u: &GridField<D>,
+        rho: &[f64],
+        du: &GridField<D>,
+        drho: &[f64],
+        out: &mut [f64],
+    ) {
+        self.ev.hessian_vector(&self.density, u.as_slice(), rho, du.as_slice(), drho, Part::Density, out);
+    }
+}
