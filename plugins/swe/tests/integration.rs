@@ -3,5 +3,6 @@
 //! One file's tests: `cargo test --release -p swe --test integration -- MODULE::`.
 
 mod action;
+mod density;
 mod structure;
 mod waves;
