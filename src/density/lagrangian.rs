@@ -5,16 +5,22 @@
 //! | `value` | $V\sum w_q\,\ell(p_q)$ in `f64` |
 //! | `momentum`, `density_derivative` | one dual pass per point, tangents on the $u$ (or $\rho$) variables |
 //! | `density_derivative_derivative` | one dual-of-dual pass per point |
-//! | `velocity`, `velocity_derivative` | FFT solve with the circulant $H$ ([`LegendreMap::Circulant`]), or Newton–Krylov ([`super::legendre`]) |
+//! | `density_derivative_derivative` | the cached point Hessians ([`super::hessian`]) |
+//! | `velocity`, `velocity_derivative` | FFT solve with the circulant $H$ ([`LegendreMap::Circulant`]); per-node Newton for a lumped density ([`super::lumped`]); or Newton–Krylov ([`super::legendre`]) |
 //!
 //! On the circulant path `momentum` is $Hu$ by its stencil, so a constant-coefficient
 //! quadratic density costs what [`crate::CirculantLagrangian`] costs for everything but
-//! $\partial L/\partial \rho$ and its derivative.
+//! $\partial L/\partial \rho$ and its derivative. The point Hessians are kept for the
+//! last state $(u, \rho)$ they were asked at (the stage's Newton solver asks many products
+//! at one state).
 
+use std::cell::RefCell;
 use std::fmt;
 
-use super::eval::{Evaluator, Part};
-use super::legendre::{self, NewtonKrylovInfo, NewtonKrylovParams, Workspace};
+use super::eval::{Evaluator, Kind, Part};
+use super::hessian::PointHessians;
+use super::legendre::{NewtonKrylovInfo, NewtonKrylovParams, Preconditioner, Solver, Workspace};
+use super::lumped;
 use super::quadratic::{self, NotCirculant};
 use super::Density;
 use crate::grid::{Grid, GridField};
@@ -92,8 +98,12 @@ pub struct DensityLagrangian<const D: usize, L> {
     density: L,
     ev: Evaluator<D>,
     circulant: Option<CirculantOperator<D>>,
+    /// The Newton–Krylov preconditioner (the circulant Hessian at rest).
+    precond: Option<CirculantOperator<D>>,
+    lumped: bool,
+    hess: RefCell<PointHessians>,
     params: NewtonKrylovParams,
-    ws: Workspace,
+    ws: Workspace<D>,
     last: NewtonKrylovInfo,
 }
 
@@ -102,6 +112,8 @@ impl<const D: usize, L> fmt::Debug for DensityLagrangian<D, L> {
         f.debug_struct("DensityLagrangian")
             .field("grid", &self.grid)
             .field("circulant", &self.circulant.is_some())
+            .field("lumped", &self.lumped)
+            .field("rest_preconditioner", &self.precond.is_some())
             .field("params", &self.params)
             .finish_non_exhaustive()
     }
@@ -125,8 +137,7 @@ impl<const D: usize, L: Density<D>> DensityLagrangian<D, L> {
         if p.restart == 0 || p.max_matvecs == 0 {
             return Err(DensityError::BadParameter { name: "restart/max_matvecs", value: 0.0 });
         }
-        let parts = density.parts();
-        let ev = Evaluator::new(grid, parts.cell, parts.node);
+        let ev = Evaluator::new(grid, &density);
         let circulant = match params.legendre {
             LegendreMap::NewtonKrylov => None,
             mode => match Self::circulant(grid, &ev, &density) {
@@ -138,13 +149,27 @@ impl<const D: usize, L: Density<D>> DensityLagrangian<D, L> {
                 Err(NotCirculant::Operator(e)) => return Err(DensityError::Circulant(e)),
             },
         };
+        let lumped = circulant.is_none() && lumped::is_lumped(&ev);
+        let precond = match (&circulant, lumped, p.preconditioner) {
+            (None, false, Preconditioner::RestCirculant) => quadratic::detect(grid, &ev, &density).ok(),
+            _ => None,
+        };
+        // The circulant path asks only ∂²L/∂ρ∂(u, ρ): only points that touch ρ.
+        let kinds = match circulant {
+            Some(_) => [Kind::Cell, Kind::Node].map(|k| ev.touches(k, Part::Density)),
+            None => [true, true],
+        };
+        let hess = RefCell::new(PointHessians::new(&ev, kinds));
         Ok(Self {
             grid: grid.clone(),
             density,
-            ev,
             circulant,
+            precond,
+            lumped,
+            hess,
             params: p,
-            ws: Workspace::default(),
+            ws: Workspace::new(ev.nodes),
+            ev,
             last: Default::default(),
         })
     }
@@ -170,6 +195,16 @@ impl<const D: usize, L: Density<D>> DensityLagrangian<D, L> {
     /// The circulant $H$ when the FFT path is used.
     pub fn circulant_operator(&self) -> Option<&CirculantOperator<D>> {
         self.circulant.as_ref()
+    }
+
+    /// Whether the inverse Legendre map is solved node by node ([`super::lumped`]).
+    pub fn is_lumped(&self) -> bool {
+        self.lumped
+    }
+
+    /// The circulant Hessian at rest that preconditions Newton–Krylov, if any.
+    pub fn rest_preconditioner(&self) -> Option<&CirculantOperator<D>> {
+        self.precond.as_ref()
     }
 
     /// What the last Newton–Krylov inverse Legendre map did (empty on the circulant path).
@@ -211,17 +246,20 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
             op.solve(b, u);
             return Ok(());
         }
-        let n = self.grid.nodes();
-        self.last = legendre::solve(
-            &self.ev,
-            &self.density,
-            rho,
-            b.as_slice(),
-            u.as_mut_slice(),
-            n,
-            &self.params,
-            &mut self.ws,
-        )?;
+        if self.lumped {
+            self.last =
+                lumped::solve(&self.ev, &self.density, rho, b.as_slice(), u.as_mut_slice(), &self.params)?;
+            return Ok(());
+        }
+        let hess = self.hess.get_mut();
+        let mut solver = Solver {
+            ev: &self.ev,
+            dens: &self.density,
+            hess,
+            pre: self.precond.as_mut(),
+            params: &self.params,
+        };
+        self.last = solver.solve(rho, b.as_slice(), u.as_mut_slice(), &mut self.ws)?;
         Ok(())
     }
     fn velocity_derivative(
@@ -237,10 +275,33 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
             op.solve(db, du);
             return Ok(());
         }
-        let n = self.grid.nodes();
-        let ws = &mut self.ws;
-        let (ev, dens, p) = (&self.ev, &self.density, &self.params);
-        legendre::derivative(ev, dens, u.as_slice(), rho, db.as_slice(), drho, du.as_mut_slice(), n, p, ws)?;
+        let hess = self.hess.get_mut();
+        if self.lumped {
+            // δu_k = H_k⁻¹ (δb − ∂²L/∂u∂ρ δρ)_k.
+            let mut rhs = db.clone();
+            if !drho.is_empty() {
+                hess.ensure(&self.ev, &self.density, u.as_slice(), rho);
+                let zero = vec![0.0; db.as_slice().len()];
+                hess.product(&self.ev, &zero, drho, Part::Velocity, du.as_mut_slice());
+                rhs.as_mut_slice().iter_mut().zip(du.as_slice()).for_each(|(a, c)| *a -= c);
+            }
+            return lumped::derivative(
+                &self.ev,
+                &self.density,
+                u.as_slice(),
+                rho,
+                rhs.as_slice(),
+                du.as_mut_slice(),
+            );
+        }
+        let mut solver = Solver {
+            ev: &self.ev,
+            dens: &self.density,
+            hess,
+            pre: self.precond.as_mut(),
+            params: &self.params,
+        };
+        solver.derivative(u.as_slice(), rho, db.as_slice(), drho, du.as_mut_slice(), &mut self.ws)?;
         Ok(())
     }
     fn density_derivative(&self, u: &GridField<D>, rho: &[f64], out: &mut [f64]) {
@@ -254,6 +315,8 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
         drho: &[f64],
         out: &mut [f64],
     ) {
-        self.ev.hessian_vector(&self.density, u.as_slice(), rho, du.as_slice(), drho, Part::Density, out);
+        let mut hess = self.hess.borrow_mut();
+        hess.ensure(&self.ev, &self.density, u.as_slice(), rho);
+        hess.product(&self.ev, du.as_slice(), drho, Part::Density, out);
     }
 }

@@ -45,14 +45,16 @@
 
 pub mod dual;
 mod eval;
+mod hessian;
 pub mod lagrangian;
 pub mod legendre;
+mod lumped;
 pub mod models;
 mod quadratic;
 
 pub use dual::{Dual, Real};
 pub use lagrangian::{DensityError, DensityLagrangian, DensityParams, LegendreMap};
-pub use legendre::{NewtonKrylovInfo, NewtonKrylovParams};
+pub use legendre::{NewtonKrylovInfo, NewtonKrylovParams, Preconditioner};
 
 /// The point variables a density is evaluated at.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,7 +89,7 @@ impl Parts {
 
 /// A Lagrangian density: the integrand of $L(u, \rho)$ (module docs), written once for any
 /// scalar `T: Real`.
-pub trait Density<const D: usize>: Send {
+pub trait Density<const D: usize>: Send + Sync {
     /// Which of [`cell`](Self::cell) and [`node`](Self::node) are defined (the others are
     /// never evaluated).
     fn parts(&self) -> Parts;

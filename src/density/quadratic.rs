@@ -11,7 +11,8 @@
 
 use std::collections::BTreeMap;
 
-use super::eval::{Evaluator, Part};
+use super::eval::{pseudo_random, Evaluator, Part};
+use super::hessian::PointHessians;
 use super::Density;
 use crate::grid::{Grid, GridField};
 use crate::linalg::circulant::{CirculantError, CirculantOperator, SeparableTerm};
@@ -23,16 +24,6 @@ pub(crate) enum NotCirculant {
     Defect { what: &'static str, defect: f64 },
     /// The stencil is not positive definite (or too wide).
     Operator(CirculantError),
-}
-
-fn pseudo_random(len: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed;
-    (0..len)
-        .map(|_| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        })
-        .collect()
 }
 
 /// The column $H e_{c,0}$ at $u = 0$ and density `rho`.
@@ -47,7 +38,9 @@ fn column<const D: usize, L: Density<D>>(
     let mut du = vec![0.0; D * n];
     du[comp * n] = 1.0;
     let mut out = vec![0.0; D * n];
-    ev.hessian_vector(dens, &u, rho, &du, &[], Part::Velocity, &mut out);
+    let mut hess = PointHessians::new(ev, [true, true]);
+    hess.ensure(ev, dens, &u, rho);
+    hess.product(ev, &du, &[], Part::Velocity, &mut out);
     out
 }
 

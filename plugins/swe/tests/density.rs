@@ -191,64 +191,77 @@ fn action<const D: usize, L: FluidLagrangian<D>>(grid: &Grid<D>, make: impl Fn()
         .fold(0.0, f64::max)
 }
 
-/// Milliseconds per Störmer–Verlet step (median of 5 runs of `steps`) on `grid`.
-fn ms_per_step<const D: usize, L: FluidLagrangian<D>>(
-    grid: &Grid<D>,
-    make: impl Fn() -> L,
-    steps: usize,
-) -> f64 {
-    let mut runs: Vec<f64> = (0..5)
-        .map(|_| {
-            let dist = BSplineDistribution::<D, BSpline3>::new(grid.clone());
-            let mut integ = Integrator::new(make(), dist, Scheme::stormer_verlet(), solver()).unwrap();
-            let mut s = wavy(grid);
-            let t = std::time::Instant::now();
-            for _ in 0..steps {
-                integ.step(&mut s, 5e-3).unwrap();
-            }
-            t.elapsed().as_secs_f64() * 1e3 / steps as f64
-        })
-        .collect();
-    runs.sort_by(f64::total_cmp);
-    runs[2]
+/// Seconds of `steps` Störmer–Verlet steps of a fresh integrator on `grid` (the first
+/// step, which sizes the buffers, untimed).
+fn run_seconds<const D: usize, L: FluidLagrangian<D>>(grid: &Grid<D>, lag: L, steps: usize) -> f64 {
+    let dist = BSplineDistribution::<D, BSpline3>::new(grid.clone());
+    let mut integ = Integrator::new(lag, dist, Scheme::stormer_verlet(), solver()).unwrap();
+    let mut s = wavy(grid);
+    integ.step(&mut s, 5e-3).unwrap();
+    let t = std::time::Instant::now();
+    for _ in 0..steps {
+        integ.step(&mut s, 5e-3).unwrap();
+    }
+    t.elapsed().as_secs_f64()
+}
+
+fn median(mut x: Vec<f64>) -> f64 {
+    x.sort_by(f64::total_cmp);
+    x[x.len() / 2]
 }
 
 /// Cost per step of the densities against the hand-written models (64², 4 particles per
-/// cell, Störmer–Verlet). `cargo test --release -p swe --test integration -- density::cost --ignored --nocapture`
+/// cell, Störmer–Verlet), the models timed alternately (the host is shared and noisy):
+/// `ROUNDS` rounds, medians of ms/step and of the per-round ratios.
+/// `cargo test --release -p swe --test integration -- density::cost --ignored --nocapture`
 #[test]
 #[ignore = "timing"]
 fn cost() {
+    const ROUNDS: usize = 5;
     let grid = Grid::new([64, 64], [1.0, 1.0]).unwrap();
     let p = DensityParams::default();
     let quartic = vpm::density::models::QuarticH1Density { alpha: 0.1, beta: 4.0, g: 2.0 };
-    let rows = [
-        ("swe hand-written", ms_per_step(&grid, || ShallowWater::new(&grid, 2.0, 0.0).unwrap(), 10)),
-        (
-            "swe density",
-            ms_per_step(
-                &grid,
-                || DensityLagrangian::new(&grid, ShallowWaterDensity { g: 2.0 }, p).unwrap(),
-                10,
-            ),
-        ),
-        (
-            "epdiff-potential hand-written",
-            ms_per_step(&grid, || epdiff::H1Potential::new(&grid, 0.1, 2.0, 0.0).unwrap(), 10),
-        ),
-        (
-            "epdiff-potential density",
-            ms_per_step(
-                &grid,
-                || DensityLagrangian::new(&grid, H1PotentialDensity { alpha: 0.1, g: 2.0 }, p).unwrap(),
-                10,
-            ),
-        ),
-        (
-            "quartic density (Newton–Krylov)",
-            ms_per_step(&grid, || DensityLagrangian::new(&grid, quartic, p).unwrap(), 3),
-        ),
+    let rounds_quartic = std::env::var("QUARTIC").is_ok();
+    let h1 = H1PotentialDensity { alpha: 0.1, g: 2.0 };
+    let swe = ShallowWaterDensity { g: 2.0 };
+    let labels = [
+        "swe hand-written",
+        "swe density",
+        "epdiff-potential hand-written",
+        "epdiff-potential density",
+        "quartic density",
     ];
-    for (label, ms) in rows {
-        println!("{label:34} {ms:8.2} ms/step");
+    let mut ms = vec![Vec::new(); labels.len()];
+    for _ in 0..ROUNDS {
+        let steps = 5;
+        let t = [
+            run_seconds(&grid, ShallowWater::new(&grid, 2.0, 0.0).unwrap(), steps),
+            run_seconds(&grid, DensityLagrangian::new(&grid, swe, p).unwrap(), steps),
+            run_seconds(&grid, epdiff::H1Potential::new(&grid, 0.1, 2.0, 0.0).unwrap(), steps),
+            run_seconds(&grid, DensityLagrangian::new(&grid, h1, p).unwrap(), steps),
+            if rounds_quartic {
+                run_seconds(&grid, DensityLagrangian::new(&grid, quartic, p).unwrap(), 1) * steps as f64
+            } else {
+                f64::NAN
+            },
+        ];
+        for (m, t) in ms.iter_mut().zip(t) {
+            m.push(t * 1e3 / steps as f64);
+        }
     }
+    println!(
+        "64², 4 ppc, Störmer–Verlet, {} rayon threads, {ROUNDS} alternating rounds",
+        rayon::current_num_threads()
+    );
+    for (label, m) in labels.iter().zip(&ms) {
+        println!(
+            "{label:32} {:9.2} ms/step (median; runs {:?})",
+            median(m.clone()),
+            m.iter().map(|x| x.round()).collect::<Vec<_>>()
+        );
+    }
+    let ratio = |a: usize, b: usize| median(ms[a].iter().zip(&ms[b]).map(|(x, y)| x / y).collect());
+    println!("swe density / hand-written:              {:.2}", ratio(1, 0));
+    println!("epdiff-potential density / hand-written: {:.2}", ratio(3, 2));
+    println!("quartic density / epdiff hand-written:   {:.2}", ratio(4, 2));
 }
