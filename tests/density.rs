@@ -6,7 +6,7 @@ use crate::common;
 use common::*;
 use vpm::density::models::{H1PotentialDensity, QuarticH1Density};
 use vpm::density::{
-    Density, DensityError, DensityLagrangian, DensityParams, LegendreMap, Parts, Point, Real,
+    Density, DensityError, DensityLagrangian, DensityParams, LegendreMap, Parts, Point, Preconditioner, Real,
 };
 use vpm::prelude::*;
 use vpm::{check_discrete_action, FluidLagrangian, LagrangianError};
@@ -246,4 +246,90 @@ fn typed_failures() {
     let e = lag.velocity(&b, &[1.0; 16], &mut v).unwrap_err();
     println!("{e}");
     assert!(matches!(e, LagrangianError::NotConverged { iterations: 1, residual } if residual > 1e-13));
+}
+
+/// The grid passes are parallel with a fixed reduction order: the quartic model's operators
+/// and ten Störmer–Verlet steps (shallow water's lumped path too) give the same bits on one
+/// thread and on two.
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    // More nodes than one rayon task (256) holds, so that two threads split every pass.
+    let grid = Grid::new([40, 36], [1.0, 1.0]).unwrap();
+    let n = grid.nodes();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut lag = quartic(&grid, 4.0);
+            let u = field::<2>(n, 0.5, 3);
+            let du = field::<2>(n, 0.5, 4);
+            let rho: Vec<f64> = field::<1>(n, 0.3, 5).as_slice().iter().map(|r| 1.0 + r).collect();
+            let mut out = vec![lag.value(&u, &rho)];
+            let (mut b, mut v, mut dv) = (GridField::zeros(n), GridField::zeros(n), GridField::zeros(n));
+            lag.momentum(&u, &rho, &mut b);
+            lag.velocity(&b, &rho, &mut v).unwrap();
+            lag.velocity_derivative(&v, &rho, &du, &rho, &mut dv).unwrap();
+            let mut f = vec![0.0; n];
+            lag.density_derivative_derivative(&u, &rho, &du, &rho, &mut f);
+            out.extend(b.as_slice().iter().chain(v.as_slice()).chain(dv.as_slice()).chain(&f));
+            let dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
+            let mut integ = Integrator::new(
+                quartic(&grid, 4.0),
+                dist,
+                Scheme::stormer_verlet(),
+                tight(SolverKind::Newton),
+            )
+            .unwrap();
+            let mut s = massive_state(&grid, 1500, 0.01);
+            for _ in 0..10 {
+                integ.step(&mut s, 5e-3).unwrap();
+            }
+            out.extend(s.q().iter().chain(s.p()));
+            let swe = vpm::density::models::ShallowWaterDensity { g: 2.0 };
+            let mut lag = DensityLagrangian::new(&grid, swe, DensityParams::default()).unwrap();
+            assert!(lag.is_lumped());
+            lag.velocity(&b, &rho, &mut v).unwrap();
+            lag.velocity_derivative(&v, &rho, &du, &rho, &mut dv).unwrap();
+            out.extend(v.as_slice().iter().chain(dv.as_slice()));
+            out
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one.len(), two.len());
+    let differ = one.iter().zip(&two).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
+    assert_eq!(differ, 0, "{differ} of {} values differ between 1 and 2 threads", one.len());
+}
+
+/// The lumped and preconditioned paths are chosen: shallow water is solved node by node
+/// (one Newton step, exact for a quadratic density), the quartic model is preconditioned by
+/// its circulant Hessian at rest, which needs fewer Hessian–vector products than Jacobi.
+#[test]
+fn fast_paths_are_taken() {
+    let grid = Grid::new([16, 16], [1.0, 1.0]).unwrap();
+    let n = grid.nodes();
+    let swe = vpm::density::models::ShallowWaterDensity { g: 2.0 };
+    let mut lag = DensityLagrangian::new(&grid, swe, DensityParams::default()).unwrap();
+    assert!(lag.is_lumped() && lag.circulant_operator().is_none());
+    let rho: Vec<f64> = field::<1>(n, 0.3, 5).as_slice().iter().map(|r| 1.0 + r).collect();
+    let u_true = field::<2>(n, 0.5, 3);
+    let mut b = GridField::zeros(n);
+    lag.momentum(&u_true, &rho, &mut b);
+    let mut u = GridField::zeros(n);
+    lag.velocity(&b, &rho, &mut u).unwrap();
+    assert_eq!(lag.last_solve().newton, 1, "{:?}", lag.last_solve());
+    assert!(rel(u.as_slice(), u_true.as_slice()) <= 1e-15);
+    let mut matvecs = |pre: Preconditioner| {
+        let mut p = DensityParams::default();
+        p.newton.preconditioner = pre;
+        let mut lag =
+            DensityLagrangian::new(&grid, QuarticH1Density { alpha: 0.1, beta: 4.0, g: 1.0 }, p).unwrap();
+        assert_eq!(lag.rest_preconditioner().is_some(), pre == Preconditioner::RestCirculant);
+        lag.momentum(&u_true, &rho, &mut b);
+        let mut u = GridField::zeros(n);
+        lag.velocity(&b, &rho, &mut u).unwrap();
+        assert!(rel(u.as_slice(), u_true.as_slice()) <= 1e-12);
+        lag.last_solve().matvecs
+    };
+    let (rest, jacobi) = (matvecs(Preconditioner::RestCirculant), matvecs(Preconditioner::Jacobi));
+    println!("quartic 16², |u| ≤ 0.5: {rest} Hessian–vector products (circulant at rest), {jacobi} (Jacobi)");
+    assert!(2 * rest < jacobi, "{rest} vs {jacobi}");
 }

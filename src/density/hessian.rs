@@ -1,34 +1,36 @@
-//! Second derivatives: the point Hessians of a [`Density`], computed once per state and
+//! Second derivatives: the element Hessians of a [`Density`], computed once per state and
 //! reused by every Hessian–vector product at that state.
 //!
-//! At each quadrature point $q$ of each cell the Hessian $\partial^2\ell/\partial p_i\partial p_j$
-//! over the point variables the part uses ([`super::eval`]) is one evaluation of $\ell$ on
-//! duals of duals, `Dual<Dual<f64, W>, W>`, both levels seeded along the same $W$ variables.
-//! [`PointHessians`] keeps them with the state $(u, \rho)$ they belong to (compared bit
-//! for bit); a product $\partial^2 L\cdot(\delta u, \delta\rho)$ at that state is then
-//! $$\Big(\frac{\partial^2 L}{\partial F_{f,s}\,\partial(\cdot)}\cdot\delta\Big) = \sum_{c,q} w_q V \sum_j \Big(\sum_{i} \frac{\partial^2\ell}{\partial p_{f,j}\partial p_i}\, \delta p_i(x_q)\Big) W^q_{j,s},$$
-//! a gather, a small matrix–vector product and a scatter per point, with no evaluation of
-//! $\ell$. The Newton solves of the stage and of the inverse Legendre map call many
-//! products per state, the reason for the cache. The same blocks give the diagonal of
-//! $\partial^2L/\partial u^2$ for the Jacobi preconditioner.
+//! At each quadrature point $q$ of each cell the Hessian $\nabla^2\ell(p_q)$ over the point
+//! variables the part uses (`eval`) is one evaluation of $\ell$ on
+//! [`Hyper<W>`](super::hyper::Hyper) numbers seeded along those $W$ variables. With
+//! $W^q$ the map from the cell's corner values to the point variables, the cell's
+//! element matrix is
+//! $$E_c = \sum_q w_q V\,(W^q)^{\mathsf T}\,\nabla^2\ell(p_q)\,W^q \qquad ((D+1)2^D \text{ square}),$$
+//! and $\partial^2 L\cdot(\delta u, \delta\rho)$ is the assembly of $E_c$ times the cell's
+//! corner values of $(\delta u, \delta\rho)$: a gather, a small matrix–vector product and
+//! a scatter per cell, with no evaluation of $\ell$. [`PointHessians`] keeps the $E_c$
+//! with the state $(u, \rho)$ they belong to (compared bit for bit): the Newton solves of
+//! the stage and of the inverse Legendre map ask many products per state. The diagonal
+//! of $\partial^2L/\partial u^2$ (the Jacobi preconditioner) is assembled from their
+//! diagonals.
 
 use rayon::prelude::*;
 
-use super::dual::{Dual, Real};
+use super::dual::Real;
 use super::eval::{by_width, CellAcc, Evaluator, Kind, Part, MAX_P, TASK};
+use super::hyper::Hyper;
 use super::Density;
 
-/// The point Hessians at one state $(u, \rho)$.
+/// The element Hessians at one state $(u, \rho)$.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PointHessians {
     key_u: Vec<u64>,
     key_rho: Vec<u64>,
     valid: bool,
-    /// Per cell, `stride` values: the `W_q × W_q` block of each point in turn.
+    /// Per cell, its `m × m` element matrix, `m = (D+1) 2^D`, row `f 2^D + s`.
     blocks: Vec<f64>,
-    /// Offset of each point's block in a cell's values.
-    offsets: Vec<usize>,
-    stride: usize,
+    m: usize,
     /// Which kinds are computed (the circulant path needs only those touching ρ).
     kinds: [bool; 2],
 }
@@ -39,20 +41,12 @@ fn same(key: &[u64], x: &[f64]) -> bool {
 
 impl PointHessians {
     /// A cache of the points of the kinds `kinds` (cell, node).
-    pub(crate) fn new<const D: usize>(ev: &Evaluator<D>, kinds: [bool; 2]) -> Self {
-        let mut offsets = Vec::with_capacity(ev.points.len());
-        let mut stride = 0;
-        for pt in &ev.points {
-            offsets.push(stride);
-            if kinds[pt.kind as usize] {
-                let w = ev.vars[pt.kind as usize].len();
-                stride += w * w;
-            }
-        }
-        Self { offsets, stride, kinds, ..Default::default() }
+    pub(crate) fn new<const D: usize>(_ev: &Evaluator<D>, kinds: [bool; 2]) -> Self {
+        Self { m: (D + 1) << D, kinds, ..Default::default() }
     }
 
-    /// Compute the blocks at $(u, \rho)$ unless they are already those of this state.
+    /// Compute the element matrices at $(u, \rho)$ unless they are already those of this
+    /// state: $E_c = \sum_q w_q V\, (W^q)^{\mathsf T} \nabla^2\ell(p_q)\, W^q$.
     pub(crate) fn ensure<const D: usize, L: Density<D>>(
         &mut self,
         ev: &Evaluator<D>,
@@ -67,30 +61,49 @@ impl PointHessians {
         self.key_u.extend(u.iter().map(|v| v.to_bits()));
         self.key_rho.clear();
         self.key_rho.extend(rho.iter().map(|v| v.to_bits()));
-        self.blocks.resize(ev.nodes * self.stride, 0.0);
-        let (stride, offsets, kinds) = (self.stride, &self.offsets, self.kinds);
-        if stride > 0 {
-            self.blocks.par_chunks_mut(stride * TASK).enumerate().for_each(|(t, chunk)| {
-                for (i, cell) in chunk.chunks_mut(stride).enumerate() {
-                    let fields = ev.gather(t * TASK + i, u, rho);
-                    for (pt, &off) in ev.points.iter().zip(offsets) {
-                        let vars = &ev.vars[pt.kind as usize];
-                        if !kinds[pt.kind as usize] || vars.is_empty() {
-                            continue;
+        let (m, kinds) = (self.m, self.kinds);
+        self.blocks.resize(ev.nodes * m * m, 0.0);
+        let nc = 1usize << D;
+        self.blocks.par_chunks_mut(m * m * TASK).enumerate().for_each(|(t, chunk)| {
+            let mut h = [0.0; MAX_P * MAX_P];
+            for (i, e) in chunk.chunks_mut(m * m).enumerate() {
+                e.iter_mut().for_each(|x| *x = 0.0);
+                let fields = ev.gather(t * TASK + i, u, rho);
+                for pt in &ev.points {
+                    let vars = &ev.vars[pt.kind as usize];
+                    if !kinds[pt.kind as usize] || vars.is_empty() {
+                        continue;
+                    }
+                    let p = Evaluator::<D>::point_vars(pt, &fields);
+                    let w = vars.len();
+                    dispatch_hessian(dens, pt.kind, &p, vars, &mut h[..w * w]);
+                    let wv = pt.weight * ev.vol;
+                    for (a, &ia) in vars.iter().enumerate() {
+                        let (fa, ja) = (ia / (D + 1), ia % (D + 1));
+                        for (b, &ib) in vars.iter().enumerate() {
+                            let hab = wv * h[a * w + b];
+                            if hab == 0.0 {
+                                continue;
+                            }
+                            let (fb, jb) = (ib / (D + 1), ib % (D + 1));
+                            for s in 0..nc {
+                                let ca = hab * pt.interp[ja][s];
+                                let row =
+                                    &mut e[(fa * nc + s) * m + fb * nc..(fa * nc + s) * m + fb * nc + nc];
+                                for (x, w2) in row.iter_mut().zip(&pt.interp[jb]) {
+                                    *x += ca * w2;
+                                }
+                            }
                         }
-                        let p = Evaluator::<D>::point_vars(pt, &fields);
-                        let w = vars.len();
-                        dispatch_hessian(dens, pt.kind, &p, vars, &mut cell[off..off + w * w]);
                     }
                 }
-            });
-        }
+            }
+        });
         self.valid = true;
     }
 
     /// `out = ∂²L/∂(part)∂(u, ρ) · (du, dρ)` at the state of the last [`ensure`](Self::ensure)
     /// (`drho` empty: zero).
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn product<const D: usize>(
         &self,
         ev: &Evaluator<D>,
@@ -100,57 +113,38 @@ impl PointHessians {
         out: &mut [f64],
     ) {
         let fields = Evaluator::<D>::part_fields(part);
-        let touch = [Kind::Cell, Kind::Node].map(|k| self.kinds[k as usize] && ev.touches(k, part));
+        let (m, nc) = (self.m, 1usize << D);
+        // Directions in ρ only enter through the ρ columns.
+        let cols = if drho.is_empty() { 0..D * nc } else { 0..m };
         ev.assemble(fields.clone(), out, |c, acc| {
             let dirs = ev.gather(c, du, drho);
-            let cell = &self.blocks[c * self.stride..(c + 1) * self.stride];
-            for (pt, &off) in ev.points.iter().zip(&self.offsets) {
-                if !touch[pt.kind as usize] {
-                    continue;
+            let e = &self.blocks[c * m * m..(c + 1) * m * m];
+            for f in fields.clone() {
+                for (s, a) in acc.iter_mut().enumerate().take(nc) {
+                    let row = &e[(f * nc + s) * m..(f * nc + s + 1) * m];
+                    a[f] = cols.clone().map(|r| row[r] * dirs[r / nc][r % nc]).sum();
                 }
-                let vars = &ev.vars[pt.kind as usize];
-                let w = vars.len();
-                let v = Evaluator::<D>::point_vars(pt, &dirs);
-                let mut g = [0.0; MAX_P];
-                for (a, &ia) in vars.iter().enumerate() {
-                    let row = &cell[off + a * w..off + (a + 1) * w];
-                    g[ia] = row.iter().zip(vars).map(|(h, &ib)| h * v[ib]).sum();
-                }
-                ev.add_point(pt, &g, fields.clone(), acc);
             }
         });
     }
 
     /// The diagonal of $\partial^2 L/\partial u^2$ (`D × nodes`) at the cached state.
     pub(crate) fn velocity_diagonal<const D: usize>(&self, ev: &Evaluator<D>, out: &mut [f64]) {
+        let (m, nc) = (self.m, 1usize << D);
         ev.assemble(0..D, out, |c, acc: &mut CellAcc| {
-            let cell = &self.blocks[c * self.stride..(c + 1) * self.stride];
-            for (pt, &off) in ev.points.iter().zip(&self.offsets) {
-                if !self.kinds[pt.kind as usize] {
-                    continue;
-                }
-                let vars = &ev.vars[pt.kind as usize];
-                let w = vars.len();
-                let wv = pt.weight * ev.vol;
-                for (a, &ia) in vars.iter().enumerate() {
-                    let (f, i) = (ia / (D + 1), ia % (D + 1));
-                    if f >= D {
-                        continue;
-                    }
-                    for (b, &ib) in vars.iter().enumerate().filter(|(_, &ib)| ib / (D + 1) == f) {
-                        let (h, j) = (cell[off + a * w + b], ib % (D + 1));
-                        for (s, acc_s) in acc.iter_mut().enumerate().take(1 << D) {
-                            acc_s[f] += wv * pt.interp[i][s] * h * pt.interp[j][s];
-                        }
-                    }
+            let e = &self.blocks[c * m * m..(c + 1) * m * m];
+            for f in 0..D {
+                for (s, a) in acc.iter_mut().enumerate().take(nc) {
+                    let r = f * nc + s;
+                    a[f] = e[r * m + r];
                 }
             }
         });
     }
 }
 
-/// The `W × W` Hessian of $\ell$ in the variables `vars` on `Dual<Dual<f64, W>, W>`, into
-/// `out` (`vars.len()²` values, row-major); returns the gradient in `grad` if given.
+/// The `W × W` Hessian of $\ell$ in the variables `vars` on [`Hyper<W>`] (`W ≥ vars.len()`),
+/// into `out` (`vars.len()²` values, row-major); the gradient into `grad` if given.
 pub(crate) fn hessian_w<const W: usize, const D: usize, L: Density<D>>(
     dens: &L,
     kind: Kind,
@@ -159,25 +153,21 @@ pub(crate) fn hessian_w<const W: usize, const D: usize, L: Density<D>>(
     out: &mut [f64],
     grad: Option<&mut [f64]>,
 ) {
-    type In<const W: usize> = Dual<f64, W>;
-    let mut x = [Dual::<In<W>, W>::cst(0.0); MAX_P];
+    let mut x = [Hyper::<W>::cst(0.0); MAX_P];
     for (xi, &pi) in x.iter_mut().zip(p) {
-        *xi = Dual::cst(pi);
+        *xi = Hyper::cst(pi);
     }
     for (slot, &i) in vars.iter().enumerate() {
-        let mut eps = [In::<W>::cst(0.0); W];
-        eps[slot] = In::<W>::cst(1.0);
-        x[i] = Dual::new(In::<W>::var(p[i], slot), eps);
+        x[i] = Hyper::var(p[i], slot);
     }
     let l = Evaluator::<D>::call(dens, kind, &x);
     let w = vars.len();
+    let h = l.hessian();
     for a in 0..w {
-        for b in 0..w {
-            out[a * w + b] = l.eps[a].eps[b];
-        }
+        out[a * w..(a + 1) * w].copy_from_slice(&h[a][..w]);
     }
     if let Some(g) = grad {
-        g[..w].copy_from_slice(&l.re.eps[..w]);
+        g[..w].copy_from_slice(&l.gradient()[..w]);
     }
 }
 

@@ -5,8 +5,8 @@
 //! | `value` | $V\sum w_q\,\ell(p_q)$ in `f64` |
 //! | `momentum`, `density_derivative` | one dual pass per point, tangents on the $u$ (or $\rho$) variables |
 //! | `density_derivative_derivative` | one dual-of-dual pass per point |
-//! | `density_derivative_derivative` | the cached point Hessians ([`super::hessian`]) |
-//! | `velocity`, `velocity_derivative` | FFT solve with the circulant $H$ ([`LegendreMap::Circulant`]); per-node Newton for a lumped density ([`super::lumped`]); or Newton–Krylov ([`super::legendre`]) |
+//! | `density_derivative_derivative` | the cached point Hessians (`hessian`) |
+//! | `velocity`, `velocity_derivative` | FFT solve with the circulant $H$ ([`LegendreMap::Circulant`]); per-node Newton for a lumped density (`lumped`); or Newton–Krylov ([`super::legendre`]) |
 //!
 //! On the circulant path `momentum` is $Hu$ by its stencil, so a constant-coefficient
 //! quadratic density costs what [`crate::CirculantLagrangian`] costs for everything but
@@ -197,7 +197,7 @@ impl<const D: usize, L: Density<D>> DensityLagrangian<D, L> {
         self.circulant.as_ref()
     }
 
-    /// Whether the inverse Legendre map is solved node by node ([`super::lumped`]).
+    /// Whether the inverse Legendre map is solved node by node (`lumped`).
     pub fn is_lumped(&self) -> bool {
         self.lumped
     }

@@ -3,7 +3,7 @@
 //! Solve $G(u) = \partial L/\partial u\,(u, \rho) - b = 0$ at fixed $\rho$ by Newton,
 //! $$H(u^i)\,\delta = b - \partial L/\partial u\,(u^i), \qquad u^{i+1} = u^i + \delta,\qquad H = \partial^2L/\partial u^2,$$
 //! each linear system by GMRES ([`crate::linalg::gmres`]) on the Hessian–vector products of
-//! the density (point Hessians computed once per iterate, [`super::hessian`]),
+//! the density (point Hessians computed once per iterate, `hessian`),
 //! right-preconditioned by
 //! - [`Preconditioner::RestCirculant`]: the circulant $H_0 = \partial^2 L/\partial u^2$ at
 //!   $u = 0$, $\rho = 1$ (for the quartic H¹ model $M + \alpha^2K$), solved by FFT, when

@@ -3,7 +3,7 @@
 //! so the inverse Legendre map decouples into one $D$-dimensional solve per node,
 //! $$V\,\frac{\partial\ell}{\partial u}(u_k, \rho_k, \nabla^+\rho_k) = b_k,$$
 //! by Newton with the $D\times D$ Hessian $H_k = V\,\partial^2\ell/\partial u^2$ (one
-//! evaluation on `Dual<Dual<f64, D>, D>` per node and iteration gives both; for $\ell$
+//! evaluation on [`Hyper<D>`](super::hyper::Hyper) per node and iteration gives both; for $\ell$
 //! quadratic in $u$ the first iteration is exact). All nodes take a Newton step together
 //! until $\lVert b - \partial L/\partial u\rVert_2 \le$ `tol` $\lVert b\rVert_2$. Its
 //! derivative is $\delta u_k = H_k^{-1}(\delta b - \partial^2_{u\rho}L\,\delta\rho)_k$.

@@ -24,8 +24,17 @@
 //! operator $H = \partial^2L/\partial u^2$ is circulant: [`LegendreMap::Circulant`] reads its
 //! stencil off one Hessian–vector product, verifies $\partial L/\partial u = Hu$ at a random
 //! $(u, \rho)$, and solves $Hu = b$ by FFT (the cost of [`crate::CirculantLagrangian`]).
-//! Otherwise [`LegendreMap::NewtonKrylov`] solves $\partial L/\partial u(u,\rho) = b$ by Newton
-//! with Jacobi-preconditioned GMRES on the Hessian–vector products ([`legendre`]).
+//! A density with only a node part that does not depend on $\nabla u$ (shallow water) is
+//! *lumped*: $H$ is block diagonal and the map is one $D$-dimensional Newton solve per node
+//! (`lumped`). Otherwise [`LegendreMap::NewtonKrylov`] solves $\partial L/\partial u(u,\rho) = b$
+//! by Newton with GMRES on the Hessian–vector products ([`legendre`]), preconditioned by the
+//! circulant Hessian at rest ($u = 0$, $\rho = 1$) by FFT where there is one
+//! ([`Preconditioner`]).
+//!
+//! **Cost.** Second derivatives are assembled once per state $(u, \rho)$ into element
+//! matrices (`hessian`, on [`hyper::Hyper`] numbers) and reused by every product at that
+//! state. The grid passes run in parallel (rayon) with a fixed summation order, so results
+//! do not depend on the thread count (`eval`).
 //!
 //! ```
 //! use vpm::density::{Density, DensityLagrangian, DensityParams, Parts, Point, Real};
@@ -46,6 +55,7 @@
 pub mod dual;
 mod eval;
 mod hessian;
+pub mod hyper;
 pub mod lagrangian;
 pub mod legendre;
 mod lumped;
