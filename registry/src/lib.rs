@@ -15,6 +15,7 @@ pub static PROGRAM: Program = Program {
     models: &[
         &epdiff::program::EPDIFF_H1,
         &epdiff::program::EPDIFF_H1_POTENTIAL,
+        &epdiff::quartic_program::EPDIFF_H1_QUARTIC,
         &swe::program::SHALLOW_WATER,
     ],
     commands: &[&vpm_matching::program::MATCH],

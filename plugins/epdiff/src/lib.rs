@@ -19,6 +19,9 @@ pub mod peakons;
 /// The model's registration with the `vpm` program (cargo feature `program`).
 #[cfg(feature = "program")]
 pub mod program;
+/// The quartic density model's registration with the `vpm` program (feature `program`).
+#[cfg(feature = "program")]
+pub mod quartic_program;
 pub mod scenes;
 
 /// Energy, momenta, P·J, circulation (moved to the framework; kept here for existing paths).
