@@ -23,6 +23,8 @@
 //!   gradients of functions of the final state, checkpointed reverse sweeps);
 //! - [`nearfield`]: the exact short-range kernel on top of the mesh (P3M-style), which keeps
 //!   the momentum maps;
+//! - [`density`]: a fluid Lagrangian from one density $\ell(u, \nabla u, \rho, \nabla\rho)$ generic
+//!   over its scalar, with every derivative by forward-mode automatic differentiation;
 //! - [`init`]: particle lattices and momenta from profiles, point particles;
 //! - [`diagnostics`]: energy, momenta, $P\cdot J$, Kelvin circulation around material loops.
 //!
@@ -51,6 +53,7 @@
 pub mod action;
 pub mod adjoint;
 pub mod basis;
+pub mod density;
 pub mod diagnostics;
 pub mod distribution;
 pub mod grid;
