@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 mod checks;
+mod correction;
 mod initial;
 mod resolve;
 mod table;
