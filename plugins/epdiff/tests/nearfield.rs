@@ -138,3 +138,28 @@ fn near_field_makes_the_fig5_peakon_speed_second_order() {
     assert!(near[1].abs() * 15.0 < plain[1].abs(), "correction gains less than 15×: {near:?} vs {plain:?}");
     assert!(order > 1.1, "order {order}");
 }
+
+#[test]
+fn near_field_steps_do_not_depend_on_the_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut out = Vec::new();
+            for scheme in ["symplectic-euler-a", "stormer-verlet"] {
+                let mut integ = corrected(80, 20.0, scheme, 1e-13);
+                let mut s = sech2_state(80, 20.0);
+                for _ in 0..40 {
+                    integ.step(&mut s, 0.05).unwrap();
+                }
+                out.push((s.q().to_vec(), s.p().to_vec(), integ.energy(&s).unwrap()));
+            }
+            out
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    for (a, b) in one.iter().zip(&two) {
+        assert!(a.0.iter().zip(&b.0).all(|(x, y)| x.to_bits() == y.to_bits()), "positions differ");
+        assert!(a.1.iter().zip(&b.1).all(|(x, y)| x.to_bits() == y.to_bits()), "momenta differ");
+        assert_eq!(a.2.to_bits(), b.2.to_bits(), "energies differ");
+    }
+}
