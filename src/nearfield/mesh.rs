@@ -144,15 +144,6 @@ impl<const D: usize> MeshKernel<D> {
         }
         let mut out =
             MeshPair { value: 0.0, g1: [0.0; D], g2: [0.0; D], h11: [[0.0; D]; D], h21: [[0.0; D]; D] };
-        if D == 1 && !second {
-            // The hot path of 1D: seven terms of value and gradient.
-            for o in 0..span {
-                let g = self.green[index[0][o]];
-                out.value += conv[0].c[0][o] * g;
-                out.g1[0] += conv[0].c[1][o] * g;
-            }
-            return out;
-        }
         let total = span.pow(D as u32);
         for flat in 0..total {
             let mut rest = flat;

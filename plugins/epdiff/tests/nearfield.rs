@@ -2,8 +2,7 @@
 //! the energy, symplecticity and reversibility of every scheme, and the Fig 5 peakon speed
 //! against the plain scheme.
 use epdiff::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
-use epdiff::peakons::{find_peaks, fit_line, PeakTrack, Refine};
-use epdiff::scenes::{run_1d, Line1d};
+use epdiff::scenes::fig5_speed;
 use epdiff::{h1_lagrangian, H1Kernel1d};
 use vpm::nearfield::{NearField, NearFieldParams};
 use vpm::{BSpline3, BSplineDistribution, Grid, Integrator, ParticleState, Scheme, SolverKind, SolverParams};
@@ -100,30 +99,10 @@ fn near_field_steps_are_symplectic_and_the_symmetric_ones_reversible() {
     }
 }
 
-/// Fig 5 (sech² datum, α = 1, L = 50, two particles per cell, symplectic Euler A, Δt = h/5):
-/// the first peakon's speed error at `per_alpha` nodes per α.
+/// Fig 5's first-peakon speed error at `per_alpha` nodes per α (the shipped scene,
+/// [`epdiff::scenes::fig5_speed`]).
 fn fig5_error(per_alpha: usize, near: Option<NearFieldParams>) -> f64 {
-    let (length, alpha) = (50.0, 1.0);
-    let cells = 50 * per_alpha;
-    let h = length / cells as f64;
-    let mut solver = SolverParams::with_kind(SolverKind::FixedPoint);
-    solver.tol = 1e-12;
-    solver.max_iter = 200;
-    let scheme = Scheme::by_name("symplectic-euler-a").unwrap();
-    let cfg = Line1d { alpha, length, cells, dt: 0.2 * h, t_end: 50.0, sample_dt: 0.1, scheme, solver, near };
-    let grid = Grid::new([cells], [length]).unwrap();
-    let q = lattice(&grid, 2).unwrap();
-    let prof = MomentumProfile::Sech2 { center: [10.0], amplitude: [1.0] };
-    let p = momenta_from_profile(&grid, &q, &prof, particle_volume(&grid, 2)).unwrap();
-    let mut state = ParticleState::<1>::new(q, p);
-    let mut track = PeakTrack::new();
-    run_1d(&cfg, &mut state, |t, u, _| {
-        if let Some(pk) = find_peaks(u, h, 0.0, Refine::Exponential { alpha }).first() {
-            track.push(t, pk.position, pk.height, length);
-        }
-    })
-    .unwrap();
-    fit_line(&track.t, &track.x, (30.0, 50.0)).unwrap().slope - 2.0 / 3.0
+    fig5_speed(per_alpha, near).unwrap().0 - 2.0 / 3.0
 }
 
 #[test]

@@ -16,8 +16,8 @@ use crate::model::ModelError;
 pub use filament::{filament_2d, FilamentReport, FilamentScene};
 pub use line::{run_1d, Line1d, Run1dReport};
 pub use peakon_cases::{
-    head_on, overtaking_phase_shift, overtaking_reference, sech2_first_peakon_speed, single_peakon_speed,
-    HeadOn, OVERTAKE,
+    fig5_speed, head_on, overtaking_phase_shift, overtaking_reference, sech2_first_peakon_speed,
+    single_peakon_speed, HeadOn, OVERTAKE,
 };
 
 /// Why a reference run failed.

@@ -7,10 +7,11 @@ use vpm::{
     SolverParams, VpmDistribution,
 };
 
-use super::{run_1d, Line1d, RunError};
+use super::{run_1d, Line1d, Run1dReport, RunError};
 use crate::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
 use crate::model::h1_lagrangian;
 use crate::peakons::{find_peaks, fit_line, phase_shift, NPeakon, PeakTrack, Refine};
+use vpm::nearfield::NearFieldParams;
 
 fn line(alpha: f64, length: f64, per_alpha: usize, dt_over_h: f64, t_end: f64, sample_dt: f64) -> Line1d {
     let cells = ((length / alpha) * per_alpha as f64).round() as usize;
@@ -67,6 +68,36 @@ pub fn sech2_first_peakon_speed(per_alpha: usize, window: (f64, f64)) -> Result<
     fit_line(&tr.t, &tr.x, window)
         .map(|f| f.slope)
         .map_err(|e| RunError::BadParameter { reason: e.to_string() })
+}
+
+/// The shipped Fig 5 scene (`scenes/fig05-peakon-speed.toml`: $m_0 = \operatorname{sech}^2(x - 10)$,
+/// $\alpha = 1$, $L = 50$, two particles per cell, symplectic Euler A with $\Delta t = h/5$,
+/// fixed point at 1e-12) with or without the exact near field: the speed of the tallest peak
+/// fitted over $t \in [30, 50]$ (exact 2/3) and the run's report.
+pub fn fig5_speed(per_alpha: usize, near: Option<NearFieldParams>) -> Result<(f64, Run1dReport), RunError> {
+    let (length, alpha) = (50.0, 1.0);
+    let cells = 50 * per_alpha;
+    let h = length / cells as f64;
+    let mut solver = SolverParams::with_kind(SolverKind::FixedPoint);
+    solver.tol = 1e-12;
+    solver.max_iter = 200;
+    let scheme = Scheme::by_name("symplectic-euler-a").expect("built-in scheme");
+    let cfg = Line1d { alpha, length, cells, dt: 0.2 * h, t_end: 50.0, sample_dt: 0.1, scheme, solver, near };
+    let grid = Grid::new([cells], [length]).map_err(|e| RunError::BadParameter { reason: e.to_string() })?;
+    let q = lattice(&grid, 2)?;
+    let prof = MomentumProfile::Sech2 { center: [10.0], amplitude: [1.0] };
+    let p = momenta_from_profile(&grid, &q, &prof, particle_volume(&grid, 2))?;
+    let mut state = ParticleState::<1>::new(q, p);
+    let mut track = PeakTrack::new();
+    let report = run_1d(&cfg, &mut state, |t, u, _| {
+        if let Some(pk) = find_peaks(u, h, 0.0, Refine::Exponential { alpha }).first() {
+            track.push(t, pk.position, pk.height, length);
+        }
+    })?;
+    let speed = fit_line(&track.t, &track.x, (30.0, 50.0))
+        .map_err(|e| RunError::BadParameter { reason: e.to_string() })?
+        .slope;
+    Ok((speed, report))
 }
 
 /// Geometry of the overtaking test (Fig 7): heights 1.0 (behind, at 0) and 0.5 (at 20),
