@@ -24,15 +24,23 @@
 //! $\Pi \approx 2\cdot10^{-7}$ is solved to ≈ 1e-5 relative. Check a moving state (velocity
 //! 0.1 there: ≤ 4e-8).
 //!
+//! With the exact near field ([`crate::nearfield`]) the action of each stage has a fourth
+//! term, $-\tau H_{\text{near}}(\bar Q_i, \Pi_i) = -\tfrac{\tau}{2}\sum_{a,b}\Pi_a\cdot\Pi_b\,
+//! \delta K(\bar Q_a, \bar Q_b)$: eliminating $u$ from the mesh terms leaves
+//! $\Pi\cdot\phi - H_{\text{mesh}}$, and the correction adds its part of the particle
+//! Hamiltonian.
+//!
 //! The check uses only [`FluidLagrangian::value`], the distribution's
-//! [`VpmDistribution::gather`] and [`VpmDistribution::spread_scalar`], and the φ maps'
-//! [`crate::DiscretePhi::sample`] and [`crate::DiscretePhi::velocity`], so it is independent of the
-//! derivatives the stages use.
+//! [`VpmDistribution::gather`] and [`VpmDistribution::spread_scalar`], the φ maps'
+//! [`crate::DiscretePhi::sample`] and [`crate::DiscretePhi::velocity`], and the near field's
+//! energy summed over its table of pairs ([`NearField::pair_energy`]), so it is
+//! independent of the derivatives the stages use (and of the line sums that form them in 1D).
 
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::integrator::{Integrator, StageRecord, StepError};
 use crate::lagrangian::FluidLagrangian;
+use crate::nearfield::NearField;
 use crate::state::ParticleState;
 
 /// The measured stationarity of the discrete action (largest relative directional
@@ -88,9 +96,19 @@ pub fn check_discrete_action<const D: usize, L: FluidLagrangian<D>, X: VpmDistri
     } else {
         Vec::new()
     };
-    let (lag, dist) = integ.parts_mut();
-    let mut ev = Evaluator { lag, dist, m: &m };
-    Ok(ev.check(&records))
+    let (lag, dist, near) = integ.parts_and_near_mut();
+    Ok(check_records(lag, dist, near, &m, &records))
+}
+
+/// The check of recorded stages (the second half of [`check_discrete_action`]).
+pub(crate) fn check_records<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
+    lag: &L,
+    dist: &mut X,
+    near: Option<&mut NearField<D>>,
+    m: &[f64],
+    records: &[StageRecord<D>],
+) -> ActionCheck {
+    Evaluator { lag, dist, near, m }.check(records)
 }
 
 /// Pseudo-random direction entries in [-1, 1] (SplitMix64), reproducible.
@@ -116,6 +134,7 @@ fn max_abs(x: &[f64]) -> f64 {
 struct Evaluator<'a, const D: usize, L, X> {
     lag: &'a L,
     dist: &'a mut X,
+    near: Option<&'a mut NearField<D>>,
     m: &'a [f64],
 }
 
@@ -128,8 +147,8 @@ struct Vars<'r, const D: usize> {
 }
 
 impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Evaluator<'a, D, L, X> {
-    /// $(\tau L, \tau\Pi\cdot\phi, -\tau\Pi\cdot\[u\]^P)$ of a stage.
-    fn terms(&mut self, rec: &StageRecord<D>, v: &Vars<'_, D>) -> [f64; 3] {
+    /// $(\tau L, \tau\Pi\cdot\phi, -\tau\Pi\cdot\[u\]^P, -\tau H_{\text{near}})$ of a stage.
+    fn terms(&mut self, rec: &StageRecord<D>, v: &Vars<'_, D>) -> [f64; 4] {
         let n = v.q0.len();
         let phi = rec.sample.phi();
         let tau = rec.tau;
@@ -152,7 +171,8 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Evaluator
         let mut up = vec![0.0; n];
         self.dist.gather(v.u, Some(&mut up), None);
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        [tau * self.lag.value(v.u, &rho), tau * dot(v.pi, &vel), -tau * dot(v.pi, &up)]
+        let near = self.near.as_deref_mut().map_or(0.0, |near| near.pair_energy(&qbar, v.pi));
+        [tau * self.lag.value(v.u, &rho), tau * dot(v.pi, &vel), -tau * dot(v.pi, &up), -tau * near]
     }
 
     fn vars<'r>(rec: &'r StageRecord<D>) -> Vars<'r, D> {

@@ -21,6 +21,10 @@ CASES = {
          "output.every": 10, "output.plots": []},
     ),
     "swe-dam-break": ("swe-dam-break.toml", {"time.t_end": 0.05, "output.plots": []}),
+    "fig05-p3m": (
+        "fig05-peakon-speed.toml",
+        {"discretization.correction": "p3m", "time.t_end": 2.0, "output.plots": []},
+    ),
 }
 
 
@@ -75,3 +79,16 @@ def test_dict_scene_equals_file_scene(tmp_path):
     b = vpm.run_scene(table, set=sets)
     for f in ("q", "p", "u"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+def test_near_field_sums_agree():
+    """`discretization.summation`: the O(n) line sums and the pair table give the same run
+    to round-off (the near field's velocities differ by ≲ 1e-13 relative per step)."""
+    sets = {"discretization.correction": "p3m", "time.t_end": 5.0, "output.plots": []}
+    auto = vpm.run_scene(SCENES / "fig05-peakon-speed.toml", set=sets)
+    pairs = vpm.run_scene(SCENES / "fig05-peakon-speed.toml", set={**sets, "discretization.summation": "pairs"})
+    plain = vpm.run_scene(SCENES / "fig05-peakon-speed.toml", set={"time.t_end": 5.0, "output.plots": []})
+    assert np.abs(auto.q - pairs.q).max() < 1e-10
+    assert np.abs(auto.p - pairs.p).max() < 1e-10 * np.abs(auto.p).max()
+    # ... and the correction does something.
+    assert np.abs(auto.q - plain.q).max() > 1e-4

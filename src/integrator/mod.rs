@@ -131,6 +131,11 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         (&mut self.lagrangian, &mut self.distribution)
     }
 
+    /// [`parts_mut`](Self::parts_mut) with the near field.
+    pub(crate) fn parts_and_near_mut(&mut self) -> (&mut L, &mut X, Option<&mut NearField<D>>) {
+        (&mut self.lagrangian, &mut self.distribution, self.near.as_mut())
+    }
+
     /// The scheme.
     pub fn scheme(&self) -> &Scheme {
         &self.scheme

@@ -25,6 +25,12 @@ pub trait ExactKernel<const D: usize>: Send + Sync {
     /// replaces the mesh's); `None` where $G$ is singular at 0 (the mesh's self-interaction,
     /// the particle's smoothed blob, is kept).
     fn self_value(&self) -> Option<f64>;
+    /// In 1D, $G$ as a sum of exponentials $G(d) = \sum_m c_m e^{-\kappa_m |d|}$: the terms
+    /// $(c_m, \kappa_m)$ (periodic images included). Where given, the near sums cost $O(n)$
+    /// instead of one entry per pair (`line.rs`); the default, `None`, keeps the pair table.
+    fn exponential_sum(&self) -> Option<Vec<(f64, f64)>> {
+        None
+    }
     /// A short name for messages (`"H1 1D"`).
     fn name(&self) -> &'static str;
 }

@@ -88,6 +88,16 @@ impl<const D: usize> MeshKernel<D> {
         &self.grid
     }
 
+    /// The table $g = H^{-1}e_0$ (node order of the grid).
+    pub fn green(&self) -> &[f64] {
+        &self.green
+    }
+
+    /// The basis' weights and width.
+    pub fn basis(&self) -> (fn(f64) -> Weights1d, usize) {
+        (self.weights, self.width)
+    }
+
     /// The basis weights of every particle along every axis (`n D` entries).
     pub fn weights_of(&self, q: &[f64], out: &mut Vec<Weights1d>) {
         let h = self.grid.spacing();

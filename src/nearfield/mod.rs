@@ -22,9 +22,16 @@
 //! $P'\cdot J' = P\cdot J$ exactly, as without the correction.
 //!
 //! Files: `kernel.rs` (the [`ExactKernel`] trait and the [`Switch`]), `mesh.rs` (the mesh
-//! kernel), `pairs.rs` (near pairs by cells, the entries of $\delta K$).
+//! kernel), `pairs.rs` (near pairs by cells, the entries of $\delta K$ and their second
+//! derivatives), `line.rs` (a 1D kernel that is a sum of exponentials in $O(n)$, without
+//! pairs: prefix sums of moments over particles sorted within their cells).
+//!
+//! [`Summation`] chooses between the two: a peakon gathers hundreds of particles within
+//! the cutoff, so the pair table's cost grows with the square of the clusters, the line
+//! sums' does not.
 
 mod kernel;
+mod line;
 mod mesh;
 mod pairs;
 
@@ -36,8 +43,32 @@ use rayon::prelude::*;
 
 use crate::basis::Basis1d;
 use crate::lagrangian::{FluidLagrangian, LagrangianError};
+use line::LineSums;
 use mesh::MeshKernel;
 use pairs::{PairContext, PairTable};
+
+/// The crowding from which [`Summation::Auto`] takes the line sums. The line sums cost ≈ 0.65
+/// µs per particle to prepare and ≈ 0.45 µs per particle per application, the table ≈ 50 ns
+/// per pair to build and ≈ 4 ns per pair per application (BENCHMARKS §8): with the Euler A
+/// stage's ≈ 4 applications per step they break even near 37 pairs per particle, ≈ 42
+/// particles within 9 cells.
+pub const LINE_SUMS_FROM: f64 = 42.0;
+
+/// How the near sums $\sum_b \delta K_{ab} P_b$ are formed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Summation {
+    /// The line sums where the kernel allows them (1D, [`ExactKernel::exponential_sum`], a
+    /// grid of at least $2\lceil r_c/h\rceil + 5$ cells) and the particles are crowded (more
+    /// than [`LINE_SUMS_FROM`] within $2\lceil r_c/h\rceil + 1$ cells of each, on average),
+    /// else the pair table.
+    #[default]
+    Auto,
+    /// The line sums wherever the kernel and the grid allow them, however sparse the
+    /// particles (else the pair table).
+    Line,
+    /// A table of every pair within the cutoff (any dimension and kernel).
+    Pairs,
+}
 
 /// Parameters of the correction, in cells of the grid's smallest spacing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,12 +77,14 @@ pub struct NearFieldParams {
     pub cutoff: f64,
     /// Radius $r_1 < r_c$ where the switch starts to fall from 1.
     pub switch_from: f64,
+    /// How the near sums are formed.
+    pub summation: Summation,
 }
 
 impl Default for NearFieldParams {
     /// $r_c = 4h$, switching from $r_1 = 2h$.
     fn default() -> Self {
-        Self { cutoff: 4.0, switch_from: 2.0 }
+        Self { cutoff: 4.0, switch_from: 2.0, summation: Summation::Auto }
     }
 }
 
@@ -107,6 +140,12 @@ pub struct NearField<const D: usize> {
     switch: Switch,
     mesh: MeshKernel<D>,
     table: PairTable<D>,
+    /// The line sums where the kernel allows them.
+    line: Option<LineSums>,
+    /// Whether the line sums are taken however sparse the particles ([`Summation::Line`]).
+    always: bool,
+    /// Whether the last preparation was the line sums' (else the table's).
+    use_line: bool,
 }
 
 impl<const D: usize> fmt::Debug for NearField<D> {
@@ -126,7 +165,7 @@ impl<const D: usize> NearField<D> {
         kernel: Box<dyn ExactKernel<D>>,
         params: NearFieldParams,
     ) -> Result<Self, NearFieldError> {
-        let NearFieldParams { cutoff, switch_from } = params;
+        let NearFieldParams { cutoff, switch_from, summation } = params;
         if !(cutoff.is_finite() && switch_from.is_finite() && 0.0 <= switch_from && switch_from < cutoff) {
             return Err(NearFieldError::InvalidParams { cutoff, switch_from });
         }
@@ -143,7 +182,30 @@ impl<const D: usize> NearField<D> {
             }
         }
         let mesh = MeshKernel::new(lag, B::weights, B::WIDTH)?;
-        Ok(Self { kernel, params, switch, mesh, table: PairTable::default() })
+        let line = match (D, kernel.exponential_sum(), kernel.self_value()) {
+            (1, Some(terms), Some(g0)) if summation != Summation::Pairs => {
+                let (weights, width) = mesh.basis();
+                LineSums::new(terms, g0, switch, h, mesh.green().to_vec(), weights, width)
+            }
+            _ => None,
+        };
+        let always = summation == Summation::Line;
+        Ok(Self { kernel, params, switch, mesh, table: PairTable::default(), line, always, use_line: false })
+    }
+
+    /// How the near sums are formed: [`Summation::Pairs`] where the line sums cannot be taken
+    /// (whatever the parameters asked for), else the parameters' choice.
+    pub fn summation(&self) -> Summation {
+        match (&self.line, self.always) {
+            (None, _) => Summation::Pairs,
+            (Some(_), true) => Summation::Line,
+            (Some(_), false) => Summation::Auto,
+        }
+    }
+
+    /// Whether the last preparation took the line sums (else the pair table).
+    pub fn uses_line_sums(&self) -> bool {
+        self.line().is_some()
     }
 
     /// The parameters.
@@ -159,6 +221,18 @@ impl<const D: usize> NearField<D> {
     /// Find the near pairs of positions `q` and their entries (kept until the next call; a
     /// call at the same positions reuses them).
     pub fn prepare(&mut self, q: &[f64]) {
+        if let Some(line) = self.line.as_mut() {
+            // What was prepared at these positions is kept; otherwise the crowding decides.
+            if line.is_built_at(q) {
+                self.use_line = true;
+                return;
+            }
+            if !self.table.is_built_at(q) && (self.always || line.crowding(q) > LINE_SUMS_FROM) {
+                line.prepare(q);
+                self.use_line = true;
+                return;
+            }
+        }
         self.build(q, false);
     }
 
@@ -171,17 +245,31 @@ impl<const D: usize> NearField<D> {
     fn build(&mut self, q: &[f64], second: bool) {
         let ctx = PairContext { mesh: &self.mesh, kernel: &*self.kernel, switch: self.switch };
         self.table.build(&ctx, q, second);
+        self.use_line = false;
     }
 
-    /// Number of ordered pairs (self pairs included) found by the last [`prepare`](Self::prepare).
+    /// The line sums, where the last preparation was theirs.
+    fn line(&self) -> Option<&LineSums> {
+        self.line.as_ref().filter(|_| self.use_line)
+    }
+
+    /// Number of ordered pairs (self pairs included) within the cutoff at the positions of
+    /// the last [`prepare`](Self::prepare).
     pub fn pairs(&self) -> usize {
-        self.table.entries.len()
+        match self.line() {
+            Some(line) => line.pairs(),
+            None => self.table.entries.len(),
+        }
     }
 
     /// Add the correction at the prepared positions for momenta `p`: to `v` (`n D`)
     /// $\sum_b \delta K_{ab} P_b$, to `a` (`n D²`, row-major $A_{ij} = \partial_j u_i$)
     /// $\sum_b P_{b,i}\,\partial_{1j}\delta K_{ab}$.
     pub fn add(&self, p: &[f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>) {
+        if let Some(line) = self.line() {
+            // D = 1: momenta, velocities and gradients are one number per particle.
+            return line.add(p, v, a);
+        }
         let t = &self.table;
         let row = |i: usize| &t.entries[t.start[i]..t.start[i + 1]];
         match (v, a) {
@@ -246,9 +334,19 @@ impl<const D: usize> NearField<D> {
         });
     }
 
+    /// The correction's energy at positions `q` for momenta `p`, summed over the pair table
+    /// whatever [`Summation`] is in use (the discrete-action check's independent value).
+    pub fn pair_energy(&mut self, q: &[f64], p: &[f64]) -> f64 {
+        self.build(q, false);
+        self.energy(p)
+    }
+
     /// The correction's energy $\tfrac12\sum_{a,b} P_a\cdot P_b\,\delta K_{ab}$ at the prepared
     /// positions.
     pub fn energy(&self, p: &[f64]) -> f64 {
+        if let Some(line) = self.line() {
+            return line.energy(p);
+        }
         let t = &self.table;
         let n = t.start.len().saturating_sub(1);
         let row = |i: usize| -> f64 {

@@ -56,6 +56,11 @@ pub(crate) struct PairContext<'a, const D: usize> {
 }
 
 impl<const D: usize> PairTable<D> {
+    /// Whether the table was last built at `q`.
+    pub fn is_built_at(&self, q: &[f64]) -> bool {
+        self.built_at == q && self.start.len() == q.len() / D + 1
+    }
+
     /// Rebuild the table at positions `q` (`n D`), with the second-order part if `second`
     /// (nothing is done if it was last built at the same positions with at least as much).
     pub fn build(&mut self, ctx: &PairContext<'_, D>, q: &[f64], second: bool) {

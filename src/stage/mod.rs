@@ -234,13 +234,16 @@ mod tests {
     }
 
     /// The Left and generic stages' derivatives with the near field (Gaussian test kernel).
-    fn near_stages<const D: usize>(cells: [usize; D]) {
-        use crate::nearfield::{tests::Gauss, NearField, NearFieldParams};
+    fn near_stages<const D: usize>(
+        cells: [usize; D],
+        kernel: Box<dyn crate::nearfield::ExactKernel<D>>,
+        summation: crate::nearfield::Summation,
+    ) {
+        use crate::nearfield::{NearField, NearFieldParams};
         let (mut lag, mut dist, q, p) = setup::<D>(cells);
-        let h = 1.0 / cells[0] as f64;
-        let params = NearFieldParams { cutoff: 3.0, switch_from: 1.0 };
-        let mut near =
-            NearField::new::<BSpline3, _>(&mut lag, Box::new(Gauss { s: 2.0 * h }), params).unwrap();
+        let params = NearFieldParams { cutoff: 3.0, switch_from: 1.0, summation };
+        let mut near = NearField::new::<BSpline3, _>(&mut lag, kernel, params).unwrap();
+        assert_eq!(near.summation(), summation);
         let n = q.len();
         let tau = 0.3;
         let mut buf = StageBuffers::<D>::new(lag.operator().grid().nodes());
@@ -287,8 +290,12 @@ mod tests {
 
     #[test]
     fn near_field_stage_derivatives_match_finite_differences() {
-        near_stages::<1>([16]);
-        near_stages::<2>([8, 8]);
+        use crate::nearfield::{tests::Exponentials, tests::Gauss, Summation};
+        near_stages::<1>([16], Box::new(Gauss { s: 2.0 / 16.0 }), Summation::Pairs);
+        near_stages::<2>([8, 8], Box::new(Gauss { s: 2.0 / 8.0 }), Summation::Pairs);
+        // The line sums (the Left stage's map and derivative, the generic stage's map).
+        let kernel = Exponentials { terms: vec![(1.0, 16.0 / 3.0), (0.01, -8.0)] };
+        near_stages::<1>([16], Box::new(kernel), Summation::Line);
     }
 
     #[test]

@@ -5,12 +5,13 @@ use super::Scene;
 use crate::error::{CliError, CliResult};
 use crate::model::Configured;
 
-/// `discretization.correction`, `cutoff` and `switch_from`: a known correction, radii with
+/// `discretization.correction`, `cutoff`, `switch_from` and `summation`: known names, radii with
 /// 0 ≤ switch_from < cutoff below half the domain, and a model with an exact kernel in this
 /// dimension.
 pub(super) fn check_correction(sc: &Scene, model: &dyn Configured, dim: usize) -> CliResult<()> {
     let d = &sc.discretization;
     check_name("discretization.correction", &d.correction, &super::CORRECTIONS)?;
+    check_name("discretization.summation", &d.summation, &super::SUMMATIONS)?;
     if d.correction == "none" {
         return Ok(());
     }

@@ -117,6 +117,9 @@ pub struct Discretization {
     /// Where its switch starts to fall from 1, in cells (below `cutoff`).
     #[serde(default = "default_switch_from")]
     pub switch_from: f64,
+    /// `"auto"`, `"line"` or `"pairs"`: how the near sums are formed ([`vpm::nearfield::Summation`]).
+    #[serde(default = "default_summation")]
+    pub summation: String,
 }
 
 impl Default for Discretization {
@@ -126,12 +129,16 @@ impl Default for Discretization {
             correction: default_correction(),
             cutoff: default_cutoff(),
             switch_from: default_switch_from(),
+            summation: default_summation(),
         }
     }
 }
 
 /// `discretization.correction` values.
 pub const CORRECTIONS: [&str; 2] = ["none", "p3m"];
+
+/// `discretization.summation` values.
+pub const SUMMATIONS: [&str; 3] = ["auto", "line", "pairs"];
 
 fn default_correction() -> String {
     "none".into()
@@ -145,11 +152,24 @@ fn default_switch_from() -> f64 {
     vpm::nearfield::NearFieldParams::default().switch_from
 }
 
+fn default_summation() -> String {
+    "auto".into()
+}
+
 impl Discretization {
     /// The near field's parameters when `correction = "p3m"`.
     pub fn near_field(&self) -> Option<vpm::nearfield::NearFieldParams> {
-        (self.correction == "p3m")
-            .then_some(vpm::nearfield::NearFieldParams { cutoff: self.cutoff, switch_from: self.switch_from })
+        use vpm::nearfield::{NearFieldParams, Summation};
+        let summation = match self.summation.as_str() {
+            "pairs" => Summation::Pairs,
+            "line" => Summation::Line,
+            _ => Summation::Auto,
+        };
+        (self.correction == "p3m").then_some(NearFieldParams {
+            cutoff: self.cutoff,
+            switch_from: self.switch_from,
+            summation,
+        })
     }
 }
 

@@ -12,7 +12,7 @@ fn main() {
     let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().expect("numbers")).collect();
     let (params, res) = if args.len() >= 2 {
         (
-            NearFieldParams { cutoff: args[0], switch_from: args[1] },
+            NearFieldParams { cutoff: args[0], switch_from: args[1], ..Default::default() },
             args[2..].iter().map(|&x| x as usize).collect(),
         )
     } else {

@@ -260,6 +260,9 @@ impl<const D: usize> vpm::nearfield::ExactKernel<D> for OneD {
     fn self_value(&self) -> Option<f64> {
         vpm::nearfield::ExactKernel::<1>::self_value(&self.0)
     }
+    fn exponential_sum(&self) -> Option<Vec<(f64, f64)>> {
+        vpm::nearfield::ExactKernel::<1>::exponential_sum(&self.0)
+    }
     fn name(&self) -> &'static str {
         vpm::nearfield::ExactKernel::<1>::name(&self.0)
     }
@@ -343,5 +346,29 @@ impl<const D: usize> RunLog<D> for PeakLog {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{H1Keys, ModelFor};
+    use vpm::Grid;
+
+    /// The program's kernel forwards everything the near field asks of the H¹ kernel, the
+    /// exponential sum included (without it the driver would fall back to the pair table).
+    #[test]
+    fn the_programs_kernel_is_the_h1_kernel() {
+        let keys = H1Keys { alpha: 0.7, peakons_max: 4 };
+        let grid = Grid::new([64], [20.0]).unwrap();
+        let k = ModelFor::<1>::exact_kernel(&keys, &grid).unwrap();
+        let direct = crate::H1Kernel1d::new(0.7, 20.0).unwrap();
+        use vpm::nearfield::ExactKernel;
+        assert_eq!(k.exponential_sum(), direct.exponential_sum());
+        assert!(k.exponential_sum().is_some());
+        assert_eq!(k.self_value(), direct.self_value());
+        for d in [-3.1, -0.2, 0.4, 5.0] {
+            assert_eq!(k.value_and_gradient([d]), direct.value_and_gradient([d]));
+            assert_eq!(k.hessian([d]), direct.hessian([d]));
+        }
     }
 }

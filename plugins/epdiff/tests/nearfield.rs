@@ -4,17 +4,23 @@
 use epdiff::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
 use epdiff::scenes::fig5_speed;
 use epdiff::{h1_lagrangian, H1Kernel1d};
-use vpm::nearfield::{NearField, NearFieldParams};
+use vpm::nearfield::{NearField, NearFieldParams, Summation};
 use vpm::{BSpline3, BSplineDistribution, Grid, Integrator, ParticleState, Scheme, SolverKind, SolverParams};
 
 type H1Integrator = Integrator<1, vpm::CirculantLagrangian<1>, BSplineDistribution<1, BSpline3>>;
 
 /// An integrator on `cells` nodes of a ring of length `length` (α = 1) with the near field.
 fn corrected(cells: usize, length: f64, scheme: &str, tol: f64) -> H1Integrator {
+    corrected_with(cells, length, scheme, tol, Summation::Auto)
+}
+
+/// [`corrected`] with the near sums formed as `summation` says.
+fn corrected_with(cells: usize, length: f64, scheme: &str, tol: f64, summation: Summation) -> H1Integrator {
     let grid = Grid::new([cells], [length]).unwrap();
     let mut lag = h1_lagrangian(&grid, 1.0).unwrap();
     let kernel = Box::new(H1Kernel1d::new(1.0, length).unwrap());
-    let near = NearField::new::<BSpline3, _>(&mut lag, kernel, NearFieldParams::default()).unwrap();
+    let params = NearFieldParams { summation, ..Default::default() };
+    let near = NearField::new::<BSpline3, _>(&mut lag, kernel, params).unwrap();
     let mut solver = SolverParams::with_kind(SolverKind::FixedPoint);
     solver.tol = tol;
     solver.max_iter = 500;
@@ -101,6 +107,23 @@ fn near_field_steps_are_symplectic_and_the_symmetric_ones_reversible() {
 
 /// Fig 5's first-peakon speed error at `per_alpha` nodes per α (the shipped scene,
 /// [`epdiff::scenes::fig5_speed`]).
+/// The discrete action with the correction's term is stationary along the corrected steps of
+/// every scheme (the check sums the correction's energy over the pair table, the stages use
+/// the line sums), with the H¹ kernel on the sech² datum.
+#[test]
+fn near_field_steps_are_critical_points_of_the_corrected_discrete_action() {
+    for summation in [Summation::Line, Summation::Pairs] {
+        for scheme in ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint"] {
+            let mut integ = corrected_with(40, 20.0, scheme, 1e-14, summation);
+            assert_eq!(integ.near_field().unwrap().summation(), summation);
+            let s = sech2_state(40, 20.0);
+            let c = vpm::check_discrete_action(&mut integ, &s, 0.05, 3).unwrap();
+            println!("{scheme}, {summation:?}: {c:?}");
+            assert!(c.passes(1e-7), "{scheme}, {summation:?}: {c:?}");
+        }
+    }
+}
+
 fn fig5_error(per_alpha: usize, near: Option<NearFieldParams>) -> f64 {
     fig5_speed(per_alpha, near).unwrap().0 - 2.0 / 3.0
 }
@@ -124,13 +147,15 @@ fn near_field_steps_do_not_depend_on_the_thread_count() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut out = Vec::new();
-            for scheme in ["symplectic-euler-a", "stormer-verlet"] {
-                let mut integ = corrected(80, 20.0, scheme, 1e-13);
-                let mut s = sech2_state(80, 20.0);
-                for _ in 0..40 {
-                    integ.step(&mut s, 0.05).unwrap();
+            for summation in [Summation::Line, Summation::Pairs] {
+                for scheme in ["symplectic-euler-a", "stormer-verlet"] {
+                    let mut integ = corrected_with(80, 20.0, scheme, 1e-13, summation);
+                    let mut s = sech2_state(80, 20.0);
+                    for _ in 0..40 {
+                        integ.step(&mut s, 0.05).unwrap();
+                    }
+                    out.push((s.q().to_vec(), s.p().to_vec(), integ.energy(&s).unwrap()));
                 }
-                out.push((s.q().to_vec(), s.p().to_vec(), integ.energy(&s).unwrap()));
             }
             out
         })

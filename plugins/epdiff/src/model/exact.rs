@@ -66,6 +66,11 @@ impl ExactKernel<1> for H1Kernel1d {
     fn self_value(&self) -> Option<f64> {
         Some(self.eval(0.0).0)
     }
+    /// $G_L(d) = s\,(e^{-|d|/\alpha} + e^{-L/\alpha} e^{|d|/\alpha})$ for $|d| \le L/2$.
+    fn exponential_sum(&self) -> Option<Vec<(f64, f64)>> {
+        let k = 1.0 / self.alpha;
+        Some(vec![(self.scale, k), (self.scale * self.wrap, -k)])
+    }
     fn name(&self) -> &'static str {
         "H1 1D (periodic)"
     }

@@ -1,0 +1,555 @@
+//! The near sums of a 1D exponential kernel in $O(n)$: prefix sums of moments over particles
+//! sorted within their weight cells, instead of a table of pairs.
+//!
+//! Where $G(d) = \sum_m c_m e^{-\kappa_m |d|}$ (the periodic H¹ kernel has two terms),
+//! every part of $\delta K(x, y) = S(|x-y|)\,(G(x-y) - K_h(x,y))$ is, for $y$ in one cell
+//! and on one side of $x$, a sum of products of a function of $x$ and a function of $y$.
+//! Particles are bucketed by the base node of their weights (all of a bucket's $y$ share
+//! $v = y/h - \text{base} \in [v_0, v_0 + 1)$) and sorted by $v$ within it. For particle $a$
+//! at $x = h(\text{base}_a + v_a)$ and the bucket $o$ cells away, $d/h = \xi - v$ with
+//! $\xi = v_a - o$, and the bucket's particles fall in five contiguous runs: the switch
+//! ($r_1 \le |d| < r_c$) and the flat part ($0 < |d| < r_1$) on each side, and $d = 0$.
+//! On each run
+//! - the switch is a quintic in $v$: $S = \sum_k \sigma_k v^k$ (a Taylor shift of
+//!   $1 - 10t^3 + 15t^4 - 6t^5$ to $t_0 = (\pm\xi - r_1)/(r_c - r_1)$), $\partial_r S$ its
+//!   derivative;
+//! - the exact kernel factors, $e^{-\kappa|d|} = e^{\mp\kappa h\xi}\,e^{\pm\kappa h v}$ (upper
+//!   signs left of $x$), and $G(0)$ at $d = 0$ (its gradient there taken as 0, as in the
+//!   pair table);
+//! - the mesh kernel is $K_h(x, y) = \sum_r w_r(y)\,W_x(\text{base}_y + r)$, with
+//!   $W_x(l) = \sum_k \psi_k(x)\,g_{k-l}$ the mesh velocity of a unit momentum at $x$.
+//!
+//! So the run's sum needs the moments $\sum_b P_b$, $\sum_b v_b^k e^{\rho v_b} P_b$ and
+//! $\sum_b v_b^k w_r(y_b) P_b$ ($k \le 5$) over the run: differences of prefix sums along the
+//! bucket. A particle costs a bounded amount of work whatever the number of its neighbours
+//! (the peakons gather hundreds within the cutoff). Each result is summed in a fixed order,
+//! so it does not depend on the thread count; it equals the pair table's to round-off.
+
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use super::kernel::Switch;
+use crate::basis::{Weights1d, MAX_WIDTH};
+
+/// Powers $v^0 \dots v^5$ (the quintic switch).
+const POW: usize = 6;
+/// The most moments per particle a row may hold.
+const MAX_ROW: usize = 64;
+
+/// The sorted buckets, the moments' position factors and the mesh windows at one set of
+/// positions, and the kernel's constants.
+#[derive(Debug)]
+pub(crate) struct LineSums {
+    /// $(c_m, \kappa_m)$.
+    terms: Vec<(f64, f64)>,
+    /// The moments' rates $\rho$ (of $e^{\rho v}$): per term, $\kappa_m h$ (left) then
+    /// $-\kappa_m h$ (right).
+    rates: Vec<f64>,
+    g0: f64,
+    h: f64,
+    /// The switch's radii in cells.
+    r1: f64,
+    rc: f64,
+    reach: usize,
+    cells: usize,
+    width: usize,
+    /// The centre of a bucket's $y/h - \text{base}$ (so that $v \in [-\tfrac12, \tfrac12)$).
+    centre: f64,
+    green: Vec<f64>,
+    weights: fn(f64) -> Weights1d,
+    /// $e^{\pm\kappa_m h o}$ for the bucket offsets $o = -(R+1)..=R+1$: `[m][o + R + 1]`.
+    shift: Vec<Vec<[f64; 2]>>,
+    at: Positions,
+    scratch: Mutex<Vec<f64>>,
+}
+
+/// What [`LineSums::prepare`] computes from the positions.
+#[derive(Debug, Default)]
+struct Positions {
+    built_at: Vec<f64>,
+    /// Bucket $\beta$ holds sorted positions `start[β]..start[β + 1]`.
+    start: Vec<usize>,
+    /// Sorted position → particle.
+    order: Vec<usize>,
+    /// $v$ in sorted order.
+    v: Vec<f64>,
+    /// The moments' position factors in sorted order, `row` per particle.
+    factors: Vec<f64>,
+    /// Per particle (input order): the unwrapped base node and $v$.
+    home: Vec<(i64, f64)>,
+    /// Per particle: $e^{-\kappa_m h v_a}$, $e^{\kappa_m h v_a}$ per term.
+    own: Vec<f64>,
+    /// Per particle: $W_x$ and $\partial_x W_x$ on the window's `span` nodes.
+    windows: Vec<f64>,
+    /// Per sorted position `i`, `runs[run_start[i]..run_start[i + 1]]`: the runs of the
+    /// prefix sums it sees.
+    runs: Vec<Run>,
+    run_start: Vec<usize>,
+    /// Particle → sorted position.
+    pos: Vec<usize>,
+    /// The switch runs' polynomials.
+    polys: Vec<Poly>,
+}
+
+/// One run of a bucket's sorted particles as seen from one particle: prefix-sum rows
+/// `lo..hi`, the bucket's offset index `oi` $= o + R + 1$, and what lies there.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    lo: usize,
+    hi: usize,
+    oi: usize,
+    kind: Kind,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    /// In the switch, left (`side` 0) or right (1) of $x$, with $S$ and $\partial_r S$ as
+    /// polynomials in $v$ at `polys[poly]`.
+    Switch { side: usize, poly: usize },
+    /// The exact kernel where $S = 1$, left or right.
+    Flat { side: usize },
+    /// $d = 0$: $G(0)$.
+    Zero,
+    /// The mesh kernel where $S = 1$ (both flat runs and $d = 0$ together).
+    Mesh,
+}
+
+/// $S$ and $\partial_r S$ along a run, as coefficients of $v^0 \dots v^5$.
+type Poly = ([f64; POW], [f64; POW]);
+
+/// Coefficients of the switch along a run, $S = \sum_k \sigma_k v^k$ where
+/// $t = t_0 + e v$, and of $\partial_r S = \sum_k \sigma'_k v^k$ (`scale` $= 1/(r_c - r_1)$
+/// in physical units, so $\partial_r S = $ `scale` $\cdot\, dS/dt$).
+fn switch_poly(t0: f64, e: f64, scale: f64) -> Poly {
+    // 1 − 10t³ + 15t⁴ − 6t⁵, shifted to t0 (repeated synthetic division), then scaled.
+    let mut c = [1.0, 0.0, 0.0, -10.0, 15.0, -6.0];
+    for i in 0..POW {
+        for j in (i..POW - 1).rev() {
+            c[j] += t0 * c[j + 1];
+        }
+    }
+    let mut s = [0.0; POW];
+    let mut ek = 1.0;
+    for k in 0..POW {
+        s[k] = c[k] * ek;
+        ek *= e;
+    }
+    // dS/dv = e dS/dt, so ∂_r S = scale/e · dS/dv.
+    let mut ds = [0.0; POW];
+    for k in 0..POW - 1 {
+        ds[k] = (k + 1) as f64 * s[k + 1] * scale / e;
+    }
+    (s, ds)
+}
+
+impl LineSums {
+    /// The sums for $G = \sum_m c_m e^{-\kappa_m|d|}$ (`terms`) with $G(0)$ = `g0`, the
+    /// switch `switch` (physical radii), on `cells` cells of width `h` with the lattice
+    /// Green's function `green` and a basis of `width` weights. `None` where the grid is
+    /// too small for the buckets to be distinct, or the rates would overflow.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        terms: Vec<(f64, f64)>,
+        g0: f64,
+        switch: Switch,
+        h: f64,
+        green: Vec<f64>,
+        weights: fn(f64) -> Weights1d,
+        width: usize,
+    ) -> Option<Self> {
+        let cells = green.len();
+        let reach = (switch.rc / h).ceil() as usize;
+        let rates: Vec<f64> = terms.iter().flat_map(|&(_, k)| [k * h, -k * h]).collect();
+        let row = 1 + rates.len() * POW + POW * width;
+        // e^{±κ h v} and e^{±κ h o} must stay far from overflow.
+        let finite = terms.iter().all(|&(c, k)| c.is_finite() && (k * h * (reach + 3) as f64).abs() < 300.0);
+        if cells < 2 * reach + 5 || row > MAX_ROW || !finite || width > MAX_WIDTH {
+            return None;
+        }
+        let rr = reach as i64 + 1;
+        // y/h − base is x − base(x) on a cell's worth of x; its mean is the bucket's centre.
+        let centre =
+            (0..10).map(|i| (i as f64 + 0.5) / 10.0).map(|x| x - weights(x).base as f64).sum::<f64>() / 10.0;
+        let shift = terms
+            .iter()
+            .map(|&(_, k)| {
+                (-rr..=rr).map(|o| [(k * h * o as f64).exp(), (-k * h * o as f64).exp()]).collect()
+            })
+            .collect();
+        Some(Self {
+            terms,
+            rates,
+            g0,
+            h,
+            r1: switch.r1 / h,
+            rc: switch.rc / h,
+            reach,
+            cells,
+            width,
+            centre,
+            green,
+            weights,
+            shift,
+            at: Positions::default(),
+            scratch: Mutex::new(Vec::new()),
+        })
+    }
+
+    /// Whether the sums were last prepared at `q`.
+    pub fn is_built_at(&self, q: &[f64]) -> bool {
+        self.at.built_at == q
+    }
+
+    /// The mean number of particles within `2R + 1` cells of a particle at positions `q` (an
+    /// upper bound of its pairs within the cutoff, from cell counts alone: $O(n)$).
+    pub fn crowding(&self, q: &[f64]) -> f64 {
+        let cells = self.cells;
+        let mut count = vec![0usize; cells];
+        for x in q {
+            count[((x / self.h).floor() as i64).rem_euclid(cells as i64) as usize] += 1;
+        }
+        let r = self.reach as i64;
+        let mut window: usize = (-r..=r).map(|o| count[o.rem_euclid(cells as i64) as usize]).sum();
+        let mut total = 0usize;
+        for c in 0..cells {
+            total += count[c] * window;
+            window += count[(c as i64 + r + 1).rem_euclid(cells as i64) as usize];
+            window -= count[(c as i64 - r).rem_euclid(cells as i64) as usize];
+        }
+        total as f64 / q.len().max(1) as f64
+    }
+
+    /// Moments per particle: $\sum P$, $v^k e^{\rho v}$ per rate, $v^k w_r$.
+    fn row(&self) -> usize {
+        1 + self.rates.len() * POW + POW * self.width
+    }
+
+    fn span(&self) -> usize {
+        self.width + 2 * self.reach + 2
+    }
+
+    /// Bucket and sort positions `q` and compute everything that depends on them alone
+    /// (nothing is done at the positions of the last call).
+    pub fn prepare(&mut self, q: &[f64]) {
+        if self.at.built_at == q {
+            return;
+        }
+        let n = q.len();
+        let h = self.h;
+        let w: Vec<Weights1d> = q.iter().map(|x| (self.weights)(x / h)).collect();
+        let at = &mut self.at;
+        at.home.clear();
+        let centre = self.centre;
+        at.home.extend(q.iter().zip(&w).map(|(x, wt)| (wt.base, x / h - wt.base as f64 - centre)));
+        // A stable counting sort by bucket, then by v within each bucket.
+        let cells = self.cells;
+        let bucket: Vec<usize> = at.home.iter().map(|h| h.0.rem_euclid(cells as i64) as usize).collect();
+        at.start.clear();
+        at.start.resize(cells + 1, 0);
+        for &b in &bucket {
+            at.start[b + 1] += 1;
+        }
+        for c in 0..cells {
+            at.start[c + 1] += at.start[c];
+        }
+        let mut fill = at.start.clone();
+        at.order.clear();
+        at.order.resize(n, 0);
+        for (a, &b) in bucket.iter().enumerate() {
+            at.order[fill[b]] = a;
+            fill[b] += 1;
+        }
+        let home = &at.home;
+        for c in 0..cells {
+            at.order[at.start[c]..at.start[c + 1]]
+                .sort_unstable_by(|&i, &j| home[i].1.total_cmp(&home[j].1).then(i.cmp(&j)));
+        }
+        at.v.clear();
+        at.v.extend(at.order.iter().map(|&a| home[a].1));
+        self.fill_factors(&w);
+        self.fill_runs();
+        self.at.built_at.clear();
+        self.at.built_at.extend_from_slice(q);
+    }
+
+    /// The moments' position factors, the own exponentials and the mesh windows.
+    fn fill_factors(&mut self, w: &[Weights1d]) {
+        let (row, span, width) = (self.row(), self.span(), self.width);
+        let n = w.len();
+        let (rates, terms, green, h) = (&self.rates, &self.terms, &self.green, self.h);
+        let (reach, cells) = (self.reach, self.cells);
+        let at = &mut self.at;
+        at.factors.clear();
+        at.factors.resize(n * row, 0.0);
+        let (order, v) = (&at.order, &at.v);
+        at.factors.par_chunks_mut(row).enumerate().for_each(|(i, f)| {
+            let (wt, vi) = (&w[order[i]], v[i]);
+            let mut pw = [0.0; POW];
+            let mut x = 1.0;
+            for p in pw.iter_mut() {
+                *p = x;
+                x *= vi;
+            }
+            f[0] = 1.0;
+            for (j, rho) in rates.iter().enumerate() {
+                let e = (rho * vi).exp();
+                for k in 0..POW {
+                    f[1 + j * POW + k] = pw[k] * e;
+                }
+            }
+            let m0 = 1 + rates.len() * POW;
+            for k in 0..POW {
+                for r in 0..width {
+                    f[m0 + k * width + r] = pw[k] * wt.w[r];
+                }
+            }
+        });
+        at.own.clear();
+        at.own.extend(at.home.iter().flat_map(|&(_, va)| {
+            terms.iter().flat_map(move |&(_, k)| [(-k * h * va).exp(), (k * h * va).exp()])
+        }));
+        // g_{j − span + R + 1} for j = 0..span + width: the lattice Green's function near 0.
+        let local: Vec<f64> = (0..span + width)
+            .map(|j| green[(j as i64 - span as i64 + reach as i64 + 1).rem_euclid(cells as i64) as usize])
+            .collect();
+        at.windows.clear();
+        at.windows.resize(n * 2 * span, 0.0);
+        at.windows.par_chunks_mut(2 * span).zip(w).for_each(|(win, wt)| {
+            // W_x(base − R − 1 + l) = Σ_r w_r g_{r + R + 1 − l} (translation invariance).
+            for l in 0..span {
+                let (mut val, mut grad) = (0.0, 0.0);
+                for r in 0..width {
+                    let g = local[r + span - l];
+                    val += wt.w[r] * g;
+                    grad += wt.dw[r] / h * g;
+                }
+                win[l] = val;
+                win[span + l] = grad;
+            }
+        });
+    }
+
+    /// Every particle's runs (they depend on the positions only). Within a bucket the
+    /// particles come in increasing $v$, so each split of a neighbour bucket only moves
+    /// forward: a sweep, not a search per particle.
+    fn fill_runs(&mut self) {
+        let w = self.rc - self.r1;
+        let rr = self.reach as i64 + 1;
+        let (cells, r1, rc) = (self.cells, self.r1, self.rc);
+        let at = &self.at;
+        const CHUNK: usize = 32;
+        let scale = 1.0 / (w * self.h);
+        let per: Vec<(Vec<Run>, Vec<usize>, Vec<Poly>)> = (0..cells.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|chunk| {
+                let (mut runs, mut counts, mut polys) = (Vec::new(), Vec::new(), Vec::new());
+                let mut near: Vec<(usize, &[f64], [usize; 6])> = Vec::new();
+                for c in chunk * CHUNK..((chunk + 1) * CHUNK).min(cells) {
+                    near.clear();
+                    near.extend((-rr..=rr).map(|o| {
+                        let b = (c as i64 + o).rem_euclid(cells as i64) as usize;
+                        (at.start[b] + b, &at.v[at.start[b]..at.start[b + 1]], [0; 6])
+                    }));
+                    for &va in &at.v[at.start[c]..at.start[c + 1]] {
+                        let before = runs.len();
+                        for (oi, (zero, v, k)) in near.iter_mut().enumerate() {
+                            let xi = va - (oi as i64 - rr) as f64;
+                            // k[0..6]: #(v ≤ ξ−r_c), #(v ≤ ξ−r_1), #(v < ξ), #(v ≤ ξ), #(v < ξ+r_1), #(v < ξ+r_c).
+                            let limits = [
+                                (xi - rc, true),
+                                (xi - r1, true),
+                                (xi, false),
+                                (xi, true),
+                                (xi + r1, false),
+                                (xi + rc, false),
+                            ];
+                            for (kj, (t, inclusive)) in k.iter_mut().zip(limits) {
+                                while *kj < v.len() && (v[*kj] < t || (inclusive && v[*kj] == t)) {
+                                    *kj += 1;
+                                }
+                            }
+                            let mut push = |lo: usize, hi: usize, kind: Kind| {
+                                if lo < hi {
+                                    runs.push(Run { lo: *zero + lo, hi: *zero + hi, oi, kind });
+                                }
+                            };
+                            // Left: t = (ξ − v − r1)/w; right: t = (v − ξ − r1)/w.
+                            for (side, lo, hi) in [(0, k[0], k[1]), (1, k[4], k[5])] {
+                                if lo < hi {
+                                    let sgn = if side == 0 { 1.0 } else { -1.0 };
+                                    polys.push(switch_poly((sgn * xi - r1) / w, -sgn / w, scale));
+                                    let poly = polys.len() - 1;
+                                    push(lo, hi, Kind::Switch { side, poly });
+                                }
+                            }
+                            push(k[1], k[2], Kind::Flat { side: 0 });
+                            push(k[3], k[4], Kind::Flat { side: 1 });
+                            push(k[2], k[3], Kind::Zero);
+                            push(k[1], k[4], Kind::Mesh);
+                        }
+                        counts.push(runs.len() - before);
+                    }
+                }
+                (runs, counts, polys)
+            })
+            .collect();
+        let at = &mut self.at;
+        at.run_start.clear();
+        at.run_start.push(0);
+        at.runs.clear();
+        at.polys.clear();
+        for (runs, counts, polys) in per {
+            // The chunk's polynomial indices, made global.
+            let offset = at.polys.len();
+            at.runs.extend(runs.into_iter().map(|mut r| {
+                if let Kind::Switch { poly, .. } = &mut r.kind {
+                    *poly += offset;
+                }
+                r
+            }));
+            at.polys.extend(polys);
+            for c in counts {
+                at.run_start.push(at.run_start.last().unwrap() + c);
+            }
+        }
+        at.pos.clear();
+        at.pos.resize(at.order.len(), 0);
+        for (i, &a) in at.order.iter().enumerate() {
+            at.pos[a] = i;
+        }
+    }
+
+    /// Prefix sums of the moments of momenta `p` along every bucket (a zero row first).
+    fn prefix(&self, p: &[f64], out: &mut Vec<f64>) {
+        let row = self.row();
+        let at = &self.at;
+        out.clear();
+        out.resize((p.len() + self.cells) * row, 0.0);
+        let mut chunks: Vec<(usize, &mut [f64])> = Vec::with_capacity(self.cells);
+        let mut rest = out.as_mut_slice();
+        for c in 0..self.cells {
+            let len = at.start[c + 1] - at.start[c];
+            let (chunk, tail) = rest.split_at_mut((len + 1) * row);
+            chunks.push((c, chunk));
+            rest = tail;
+        }
+        chunks.into_par_iter().for_each(|(c, chunk)| {
+            for (k, i) in (at.start[c]..at.start[c + 1]).enumerate() {
+                let pb = p[at.order[i]];
+                let f = &at.factors[i * row..(i + 1) * row];
+                let (done, next) = chunk.split_at_mut((k + 1) * row);
+                let prev = &done[k * row..];
+                for ((n, pr), fi) in next[..row].iter_mut().zip(prev).zip(f) {
+                    *n = pr + pb * fi;
+                }
+            }
+        });
+    }
+
+    /// Add $\sum_b \delta K_{ab} P_b$ to `v` and $\sum_b P_b\,\partial_1\delta K_{ab}$ to `a`
+    /// at the prepared positions.
+    pub fn add(&self, p: &[f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>) {
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let prefix = &mut *guard;
+        self.prefix(p, prefix);
+        let prefix = &*prefix;
+        match (v, a) {
+            (Some(v), Some(a)) => {
+                v.par_iter_mut().zip(a.par_iter_mut()).enumerate().for_each(|(i, (vi, ai))| {
+                    let (x, g) = self.particle(i, prefix);
+                    *vi += x;
+                    *ai += g;
+                })
+            }
+            (Some(v), None) => {
+                v.par_iter_mut().enumerate().for_each(|(i, vi)| *vi += self.particle(i, prefix).0)
+            }
+            (None, Some(a)) => {
+                a.par_iter_mut().enumerate().for_each(|(i, ai)| *ai += self.particle(i, prefix).1)
+            }
+            (None, None) => {}
+        }
+    }
+
+    /// $\tfrac12\sum_{a,b} P_a P_b\,\delta K_{ab}$ at the prepared positions.
+    pub fn energy(&self, p: &[f64]) -> f64 {
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let prefix = &mut *guard;
+        self.prefix(p, prefix);
+        let prefix = &*prefix;
+        let u: Vec<f64> = (0..p.len()).into_par_iter().map(|i| self.particle(i, prefix).0).collect();
+        // Summed in index order (thread-count independent).
+        0.5 * p.iter().zip(&u).map(|(a, b)| a * b).sum::<f64>()
+    }
+
+    /// Number of ordered pairs within the cutoff (self pairs included).
+    pub fn pairs(&self) -> usize {
+        self.at.runs.iter().filter(|r| !matches!(r.kind, Kind::Mesh)).map(|r| r.hi - r.lo).sum()
+    }
+
+    /// $\sum_b \delta K_{ab} P_b$ and $\sum_b P_b\,\partial_1\delta K_{ab}$ for particle `a`.
+    fn particle(&self, a: usize, prefix: &[f64]) -> (f64, f64) {
+        let row = self.row();
+        let (span, width) = (self.span(), self.width);
+        let at = &self.at;
+        let win = &at.windows[a * 2 * span..(a + 1) * 2 * span];
+        let own = &at.own[a * 2 * self.terms.len()..(a + 1) * 2 * self.terms.len()];
+        let mesh0 = 1 + self.rates.len() * POW;
+        let (mut val, mut grad) = (0.0, 0.0);
+        let i = at.pos[a];
+        for run in &at.runs[at.run_start[i]..at.run_start[i + 1]] {
+            let (lo, hi) = (&prefix[run.lo * row..][..row], &prefix[run.hi * row..][..row]);
+            let d = |j: usize| hi[j] - lo[j];
+            let oi = run.oi;
+            let (wv, wg) = (&win[oi..oi + width], &win[span + oi..span + oi + width]);
+            // The exact kernel's factor c_m e^{∓κ_m hξ} per term and side.
+            let factor =
+                |m: usize, side: usize| self.terms[m].0 * own[2 * m + side] * self.shift[m][oi][side];
+            match run.kind {
+                Kind::Switch { side, poly } => {
+                    let sgn = if side == 0 { 1.0 } else { -1.0 };
+                    let (s, ds) = &at.polys[poly];
+                    for (m, &(_, kappa)) in self.terms.iter().enumerate() {
+                        let mo = 1 + (2 * m + side) * POW;
+                        let (mut sv, mut sg) = (0.0, 0.0);
+                        for j in 0..POW {
+                            let x = d(mo + j);
+                            sv += s[j] * x;
+                            sg += (ds[j] - kappa * s[j]) * x;
+                        }
+                        let f = factor(m, side);
+                        val += f * sv;
+                        grad += sgn * f * sg;
+                    }
+                    for r in 0..width {
+                        let (mut tv, mut tg) = (0.0, 0.0);
+                        for j in 0..POW {
+                            let t = d(mesh0 + j * width + r);
+                            tv += s[j] * t;
+                            tg += ds[j] * t;
+                        }
+                        val -= wv[r] * tv;
+                        grad -= wg[r] * tv + sgn * wv[r] * tg;
+                    }
+                }
+                Kind::Flat { side } => {
+                    let sgn = if side == 0 { 1.0 } else { -1.0 };
+                    for (m, &(_, kappa)) in self.terms.iter().enumerate() {
+                        let f = factor(m, side) * d(1 + (2 * m + side) * POW);
+                        val += f;
+                        grad -= sgn * kappa * f;
+                    }
+                }
+                Kind::Zero => val += self.g0 * d(0),
+                Kind::Mesh => {
+                    for r in 0..width {
+                        val -= wv[r] * d(mesh0 + r);
+                        grad -= wg[r] * d(mesh0 + r);
+                    }
+                }
+            }
+        }
+        (val, grad)
+    }
+}
