@@ -24,6 +24,10 @@ pub enum LagrangianError {
     /// A Lagrangian density evaluated to NaN or infinity (or its inverse Legendre map met
     /// one): the first grid node (cell) where it did, and the value there.
     NonFiniteAt { node: usize, value: f64 },
+    /// A density's inverse Legendre map did not converge: its iterations, the relative
+    /// residual $\lVert b - \partial L/\partial u\rVert/\lVert b\rVert$ reached, and the grid
+    /// node of the largest residual with the residual $|b_k - \partial L/\partial u_k|$ there.
+    NotConvergedAt { iterations: usize, residual: f64, node: usize, value: f64 },
 }
 
 impl fmt::Display for LagrangianError {
@@ -33,6 +37,11 @@ impl fmt::Display for LagrangianError {
                 f,
                 "inverse Legendre map did not converge after {iterations} iterations \
                  (residual {residual:e})"
+            ),
+            LagrangianError::NotConvergedAt { iterations, residual, node, value } => write!(
+                f,
+                "inverse Legendre map did not converge after {iterations} iterations \
+                 (relative residual {residual:e}; largest at grid node {node}: {value:e})"
             ),
             LagrangianError::NonFinite => write!(f, "inverse Legendre map produced NaN or Inf"),
             LagrangianError::NonFiniteAt { node, value } => {

@@ -245,7 +245,7 @@ fn typed_failures() {
     let mut v = GridField::zeros(16);
     let e = lag.velocity(&b, &[1.0; 16], &mut v).unwrap_err();
     println!("{e}");
-    assert!(matches!(e, LagrangianError::NotConverged { iterations: 1, residual } if residual > 1e-13));
+    assert!(matches!(e, LagrangianError::NotConvergedAt { iterations: 1, residual, .. } if residual > 1e-13));
 }
 
 /// The grid passes are parallel with a fixed reduction order: the quartic model's operators

@@ -7,6 +7,7 @@ mod common;
 mod adjoint;
 mod convergence;
 mod density;
+mod density_errors;
 mod generic_stage;
 mod operators;
 mod predictor;

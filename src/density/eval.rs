@@ -187,6 +187,13 @@ impl<const D: usize> Evaluator<D> {
         }
     }
 
+    /// Whether the node part is pointwise: present, and reading no differences
+    /// ([`super::pointwise`]).
+    pub(crate) fn pointwise(&self) -> bool {
+        self.points.iter().any(|p| p.kind == Kind::Node)
+            && self.vars[Kind::Node as usize].iter().all(|i| i % (D + 1) == 0)
+    }
+
     /// Whether the points of `kind` depend on a variable of `part`.
     pub(crate) fn touches(&self, kind: Kind, part: Part) -> bool {
         let r = Self::part_vars(part);
@@ -301,8 +308,29 @@ impl<const D: usize> Evaluator<D> {
         Ok(per_cell.iter().sum::<f64>() * self.vol)
     }
 
-    /// `out = ∂L/∂(part)` (overwritten).
+    /// `out = ∂L/∂(part)` (overwritten). A pointwise node part is not assembled: each node
+    /// adds its own term.
     pub(crate) fn gradient<L: Density<D>>(
+        &self,
+        dens: &L,
+        u: &[f64],
+        rho: &[f64],
+        part: Part,
+        out: &mut [f64],
+    ) {
+        self.gradient_assembled(dens, u, rho, part, out);
+        let seeds: Vec<usize> = self.vars[Kind::Node as usize]
+            .iter()
+            .copied()
+            .filter(|i| Self::part_vars(part).contains(i))
+            .collect();
+        if self.pointwise() && !seeds.is_empty() {
+            self.add_pointwise_gradient(dens, u, rho, part, &seeds, out);
+        }
+    }
+
+    /// `out` = the assembled terms of `∂L/∂(part)`: all but a pointwise node part.
+    pub(crate) fn gradient_assembled<L: Density<D>>(
         &self,
         dens: &L,
         u: &[f64],
@@ -313,19 +341,51 @@ impl<const D: usize> Evaluator<D> {
         let range = Self::part_vars(part);
         let seeds: [Vec<usize>; 2] =
             self.vars.clone().map(|v| v.into_iter().filter(|i| range.contains(i)).collect());
-        self.assemble(Self::part_fields(part), out, |c, acc| {
-            let fields = self.gather(c, u, rho);
-            for pt in &self.points {
-                let seeds = &seeds[pt.kind as usize];
-                if seeds.is_empty() {
-                    continue;
+        let pointwise = self.pointwise();
+        // A pointwise node part is added node by node instead.
+        let skipped = |kind: Kind| pointwise && kind == Kind::Node;
+        let assembled = |kind: Kind| !(seeds[kind as usize].is_empty() || skipped(kind));
+        if assembled(Kind::Cell) || assembled(Kind::Node) {
+            self.assemble(Self::part_fields(part), out, |c, acc| {
+                let fields = self.gather(c, u, rho);
+                for pt in self.points.iter().filter(|pt| assembled(pt.kind)) {
+                    let p = Self::point_vars(pt, &fields);
+                    let mut g = [0.0; MAX_P];
+                    dispatch_grad(dens, pt.kind, &p, &seeds[pt.kind as usize], &mut g);
+                    self.add_point(pt, &g, Self::part_fields(part), acc);
                 }
-                let p = Self::point_vars(pt, &fields);
+            });
+        } else {
+            out.iter_mut().for_each(|x| *x = 0.0);
+        }
+    }
+
+    /// `out += ∂L_node/∂(part)` of a pointwise node part, node by node.
+    fn add_pointwise_gradient<L: Density<D>>(
+        &self,
+        dens: &L,
+        u: &[f64],
+        rho: &[f64],
+        part: Part,
+        seeds: &[usize],
+        out: &mut [f64],
+    ) {
+        let pt = self.points.iter().find(|p| p.kind == Kind::Node).expect("a node part");
+        let (n, fr, wv) = (self.nodes, Self::part_fields(part), pt.weight * self.vol);
+        let mut per_node = vec![[0.0f64; 4]; n];
+        per_node.par_chunks_mut(TASK).enumerate().for_each(|(t, chunk)| {
+            for (i, o) in chunk.iter_mut().enumerate() {
+                let p = Self::point_vars(pt, &self.gather(t * TASK + i, u, rho));
                 let mut g = [0.0; MAX_P];
-                dispatch_grad(dens, pt.kind, &p, seeds, &mut g);
-                self.add_point(pt, &g, Self::part_fields(part), acc);
+                dispatch_grad(dens, Kind::Node, &p, seeds, &mut g);
+                for f in fr.clone() {
+                    o[f - fr.start] = wv * g[f * (D + 1)];
+                }
             }
         });
+        for (fi, o) in out.chunks_exact_mut(n).enumerate() {
+            o.iter_mut().zip(&per_node).for_each(|(x, v)| *x += v[fi]);
+        }
     }
 }
 

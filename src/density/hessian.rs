@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use super::dual::Real;
 use super::eval::{by_width, CellAcc, Evaluator, Kind, Part, MAX_P, TASK};
 use super::hyper::Hyper;
+use super::pointwise::NodeCache;
 use super::Density;
 
 /// The element Hessians at one state $(u, \rho)$.
@@ -31,18 +32,39 @@ pub(crate) struct PointHessians {
     /// Per cell, its `m × m` element matrix, `m = (D+1) 2^D`, row `f 2^D + s`.
     blocks: Vec<f64>,
     m: usize,
-    /// Which kinds are computed (the circulant path needs only those touching ρ).
+    /// Which kinds are assembled into `blocks` (the circulant path needs only those
+    /// touching ρ; a pointwise node part is held by `node` instead).
     kinds: [bool; 2],
+    /// The pointwise node part (`pointwise`), when it is asked for.
+    node: Option<NodeCache>,
 }
 
-fn same(key: &[u64], x: &[f64]) -> bool {
+pub(crate) fn same(key: &[u64], x: &[f64]) -> bool {
     key.len() == x.len() && key.iter().zip(x).all(|(k, v)| *k == v.to_bits())
 }
 
 impl PointHessians {
     /// A cache of the points of the kinds `kinds` (cell, node).
-    pub(crate) fn new<const D: usize>(_ev: &Evaluator<D>, kinds: [bool; 2]) -> Self {
-        Self { m: (D + 1) << D, kinds, ..Default::default() }
+    pub(crate) fn new<const D: usize>(ev: &Evaluator<D>, mut kinds: [bool; 2]) -> Self {
+        for kind in [Kind::Cell, Kind::Node] {
+            let present = ev.points.iter().any(|p| p.kind == kind) && !ev.vars[kind as usize].is_empty();
+            kinds[kind as usize] &= present;
+        }
+        let node = if kinds[Kind::Node as usize] { NodeCache::new(ev) } else { None };
+        if node.is_some() {
+            kinds[Kind::Node as usize] = false;
+        }
+        Self { m: (D + 1) << D, kinds, node, ..Default::default() }
+    }
+
+    /// The pointwise node part, if it is held here.
+    pub(crate) fn node_cache(&mut self) -> Option<&mut NodeCache> {
+        self.node.as_mut()
+    }
+
+    /// Whether any cell element matrices are assembled.
+    fn blocks_used(&self) -> bool {
+        self.kinds.iter().any(|&k| k)
     }
 
     /// Compute the element matrices at $(u, \rho)$ unless they are already those of this
@@ -53,9 +75,12 @@ impl PointHessians {
         dens: &L,
         u: &[f64],
         rho: &[f64],
-    ) {
-        if self.valid && same(&self.key_u, u) && same(&self.key_rho, rho) {
-            return;
+    ) -> Result<(), (usize, f64)> {
+        if let Some(node) = self.node.as_mut() {
+            node.ensure(ev, dens, u, rho)?;
+        }
+        if !self.blocks_used() || (self.valid && same(&self.key_u, u) && same(&self.key_rho, rho)) {
+            return Ok(());
         }
         self.key_u.clear();
         self.key_u.extend(u.iter().map(|v| v.to_bits()));
@@ -100,6 +125,7 @@ impl PointHessians {
             }
         });
         self.valid = true;
+        Ok(())
     }
 
     /// `out = ∂²L/∂(part)∂(u, ρ) · (du, dρ)` at the state of the last [`ensure`](Self::ensure)
@@ -116,35 +142,50 @@ impl PointHessians {
         let (m, nc) = (self.m, 1usize << D);
         // Directions in ρ only enter through the ρ columns.
         let cols = if drho.is_empty() { 0..D * nc } else { 0..m };
-        ev.assemble(fields.clone(), out, |c, acc| {
-            let dirs = ev.gather(c, du, drho);
-            let e = &self.blocks[c * m * m..(c + 1) * m * m];
-            for f in fields.clone() {
-                for (s, a) in acc.iter_mut().enumerate().take(nc) {
-                    let row = &e[(f * nc + s) * m..(f * nc + s + 1) * m];
-                    a[f] = cols.clone().map(|r| row[r] * dirs[r / nc][r % nc]).sum();
+        if self.blocks_used() {
+            ev.assemble(fields.clone(), out, |c, acc| {
+                let dirs = ev.gather(c, du, drho);
+                let e = &self.blocks[c * m * m..(c + 1) * m * m];
+                for f in fields.clone() {
+                    for (s, a) in acc.iter_mut().enumerate().take(nc) {
+                        let row = &e[(f * nc + s) * m..(f * nc + s + 1) * m];
+                        a[f] = cols.clone().map(|r| row[r] * dirs[r / nc][r % nc]).sum();
+                    }
                 }
-            }
-        });
+            });
+        } else {
+            out.iter_mut().for_each(|x| *x = 0.0);
+        }
+        if let Some(node) = &self.node {
+            node.add_product::<D>(du, drho, part, out);
+        }
     }
 
     /// The diagonal of $\partial^2 L/\partial u^2$ (`D × nodes`) at the cached state.
     pub(crate) fn velocity_diagonal<const D: usize>(&self, ev: &Evaluator<D>, out: &mut [f64]) {
         let (m, nc) = (self.m, 1usize << D);
-        ev.assemble(0..D, out, |c, acc: &mut CellAcc| {
-            let e = &self.blocks[c * m * m..(c + 1) * m * m];
-            for f in 0..D {
-                for (s, a) in acc.iter_mut().enumerate().take(nc) {
-                    let r = f * nc + s;
-                    a[f] = e[r * m + r];
+        if self.blocks_used() {
+            ev.assemble(0..D, out, |c, acc: &mut CellAcc| {
+                let e = &self.blocks[c * m * m..(c + 1) * m * m];
+                for f in 0..D {
+                    for (s, a) in acc.iter_mut().enumerate().take(nc) {
+                        let r = f * nc + s;
+                        a[f] = e[r * m + r];
+                    }
                 }
-            }
-        });
+            });
+        } else {
+            out.iter_mut().for_each(|x| *x = 0.0);
+        }
+        if let Some(node) = &self.node {
+            node.add_velocity_diagonal::<D>(out);
+        }
     }
 }
 
 /// The `W × W` Hessian of $\ell$ in the variables `vars` on [`Hyper<W>`] (`W ≥ vars.len()`),
-/// into `out` (`vars.len()²` values, row-major); the gradient into `grad` if given.
+/// into `out` (`vars.len()²` values, row-major); the gradient into `grad` if given; returns
+/// the value of $\ell$.
 pub(crate) fn hessian_w<const W: usize, const D: usize, L: Density<D>>(
     dens: &L,
     kind: Kind,
@@ -152,7 +193,7 @@ pub(crate) fn hessian_w<const W: usize, const D: usize, L: Density<D>>(
     vars: &[usize],
     out: &mut [f64],
     grad: Option<&mut [f64]>,
-) {
+) -> f64 {
     let mut x = [Hyper::<W>::cst(0.0); MAX_P];
     for (xi, &pi) in x.iter_mut().zip(p) {
         *xi = Hyper::cst(pi);
@@ -169,6 +210,19 @@ pub(crate) fn hessian_w<const W: usize, const D: usize, L: Density<D>>(
     if let Some(g) = grad {
         g[..w].copy_from_slice(&l.gradient()[..w]);
     }
+    l.re()
+}
+
+/// The Hessian into `out` and the gradient into `grad` (`vars.len()` values); the value.
+pub(crate) fn dispatch_hessian_gradient<const D: usize, L: Density<D>>(
+    dens: &L,
+    kind: Kind,
+    p: &[f64; MAX_P],
+    vars: &[usize],
+    out: &mut [f64],
+    grad: &mut [f64],
+) -> f64 {
+    by_width!(vars.len(), hessian_w, dens, kind, p, vars, out, Some(grad))
 }
 
 pub(crate) fn dispatch_hessian<const D: usize, L: Density<D>>(
@@ -178,5 +232,5 @@ pub(crate) fn dispatch_hessian<const D: usize, L: Density<D>>(
     vars: &[usize],
     out: &mut [f64],
 ) {
-    by_width!(vars.len(), hessian_w, dens, kind, p, vars, out, None)
+    by_width!(vars.len(), hessian_w, dens, kind, p, vars, out, None);
 }

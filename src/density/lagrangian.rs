@@ -4,15 +4,18 @@
 //! |---|---|
 //! | `value` | $V\sum w_q\,\ell(p_q)$ in `f64` |
 //! | `momentum`, `density_derivative` | one dual pass per point, tangents on the $u$ (or $\rho$) variables |
-//! | `density_derivative_derivative` | one dual-of-dual pass per point |
-//! | `density_derivative_derivative` | the cached point Hessians (`hessian`) |
+//! | `density_derivative_derivative` | the cached point Hessians (`hessian`); a pointwise node part from its per-node cache (`pointwise`) |
 //! | `velocity`, `velocity_derivative` | FFT solve with the circulant $H$ ([`LegendreMap::Circulant`]); per-node Newton for a lumped density (`lumped`); or Newton–Krylov ([`super::legendre`]) |
 //!
 //! On the circulant path `momentum` is $Hu$ by its stencil, so a constant-coefficient
 //! quadratic density costs what [`crate::CirculantLagrangian`] costs for everything but
 //! $\partial L/\partial \rho$ and its derivative. The point Hessians are kept for the
 //! last state $(u, \rho)$ they were asked at (the stage's Newton solver asks many products
-//! at one state).
+//! at one state). A pointwise node part (`pointwise`) is evaluated once per state, by
+//! `velocity`, which the stage calls first at each state: the force, the derivative of the
+//! map and that of the force then read it, and a non-finite value there fails `velocity`
+//! with [`LagrangianError::NonFiniteAt`] (its node and value) before any NaN reaches the
+//! particles.
 
 use std::cell::RefCell;
 use std::fmt;
@@ -220,6 +223,46 @@ impl<const D: usize, L: Density<D>> DensityLagrangian<D, L> {
     }
 }
 
+impl<const D: usize, L: Density<D>> DensityLagrangian<D, L> {
+    /// `out = ∂L/∂(part)`, a pointwise node part from the held [`NodeCache`] when it holds
+    /// $(u, \rho)$ (`pointwise`).
+    fn gradient(&self, u: &[f64], rho: &[f64], part: Part, out: &mut [f64]) {
+        let mut hess = self.hess.borrow_mut();
+        match hess.node_cache().filter(|c| c.holds(u, rho)) {
+            Some(c) => {
+                self.ev.gradient_assembled(&self.density, u, rho, part, out);
+                c.add_gradient::<D>(part, out);
+            }
+            None => self.ev.gradient(&self.density, u, rho, part, out),
+        }
+    }
+
+    /// The lumped $\delta u_k = H_k^{-1}(\delta b - \partial^2_{u\rho}L\,\delta\rho)_k$.
+    fn lumped_derivative(
+        &mut self,
+        u: &[f64],
+        rho: &[f64],
+        db: &[f64],
+        drho: &[f64],
+        du: &mut [f64],
+    ) -> Result<(), LagrangianError> {
+        let (ev, dens) = (&self.ev, &self.density);
+        let hess = self.hess.get_mut();
+        let at = |(node, value)| LagrangianError::NonFiniteAt { node, value };
+        if let Some(cache) = hess.node_cache() {
+            cache.ensure(ev, dens, u, rho).map_err(at)?;
+            return lumped::derivative(ev, dens, Some(cache), (u, rho, drho), db, du);
+        }
+        let mut rhs = db.to_vec();
+        if !drho.is_empty() {
+            hess.ensure(ev, dens, u, rho).map_err(at)?;
+            hess.product(ev, &vec![0.0; db.len()], drho, Part::Velocity, du);
+            rhs.iter_mut().zip(&*du).for_each(|(a, c)| *a -= c);
+        }
+        lumped::derivative(ev, dens, None, (u, rho, &[]), &rhs, du)
+    }
+}
+
 impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, L> {
     fn grid(&self) -> &Grid<D> {
         &self.grid
@@ -233,7 +276,7 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
     fn momentum(&self, u: &GridField<D>, rho: &[f64], b: &mut GridField<D>) {
         match &self.circulant {
             Some(op) => op.apply(u, b),
-            None => self.ev.gradient(&self.density, u.as_slice(), rho, Part::Velocity, b.as_mut_slice()),
+            None => self.gradient(u.as_slice(), rho, Part::Velocity, b.as_mut_slice()),
         }
     }
     fn velocity(
@@ -244,23 +287,35 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
     ) -> Result<(), LagrangianError> {
         if let Some(op) = &mut self.circulant {
             op.solve(b, u);
-            return Ok(());
+        } else if self.lumped {
+            let cache = self.hess.get_mut().node_cache();
+            self.last = lumped::solve(
+                &self.ev,
+                &self.density,
+                cache,
+                rho,
+                b.as_slice(),
+                u.as_mut_slice(),
+                &self.params,
+            )?;
+        } else {
+            let mut solver = Solver {
+                ev: &self.ev,
+                dens: &self.density,
+                hess: self.hess.get_mut(),
+                pre: self.precond.as_mut(),
+                params: &self.params,
+            };
+            self.last = solver.solve(rho, b.as_slice(), u.as_mut_slice(), &mut self.ws)?;
         }
-        if self.lumped {
-            self.last =
-                lumped::solve(&self.ev, &self.density, rho, b.as_slice(), u.as_mut_slice(), &self.params)?;
-            return Ok(());
+        // The force and its derivative come next at this state: evaluate a pointwise node
+        // part now, where a non-finite value can still fail with its node.
+        match self.hess.get_mut().node_cache() {
+            Some(c) if !rho.is_empty() => c
+                .ensure(&self.ev, &self.density, u.as_slice(), rho)
+                .map_err(|(node, value)| LagrangianError::NonFiniteAt { node, value }),
+            _ => Ok(()),
         }
-        let hess = self.hess.get_mut();
-        let mut solver = Solver {
-            ev: &self.ev,
-            dens: &self.density,
-            hess,
-            pre: self.precond.as_mut(),
-            params: &self.params,
-        };
-        self.last = solver.solve(rho, b.as_slice(), u.as_mut_slice(), &mut self.ws)?;
-        Ok(())
     }
     fn velocity_derivative(
         &mut self,
@@ -277,22 +332,7 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
         }
         let hess = self.hess.get_mut();
         if self.lumped {
-            // δu_k = H_k⁻¹ (δb − ∂²L/∂u∂ρ δρ)_k.
-            let mut rhs = db.clone();
-            if !drho.is_empty() {
-                hess.ensure(&self.ev, &self.density, u.as_slice(), rho);
-                let zero = vec![0.0; db.as_slice().len()];
-                hess.product(&self.ev, &zero, drho, Part::Velocity, du.as_mut_slice());
-                rhs.as_mut_slice().iter_mut().zip(du.as_slice()).for_each(|(a, c)| *a -= c);
-            }
-            return lumped::derivative(
-                &self.ev,
-                &self.density,
-                u.as_slice(),
-                rho,
-                rhs.as_slice(),
-                du.as_mut_slice(),
-            );
+            return self.lumped_derivative(u.as_slice(), rho, db.as_slice(), drho, du.as_mut_slice());
         }
         let mut solver = Solver {
             ev: &self.ev,
@@ -305,7 +345,7 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
         Ok(())
     }
     fn density_derivative(&self, u: &GridField<D>, rho: &[f64], out: &mut [f64]) {
-        self.ev.gradient(&self.density, u.as_slice(), rho, Part::Density, out);
+        self.gradient(u.as_slice(), rho, Part::Density, out);
     }
     fn density_derivative_derivative(
         &self,
@@ -316,7 +356,9 @@ impl<const D: usize, L: Density<D>> FluidLagrangian<D> for DensityLagrangian<D, 
         out: &mut [f64],
     ) {
         let mut hess = self.hess.borrow_mut();
-        hess.ensure(&self.ev, &self.density, u.as_slice(), rho);
-        hess.product(&self.ev, du.as_slice(), drho, Part::Density, out);
+        match hess.ensure(&self.ev, &self.density, u.as_slice(), rho) {
+            Ok(()) => hess.product(&self.ev, du.as_slice(), drho, Part::Density, out),
+            Err(_) => out.iter_mut().for_each(|x| *x = f64::NAN),
+        }
     }
 }

@@ -13,7 +13,10 @@
 //! The linear tolerance follows the residual, $\eta_i = \min(10^{-2}, \lVert G(u^i)\rVert/\lVert b\rVert)$,
 //! so the outer iteration converges quadratically. It stops when
 //! $\lVert G\rVert_2 \le$ `tol` $\lVert b\rVert_2$; not reaching that in `max_newton`
-//! iterations is [`LagrangianError::NotConverged`] with the residual reached.
+//! iterations (or a linear solve that stalls, or iterates that turn non-finite after a
+//! finite guess) is [`LagrangianError::NotConvergedAt`] with the residual reached and the
+//! grid node of its largest entry; a non-finite gradient at the guess is
+//! [`LagrangianError::NonFiniteAt`] with the node and the value.
 //! The derivative $\delta u = H^{-1}(\delta b - \partial^2_{u\rho}L\,\delta\rho)$ is one more
 //! preconditioned GMRES solve, to `linear_rtol`.
 
@@ -111,6 +114,16 @@ fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
+/// The node of the largest entry of a `D × n` residual, and its magnitude.
+fn worst(r: &[f64], n: usize) -> (usize, f64) {
+    let i = (0..r.len()).max_by(|&i, &j| r[i].abs().total_cmp(&r[j].abs())).unwrap_or(0);
+    (i % n, r.get(i).map_or(0.0, |x| x.abs()))
+}
+
+fn non_finite_at((node, value): (usize, f64)) -> LagrangianError {
+    LagrangianError::NonFiniteAt { node, value }
+}
+
 /// First node of a non-finite entry of a `D × n` field.
 fn non_finite(x: &[f64], n: usize) -> Option<LagrangianError> {
     x.iter().position(|v| !v.is_finite()).map(|i| LagrangianError::NonFiniteAt { node: i % n, value: x[i] })
@@ -201,10 +214,18 @@ impl<'a, const D: usize, L: Density<D>> Solver<'a, D, L> {
         let n = self.ev.nodes;
         let bnorm = norm(b);
         let mut info = NewtonKrylovInfo::default();
+        let mut last = (f64::NAN, (0, f64::NAN));
         loop {
             self.ev.gradient(self.dens, u, rho, Part::Velocity, &mut ws.r);
             if let Some(e) = non_finite(&ws.r, n) {
-                return Err(e);
+                return Err(match info.newton {
+                    0 => e,
+                    // The guess was finite: the Newton iterates left the density's domain.
+                    iterations => {
+                        let (residual, (node, value)) = last;
+                        LagrangianError::NotConvergedAt { iterations, residual, node, value }
+                    }
+                });
             }
             ws.r.iter_mut().zip(b).for_each(|(r, bi)| *r = bi - *r);
             let rel = if bnorm > 0.0 { norm(&ws.r) / bnorm } else { norm(&ws.r) };
@@ -212,17 +233,25 @@ impl<'a, const D: usize, L: Density<D>> Solver<'a, D, L> {
             if rel <= self.params.tol {
                 return Ok(info);
             }
+            let (node, value) = worst(&ws.r, n);
+            let not_converged =
+                |iterations| LagrangianError::NotConvergedAt { iterations, residual: rel, node, value };
             if info.newton >= self.params.max_newton {
-                return Err(LagrangianError::NotConverged { iterations: info.newton, residual: rel });
+                return Err(not_converged(info.newton));
             }
-            self.hess.ensure(self.ev, self.dens, u, rho);
+            last = (rel, (node, value));
+            self.hess.ensure(self.ev, self.dens, u, rho).map_err(non_finite_at)?;
             let (r, mut delta) = (std::mem::take(&mut ws.r), std::mem::take(&mut ws.delta));
             let used = self.linear(ws, &r, &mut delta, rel.min(1e-2));
             if used.is_ok() {
                 u.iter_mut().zip(&delta).for_each(|(ui, di)| *ui += di);
             }
             (ws.r, ws.delta) = (r, delta);
-            info.matvecs += used?;
+            info.matvecs += match used {
+                // The linear solve stalled: the Newton iteration stops at this residual.
+                Err(LagrangianError::NotConverged { .. }) => return Err(not_converged(info.newton)),
+                other => other?,
+            };
             info.newton += 1;
         }
     }
@@ -237,7 +266,7 @@ impl<'a, const D: usize, L: Density<D>> Solver<'a, D, L> {
         du: &mut [f64],
         ws: &mut Workspace<D>,
     ) -> Result<usize, LagrangianError> {
-        self.hess.ensure(self.ev, self.dens, u, rho);
+        self.hess.ensure(self.ev, self.dens, u, rho).map_err(non_finite_at)?;
         let mut rhs = std::mem::take(&mut ws.rhs);
         rhs.copy_from_slice(db);
         if !drho.is_empty() {

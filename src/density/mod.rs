@@ -31,9 +31,23 @@
 //! circulant Hessian at rest ($u = 0$, $\rho = 1$) by FFT where there is one
 //! ([`Preconditioner`]).
 //!
+//! **Bad input fails typed, with the grid node and the value.** A density that is not
+//! finite where the step evaluates it (its value or a derivative) makes
+//! [`crate::FluidLagrangian::velocity`] fail with [`crate::LagrangianError::NonFiniteAt`]
+//! (for a pointwise node part also where only the force reads it), and so the step, before
+//! a NaN reaches the particles; an inverse Legendre map that does not converge (its budget
+//! spent, a singular Hessian, or iterates that leave the density's domain) is
+//! [`crate::LagrangianError::NotConvergedAt`] with the node of the largest residual and that
+//! residual; [`DensityLagrangian::try_value`] names the first node where $\ell$ is not finite.
+//!
 //! **Cost.** Second derivatives are assembled once per state $(u, \rho)$ into element
 //! matrices (`hessian`, on [`hyper::Hyper`] numbers) and reused by every product at that
-//! state. The grid passes run in parallel (rayon) with a fixed summation order, so results
+//! state. A node part that reads only nodal values ($u_k$, $\rho_k$: shallow water, the
+//! potentials) couples no nodes: its value, gradient and Hessian are one evaluation per
+//! node and state (`pointwise`), made by the inverse Legendre map and read by the force,
+//! the map's derivative and the force's derivative that follow at that state, so the AD
+//! shallow water costs 1.0–1.1× the hand-written one per step (`swe`'s example
+//! `density_cost`). The grid passes run in parallel (rayon) with a fixed summation order, so results
 //! do not depend on the thread count (`eval`).
 //!
 //! ```
@@ -60,6 +74,7 @@ pub mod lagrangian;
 pub mod legendre;
 mod lumped;
 pub mod models;
+mod pointwise;
 mod quadratic;
 
 pub use dual::{Dual, Real};

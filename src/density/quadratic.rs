@@ -39,7 +39,9 @@ fn column<const D: usize, L: Density<D>>(
     du[comp * n] = 1.0;
     let mut out = vec![0.0; D * n];
     let mut hess = PointHessians::new(ev, [true, true]);
-    hess.ensure(ev, dens, &u, rho);
+    if hess.ensure(ev, dens, &u, rho).is_err() {
+        return vec![f64::NAN; D * n];
+    }
     hess.product(ev, &du, &[], Part::Velocity, &mut out);
     out
 }
@@ -68,8 +70,8 @@ pub(crate) fn detect<const D: usize, L: Density<D>>(
     let rho: Vec<f64> = if dens.uses_density() { vec![1.0; n] } else { Vec::new() };
     let col0 = column(ev, dens, n, &rho, 0);
     let scale = col0.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if scale == 0.0 {
-        return Err(NotCirculant::Defect { what: "H has a zero column", defect: 1.0 });
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err(NotCirculant::Defect { what: "H has a zero or non-finite column", defect: 1.0 });
     }
     let tol = 1e-13 * scale;
     let mut groups: BTreeMap<Vec<i64>, f64> = BTreeMap::new();
