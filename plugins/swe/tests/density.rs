@@ -1,7 +1,8 @@
 //! Shallow water and EPDiff-H¹ with potential energy written as densities
 //! (`vpm::density::models`) against the hand-written `ShallowWater` and `H1Potential`
-//! (no smoothing): every Lagrangian method, every scheme in 1D and 2D, and the
-//! discrete-action check.
+//! (no smoothing): every Lagrangian method, every scheme in 1D, 2D and 3D, and the
+//! discrete-action check. The cost per step: `cargo run --release -p swe --example
+//! density_cost`.
 
 use swe::init::lattice_state;
 use swe::ShallowWater;
@@ -157,21 +158,30 @@ fn h1_potential_density_matches_hand_written_2d() {
     h1_pair::<2>([8, 8], 100);
 }
 
+/// 3D (the framework's generic 3D path; 6³ grid, 2³ particles per cell): the operators
+/// and 10 steps of every scheme.
+#[test]
+fn shallow_water_density_matches_hand_written_3d() {
+    swe_pair::<3>([6, 6, 6], 10);
+}
+
+#[test]
+fn h1_potential_density_matches_hand_written_3d() {
+    h1_pair::<3>([6, 6, 6], 10);
+}
+
 /// The discrete action is stationary along the densities' trajectories, every scheme.
 #[test]
 fn density_actions_are_stationary() {
     let g1 = Grid::new([16], [1.0]).unwrap();
     let g2 = Grid::new([6, 6], [1.0, 1.0]).unwrap();
     let p = DensityParams::default();
+    let h1 = H1PotentialDensity { alpha: 0.1, g: 2.0 };
     for (label, worst) in [
         ("swe 1D", action(&g1, || DensityLagrangian::new(&g1, ShallowWaterDensity { g: 2.0 }, p).unwrap())),
         ("swe 2D", action(&g2, || DensityLagrangian::new(&g2, ShallowWaterDensity { g: 2.0 }, p).unwrap())),
-        (
-            "epdiff-potential 2D",
-            action(&g2, || {
-                DensityLagrangian::new(&g2, H1PotentialDensity { alpha: 0.1, g: 2.0 }, p).unwrap()
-            }),
-        ),
+        ("epdiff-potential 1D", action(&g1, || DensityLagrangian::new(&g1, h1, p).unwrap())),
+        ("epdiff-potential 2D", action(&g2, || DensityLagrangian::new(&g2, h1, p).unwrap())),
     ] {
         println!("{label}: worst {worst:.1e}");
         assert!(worst <= 1e-7, "{label}: {worst:e}");
@@ -189,79 +199,4 @@ fn action<const D: usize, L: FluidLagrangian<D>>(grid: &Grid<D>, make: impl Fn()
             check_discrete_action(&mut integ, &state, 5e-3, 3).unwrap().worst()
         })
         .fold(0.0, f64::max)
-}
-
-/// Seconds of `steps` Störmer–Verlet steps of a fresh integrator on `grid` (the first
-/// step, which sizes the buffers, untimed).
-fn run_seconds<const D: usize, L: FluidLagrangian<D>>(grid: &Grid<D>, lag: L, steps: usize) -> f64 {
-    let dist = BSplineDistribution::<D, BSpline3>::new(grid.clone());
-    let mut integ = Integrator::new(lag, dist, Scheme::stormer_verlet(), solver()).unwrap();
-    let mut s = wavy(grid);
-    integ.step(&mut s, 5e-3).unwrap();
-    let t = std::time::Instant::now();
-    for _ in 0..steps {
-        integ.step(&mut s, 5e-3).unwrap();
-    }
-    t.elapsed().as_secs_f64()
-}
-
-fn median(mut x: Vec<f64>) -> f64 {
-    x.sort_by(f64::total_cmp);
-    x[x.len() / 2]
-}
-
-/// Cost per step of the densities against the hand-written models (64², 4 particles per
-/// cell, Störmer–Verlet), the models timed alternately (the host is shared and noisy):
-/// `ROUNDS` rounds, medians of ms/step and of the per-round ratios.
-/// `cargo test --release -p swe --test integration -- density::cost --ignored --nocapture`
-#[test]
-#[ignore = "timing"]
-fn cost() {
-    const ROUNDS: usize = 5;
-    let grid = Grid::new([64, 64], [1.0, 1.0]).unwrap();
-    let p = DensityParams::default();
-    let quartic = vpm::density::models::QuarticH1Density { alpha: 0.1, beta: 4.0, g: 2.0 };
-    let rounds_quartic = std::env::var("QUARTIC").is_ok();
-    let h1 = H1PotentialDensity { alpha: 0.1, g: 2.0 };
-    let swe = ShallowWaterDensity { g: 2.0 };
-    let labels = [
-        "swe hand-written",
-        "swe density",
-        "epdiff-potential hand-written",
-        "epdiff-potential density",
-        "quartic density",
-    ];
-    let mut ms = vec![Vec::new(); labels.len()];
-    for _ in 0..ROUNDS {
-        let steps = 5;
-        let t = [
-            run_seconds(&grid, ShallowWater::new(&grid, 2.0, 0.0).unwrap(), steps),
-            run_seconds(&grid, DensityLagrangian::new(&grid, swe, p).unwrap(), steps),
-            run_seconds(&grid, epdiff::H1Potential::new(&grid, 0.1, 2.0, 0.0).unwrap(), steps),
-            run_seconds(&grid, DensityLagrangian::new(&grid, h1, p).unwrap(), steps),
-            if rounds_quartic {
-                run_seconds(&grid, DensityLagrangian::new(&grid, quartic, p).unwrap(), 1) * steps as f64
-            } else {
-                f64::NAN
-            },
-        ];
-        for (m, t) in ms.iter_mut().zip(t) {
-            m.push(t * 1e3 / steps as f64);
-        }
-    }
-    println!(
-        "64², 4 ppc, Störmer–Verlet, {} rayon threads, {ROUNDS} alternating rounds",
-        rayon::current_num_threads()
-    );
-    for (label, m) in labels.iter().zip(&ms) {
-        println!(
-            "{label:32} {:9.2} ms/step (median; runs {:?})",
-            median(m.clone()),
-            m.iter().map(|x| x.round()).collect::<Vec<_>>()
-        );
-    }
-    let ratio = |a: usize, b: usize| median(ms[a].iter().zip(&ms[b]).map(|(x, y)| x / y).collect());
-    println!("swe density / hand-written:              {:.2}", ratio(1, 0));
-    println!("epdiff-potential density / hand-written: {:.2}", ratio(3, 2));
-    println!("quartic density / epdiff hand-written:   {:.2}", ratio(4, 2));
 }
