@@ -160,29 +160,6 @@ fn quartic_action_is_stationary() {
     run::<2>([8, 8], 40);
 }
 
-/// Störmer–Verlet on the quartic model with potential energy: bounded energy error
-/// without drift over 2000 steps.
-#[test]
-fn quartic_energy_is_conserved() {
-    let grid = Grid::new([32], [1.0]).unwrap();
-    let state = massive_state(&grid, 64, 0.02);
-    let dist = BSplineDistribution::<1, BSpline3>::new(grid.clone());
-    let solver = SolverParams { kind: SolverKind::Newton, tol: 1e-14, max_iter: 200, ..Default::default() };
-    let mut integ = Integrator::new(quartic(&grid, 20.0), dist, Scheme::stormer_verlet(), solver).unwrap();
-    let mut s = state.clone();
-    let e0 = integ.energy(&s).unwrap();
-    let (steps, dt) = (2000, 2e-3);
-    let mut errs = Vec::with_capacity(steps);
-    for _ in 0..steps {
-        integ.step(&mut s, dt).unwrap();
-        errs.push((integ.energy(&s).unwrap() - e0) / e0.abs());
-    }
-    let max_first = errs[..steps / 2].iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    let max_second = errs[steps / 2..].iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    println!("quartic SV {steps} steps: energy error max {max_first:.2e} (first half) {max_second:.2e} (second half)");
-    assert!(max_first < 1e-4 && max_second < 1.5 * max_first, "drift: {max_first:e} {max_second:e}");
-}
-
 /// Without potential energy (no force) the quartic model keeps P·J per particle to
 /// round-off with every scheme (Corollary 6.2 needs only the Euler–Poincaré structure).
 #[test]

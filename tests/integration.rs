@@ -8,6 +8,7 @@ mod adjoint;
 mod convergence;
 mod density;
 mod density_errors;
+mod density_quartic;
 mod generic_stage;
 mod operators;
 mod predictor;

@@ -68,6 +68,26 @@ impl<const D: usize> Density<D> for H1PotentialDensity {
 }
 
 /// EPDiff-H¹ with a quartic kinetic term and potential energy.
+///
+/// **Linear waves on a uniform flow.** In the continuum (1D) the Lagrangian
+/// $l = \int \tfrac12(u^2 + \alpha^2u_x^2) + \tfrac\beta4 u^4 - \tfrac g2\rho^2\,dx$ has
+/// $m = \delta l/\delta u = u - \alpha^2u_{xx} + \beta u^3$, $\delta l/\delta\rho = -g\rho$, and the
+/// Euler–Poincaré equations with an advected density are
+/// $$m_t + u\,m_x + 2m\,u_x = \rho\,\partial_x\frac{\delta l}{\delta\rho} = -g\rho\rho_x,\qquad \rho_t + (\rho u)_x = 0.$$
+/// A uniform flow $u = U$, $\rho = \rho_0$ is steady. About it, with $u = U + u'$,
+/// $\rho = \rho_0 + \rho'$: $m' = (1 + 3\beta U^2)u' - \alpha^2u'_{xx}$, $m_0 = U + \beta U^3$ and
+/// $$m'_t + U m'_x + 2m_0u'_x = -g\rho_0\rho'_x,\qquad \rho'_t + U\rho'_x + \rho_0u'_x = 0.$$
+/// A plane wave $e^{i(kx - \omega t)}$ with the Doppler-shifted $\Omega = \omega - Uk$ and
+/// $\mu(k) = 1 + 3\beta U^2 + \alpha^2k^2$ gives $\hat\rho = \rho_0k\hat u/\Omega$ and
+/// $-\Omega\mu + 2m_0k = -g\rho_0^2k^2/\Omega$, i.e.
+/// $$\mu\,\Omega^2 - 2m_0k\,\Omega - g\rho_0^2k^2 = 0,\qquad
+///   \omega_\pm = Uk + \frac{m_0k \pm \sqrt{m_0^2k^2 + \mu\,g\rho_0^2k^2}}{\mu}$$
+/// ([`Self::dispersion`]), the eigenvector $\hat u = \Omega\hat\rho/(\rho_0k)$. Checks: at
+/// $U = 0$ it is $\omega^2 = g\rho_0^2k^2/(1 + \alpha^2k^2)$ of EPDiff with potential energy (the
+/// quartic term has no second derivative at rest, so the flow must move for $\beta$ to show);
+/// with $g = \beta = 0$ it is $\omega = Uk + 2Uk/(1 + \alpha^2k^2)$, the Camassa–Holm equation
+/// linearized about $U$, and $\omega = Uk$, the advected density. The grid model (Q1 Gauss
+/// points, cubic B-splines) reproduces it at second order in $h$ (`tests/density_quartic.rs`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QuarticH1Density {
     /// The H¹ length scale.
@@ -91,5 +111,20 @@ impl<const D: usize> Density<D> for QuarticH1Density {
     }
     fn node<T: Real>(&self, p: &Point<T, D>) -> T {
         -(p.rho * p.rho).scale(0.5 * self.g)
+    }
+}
+
+impl QuarticH1Density {
+    /// The two frequencies $\omega_+ \ge \omega_-$ of linear waves $e^{i(kx - \omega t)}$ on
+    /// the uniform flow $u = U$, $\rho = \rho_0$ (1D; the type's docs), with their velocity
+    /// amplitudes per unit density amplitude, $\hat u/\hat\rho = (\omega - Uk)/(\rho_0k)$.
+    pub fn dispersion(&self, rho0: f64, u0: f64, k: f64) -> [(f64, f64); 2] {
+        let mu = 1.0 + 3.0 * self.beta * u0 * u0 + self.alpha * self.alpha * k * k;
+        let m0 = u0 + self.beta * u0.powi(3);
+        let disc = (m0 * m0 * k * k + mu * self.g * rho0 * rho0 * k * k).sqrt();
+        [1.0, -1.0].map(|s| {
+            let big_omega = (m0 * k + s * disc) / mu;
+            (u0 * k + big_omega, big_omega / (rho0 * k))
+        })
     }
 }
