@@ -7,6 +7,7 @@ mod common;
 mod adjoint;
 mod convergence;
 mod density;
+mod density_action;
 mod density_errors;
 mod density_quartic;
 mod generic_stage;
