@@ -310,3 +310,22 @@ fn fast_paths_are_taken() {
     println!("quartic 16², |u| ≤ 0.5: {rest} Hessian–vector products (circulant at rest), {jacobi} (Jacobi)");
     assert!(2 * rest < jacobi, "{rest} vs {jacobi}");
 }
+
+/// The README's density model is `examples/density_gas.rs` verbatim (less its `//!` header).
+#[test]
+fn readme_quotes_the_density_example() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let read = |f: &str| std::fs::read_to_string(format!("{root}/{f}")).unwrap();
+    let example: String = read("examples/density_gas.rs")
+        .lines()
+        .filter(|l| !l.starts_with("//!"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let readme = read("README.md");
+    assert!(
+        readme.contains(&format!("```rust\n{example}```\n")),
+        "README.md no longer quotes examples/density_gas.rs"
+    );
+    let code = example.lines().filter(|l| !(l.trim().is_empty() || l.trim_start().starts_with("//"))).count();
+    assert!(code <= 30, "{code} lines");
+}
