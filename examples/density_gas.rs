@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (q, vol) = (vpm::init::lattice(&grid, 2)?, vpm::init::particle_volume(&grid, 2));
     let rho = |x: &[f64]| 1.0 + 0.2 * (-((x[0] - 0.5).powi(2) + (x[1] - 0.5).powi(2)) / 0.01).exp();
     let m: Vec<f64> = q.chunks(2).map(|x| rho(x) * vol).collect(); // mass = density × volume
-    let p = q.chunks(2).zip(&m).flat_map(|(x, m)| [m * 0.1 * (6.283 * x[1]).sin(), m * 0.05]).collect();
+    let p = q.chunks(2).zip(&m).flat_map(|(x, m)| [m * 0.05, m * (rho(x) - 1.0)]).collect();
     let mut state = ParticleState::<2>::new(q, p).with_masses(m)?; // P = m·velocity
     let dist = BSplineDistribution::<2, BSpline3>::new(grid.clone());
     let mut integ = Integrator::new(lag, dist, Scheme::stormer_verlet(), SolverParams::default())?;
