@@ -104,7 +104,8 @@ fn a_nan_density_fails_the_step_with_its_node_and_value() {
 
 /// b₅/V = ⅔·3 = 2 > ρ₅ at node 5 (b₄/V = b₆/V = ½ < ρ, solvable): the map does not converge,
 /// and says so at node 5, with the residual there; directly with a Newton budget of 3, and
-/// through the step with the default budget (the iterates overflow after ≈ 8 iterations).
+/// through the step with the default budget (after 5 iterations Newton's steps there have
+/// grown until the Hessian underflows: no further step).
 #[test]
 fn a_legendre_map_that_cannot_converge_fails_with_its_node() {
     let grid = Grid::new([CELLS], [1.0]).unwrap();
