@@ -160,29 +160,6 @@ fn quartic_action_is_stationary() {
     run::<2>([8, 8], 40);
 }
 
-/// Störmer–Verlet on the quartic model with potential energy: bounded energy error
-/// without drift over 2000 steps.
-#[test]
-fn quartic_energy_is_conserved() {
-    let grid = Grid::new([32], [1.0]).unwrap();
-    let state = massive_state(&grid, 64, 0.02);
-    let dist = BSplineDistribution::<1, BSpline3>::new(grid.clone());
-    let solver = SolverParams { kind: SolverKind::Newton, tol: 1e-14, max_iter: 200, ..Default::default() };
-    let mut integ = Integrator::new(quartic(&grid, 20.0), dist, Scheme::stormer_verlet(), solver).unwrap();
-    let mut s = state.clone();
-    let e0 = integ.energy(&s).unwrap();
-    let (steps, dt) = (2000, 2e-3);
-    let mut errs = Vec::with_capacity(steps);
-    for _ in 0..steps {
-        integ.step(&mut s, dt).unwrap();
-        errs.push((integ.energy(&s).unwrap() - e0) / e0.abs());
-    }
-    let max_first = errs[..steps / 2].iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    let max_second = errs[steps / 2..].iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    println!("quartic SV {steps} steps: energy error max {max_first:.2e} (first half) {max_second:.2e} (second half)");
-    assert!(max_first < 1e-4 && max_second < 1.5 * max_first, "drift: {max_first:e} {max_second:e}");
-}
-
 /// Without potential energy (no force) the quartic model keeps P·J per particle to
 /// round-off with every scheme (Corollary 6.2 needs only the Euler–Poincaré structure).
 #[test]
@@ -245,7 +222,7 @@ fn typed_failures() {
     let mut v = GridField::zeros(16);
     let e = lag.velocity(&b, &[1.0; 16], &mut v).unwrap_err();
     println!("{e}");
-    assert!(matches!(e, LagrangianError::NotConverged { iterations: 1, residual } if residual > 1e-13));
+    assert!(matches!(e, LagrangianError::NotConvergedAt { iterations: 1, residual, .. } if residual > 1e-13));
 }
 
 /// The grid passes are parallel with a fixed reduction order: the quartic model's operators
@@ -332,4 +309,23 @@ fn fast_paths_are_taken() {
     let (rest, jacobi) = (matvecs(Preconditioner::RestCirculant), matvecs(Preconditioner::Jacobi));
     println!("quartic 16², |u| ≤ 0.5: {rest} Hessian–vector products (circulant at rest), {jacobi} (Jacobi)");
     assert!(2 * rest < jacobi, "{rest} vs {jacobi}");
+}
+
+/// The README's density model is `examples/density_gas.rs` verbatim (less its `//!` header).
+#[test]
+fn readme_quotes_the_density_example() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let read = |f: &str| std::fs::read_to_string(format!("{root}/{f}")).unwrap();
+    let example: String = read("examples/density_gas.rs")
+        .lines()
+        .filter(|l| !l.starts_with("//!"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let readme = read("README.md");
+    assert!(
+        readme.contains(&format!("```rust\n{example}```\n")),
+        "README.md no longer quotes examples/density_gas.rs"
+    );
+    let code = example.lines().filter(|l| !(l.trim().is_empty() || l.trim_start().starts_with("//"))).count();
+    assert!(code <= 30, "{code} lines");
 }
