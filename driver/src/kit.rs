@@ -9,7 +9,7 @@ use crate::error::{CliError, CliResult};
 pub use crate::input::{read_bounded, read_text_bounded, MAX_CSV_BYTES, MAX_INFO_BYTES};
 pub use crate::lock::FolderLock;
 pub use crate::manifest::{Tracked, MANIFEST};
-pub use crate::npy::{read_f64, read_particles, Array};
+pub use crate::npy::{read_f64, read_int, read_particles, Array, IntArray};
 pub use crate::output::{git_hash, prepare_dir, rfc3339, write_file, write_npy};
 
 /// The signal (SIGINT, SIGTERM) that asked the `vpm` binary to stop, if one did: a command
@@ -32,6 +32,22 @@ pub fn record_file(path: &std::path::Path) -> CliResult<()> {
 pub use crate::outputs::short;
 pub use crate::progress::Progress;
 pub use crate::scene::{absolute, check_name, deserialize_at};
+
+/// Write a VTK PolyData file (`.vtp`) of 3D `points` joined by triangles `polys` and
+/// polylines `lines` (runs of consecutive points: (first, count)), with point vector fields
+/// (name, 3 values a point), atomically.
+pub fn write_vtp_cells(
+    path: &Path,
+    points: &[f64],
+    polys: &[[usize; 3]],
+    lines: &[(usize, usize)],
+    vectors: &[(&str, &[f64])],
+) -> CliResult<()> {
+    crate::output::atomic_write_stream(path, false, |f| {
+        crate::vtk::write_cells(f, points, polys, lines, vectors)
+    })
+    .map_err(|e| crate::output::write_err(path, e))
+}
 
 /// Create run folder `out` if needed (refusing a path that is not a folder) and lock it for
 /// `what` (`"run"`, `"match"`, …) until the returned guard is dropped.

@@ -75,13 +75,59 @@ pub struct Array {
     pub data: Vec<f64>,
 }
 
+/// An integer array read from disk: shape and C-order data, as i64 (an unsigned value above
+/// `i64::MAX` reads as `i64::MAX`).
+pub struct IntArray {
+    pub shape: Vec<usize>,
+    pub data: Vec<i64>,
+}
+
+/// `bytes` parsed as NPY.
+fn open_npy<'a>(bytes: &'a [u8], path: &Path, what: &str) -> CliResult<npyz::NpyFile<&'a [u8]>> {
+    npyz::NpyFile::new(bytes)
+        .map_err(|e| CliError::input(format!("{what} {}: not a valid NPY file: {e}", path.display())))
+}
+
+/// The header's shape checked against the bytes that follow it (`item` bytes a value),
+/// before anything is allocated.
+fn check_size(npy: &npyz::NpyFile<&[u8]>, bytes: &[u8], item: u64, path: &Path, what: &str) -> CliResult<()> {
+    let claimed = npy.shape().iter().try_fold(item, |acc, &s| acc.checked_mul(s));
+    let payload = (bytes.len() as u64).saturating_sub(data_offset(bytes));
+    if claimed.map_or(true, |c| c > payload) {
+        return Err(CliError::input(format!(
+            "{what} {}: header claims shape {:?} ({} bytes of data) but the file holds {payload} bytes after its header",
+            path.display(),
+            npy.shape(),
+            claimed.map_or("more than 2^64".to_string(), |c| c.to_string())
+        )));
+    }
+    Ok(())
+}
+
+fn read_bytes(path: &Path, what: &str) -> CliResult<Vec<u8>> {
+    crate::input::regular_file(path, what)?;
+    std::fs::read(path).map_err(|e| CliError::input(format!("{what} {}: cannot read: {e}", path.display())))
+}
+
+/// `raw` (of `shape`, Fortran order when `fortran`) in C order.
+fn c_order<T: Copy + Default>(raw: Vec<T>, shape: &[usize], fortran: bool) -> Vec<T> {
+    if !(fortran && shape.len() == 2) {
+        return raw;
+    }
+    let (r, c) = (shape[0], shape[1]);
+    let mut out = vec![T::default(); raw.len()];
+    for i in 0..r {
+        for j in 0..c {
+            out[i * c + j] = raw[j * r + i];
+        }
+    }
+    out
+}
+
 /// Read any float64 NPY file (C or Fortran order; returned in C order).
 pub fn read_f64(path: &Path, what: &str) -> CliResult<Array> {
-    crate::input::regular_file(path, what)?;
-    let bytes = std::fs::read(path)
-        .map_err(|e| CliError::input(format!("{what} {}: cannot read: {e}", path.display())))?;
-    let npy = npyz::NpyFile::new(&bytes[..])
-        .map_err(|e| CliError::input(format!("{what} {}: not a valid NPY file: {e}", path.display())))?;
+    let bytes = read_bytes(path, what)?;
+    let npy = open_npy(&bytes, path, what)?;
     let dtype = npy.dtype();
     let ok = matches!(&dtype, npyz::DType::Plain(ts) if ts.to_string() == "<f8" || (ts.to_string() == "=f8" && cfg!(target_endian = "little")));
     if !ok {
@@ -91,35 +137,56 @@ pub fn read_f64(path: &Path, what: &str) -> CliResult<Array> {
             dtype.descr()
         )));
     }
-    // The header's shape must match the bytes that follow it, before anything is allocated.
-    let claimed = npy.shape().iter().try_fold(8u64, |acc, &s| acc.checked_mul(s));
-    let payload = (bytes.len() as u64).saturating_sub(data_offset(&bytes));
-    if claimed.map_or(true, |c| c > payload) {
-        return Err(CliError::input(format!(
-            "{what} {}: header claims shape {:?} ({} bytes of data) but the file holds {payload} bytes after its header",
-            path.display(),
-            npy.shape(),
-            claimed.map_or("more than 2^64".to_string(), |c| c.to_string())
-        )));
-    }
+    check_size(&npy, &bytes, 8, path, what)?;
     let shape: Vec<usize> = npy.shape().iter().map(|&s| s as usize).collect();
     let fortran = npy.order() == npyz::Order::Fortran;
     let raw: Vec<f64> = npy
         .into_vec::<f64>()
         .map_err(|e| CliError::input(format!("{what} {}: cannot read data: {e}", path.display())))?;
-    let data = if fortran && shape.len() == 2 {
-        let (r, c) = (shape[0], shape[1]);
-        let mut out = vec![0.0; raw.len()];
-        for i in 0..r {
-            for j in 0..c {
-                out[i * c + j] = raw[j * r + i];
-            }
-        }
-        out
-    } else {
-        raw
+    Ok(Array { data: c_order(raw, &shape, fortran), shape })
+}
+
+/// Read an integer NPY file: int8 … int64 or uint8 … uint64, either byte order, C or
+/// Fortran order (returned in C order, as i64).
+pub fn read_int(path: &Path, what: &str) -> CliResult<IntArray> {
+    use npyz::TypeChar::{Int, Uint};
+    let bytes = read_bytes(path, what)?;
+    let npy = open_npy(&bytes, path, what)?;
+    let dtype = npy.dtype();
+    let kind = match &dtype {
+        npyz::DType::Plain(ts) if matches!(ts.type_char(), Int | Uint) => (ts.type_char(), ts.size_field()),
+        _ => (npyz::TypeChar::Object, 0),
     };
-    Ok(Array { shape, data })
+    if kind.1 > 0 {
+        check_size(&npy, &bytes, kind.1, path, what)?;
+    }
+    let shape: Vec<usize> = npy.shape().iter().map(|&s| s as usize).collect();
+    let fortran = npy.order() == npyz::Order::Fortran;
+    let err =
+        |e: std::io::Error| CliError::input(format!("{what} {}: cannot read data: {e}", path.display()));
+    let raw: Vec<i64> = match kind {
+        (Int, 1) => npy.into_vec::<i8>().map_err(err)?.into_iter().map(i64::from).collect(),
+        (Int, 2) => npy.into_vec::<i16>().map_err(err)?.into_iter().map(i64::from).collect(),
+        (Int, 4) => npy.into_vec::<i32>().map_err(err)?.into_iter().map(i64::from).collect(),
+        (Int, 8) => npy.into_vec::<i64>().map_err(err)?,
+        (Uint, 1) => npy.into_vec::<u8>().map_err(err)?.into_iter().map(i64::from).collect(),
+        (Uint, 2) => npy.into_vec::<u16>().map_err(err)?.into_iter().map(i64::from).collect(),
+        (Uint, 4) => npy.into_vec::<u32>().map_err(err)?.into_iter().map(i64::from).collect(),
+        (Uint, 8) => npy
+            .into_vec::<u64>()
+            .map_err(err)?
+            .into_iter()
+            .map(|v| i64::try_from(v).unwrap_or(i64::MAX))
+            .collect(),
+        _ => {
+            return Err(CliError::input(format!(
+                "{what} {}: dtype is {}; expected integers (e.g. int64 '<i8' or int32 '<i4')",
+                path.display(),
+                dtype.descr()
+            )))
+        }
+    };
+    Ok(IntArray { data: c_order(raw, &shape, fortran), shape })
 }
 
 /// Where the data of an NPY file starts: magic (6) + version (2) + header length (2 bytes in
@@ -194,6 +261,37 @@ mod tests {
         assert_eq!(a.data, data);
         assert!(read_particles(&f, "initial.q_file", 1).is_err());
         assert_eq!(read_particles(&f, "initial.q_file", 2).unwrap(), data);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn integer_arrays_of_every_width_read_as_i64() {
+        let dir = std::env::temp_dir().join(format!("vpm-npy-int-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("faces.npy");
+        let values = [0i64, 1, 2, 2, 1, 3];
+        for (descr, width) in [("<i8", 8), ("<i4", 4), ("<u2", 2), ("|u1", 1), (">i4", 4)] {
+            let payload: Vec<u8> = values
+                .iter()
+                .flat_map(|&v| {
+                    let le = v.to_le_bytes()[..width].to_vec();
+                    if descr.starts_with('>') {
+                        le.into_iter().rev().collect()
+                    } else {
+                        le
+                    }
+                })
+                .collect();
+            std::fs::write(&f, npy_bytes(descr, &[2, 3], &payload)).unwrap();
+            let a = read_int(&f, "faces").unwrap_or_else(|e| panic!("{descr}: {}", e.msg));
+            assert_eq!((a.shape.as_slice(), a.data.as_slice()), (&[2usize, 3][..], &values[..]), "{descr}");
+        }
+        std::fs::write(&f, f64_bytes(&[2, 3], &[0.0; 6])).unwrap();
+        let e = read_int(&f, "faces").err().unwrap();
+        assert!(e.msg.contains("dtype is '<f8'; expected integers"), "{}", e.msg);
+        // A header that claims more than the file holds.
+        std::fs::write(&f, npy_bytes("<i4", &[4, 3], &[0u8; 24])).unwrap();
+        assert!(read_int(&f, "faces").err().unwrap().msg.contains("header claims shape"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

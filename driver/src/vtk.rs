@@ -1,4 +1,5 @@
-//! VTK XML files for ParaView: `.vti` grid fields, `.vtp` particles, `.pvd` time series.
+//! VTK XML files for ParaView: `.vti` grid fields, `.vtp` particles and meshes (triangles,
+//! polylines), `.pvd` time series.
 //!
 //! The data sets are binary: each `DataArray` is `format="appended"` with an `offset` into
 //! one `<AppendedData encoding="raw">` block that follows an underscore; there each array is
@@ -197,6 +198,58 @@ pub fn write_poly_data<const D: usize>(
     f.write("PolyData", w)
 }
 
+/// PolyData of 3D `points` (`n 3`) joined by cells: triangles `polys` (point indices) and
+/// polylines `lines` (runs `(first point, point count)`), with point vector fields
+/// `vectors` (name, `n 3` values; one of another length is left out).
+pub fn write_cells(
+    w: impl Write,
+    points: &[f64],
+    polys: &[[usize; 3]],
+    lines: &[(usize, usize)],
+    vectors: &[(&str, &[f64])],
+) -> io::Result<()> {
+    let n = points.len() / 3;
+    let mut f = Appended::new("PolyData");
+    let _ = writeln!(
+        f.xml,
+        "<PolyData>\n<Piece NumberOfPoints=\"{n}\" NumberOfLines=\"{}\" NumberOfPolys=\"{}\">",
+        lines.len(),
+        polys.len()
+    );
+    let vectors: Vec<&(&str, &[f64])> = vectors.iter().filter(|v| v.1.len() == 3 * n).collect();
+    match vectors.first() {
+        Some((name, _)) => f.line(&format!("<PointData Vectors=\"{name}\">")),
+        None => f.line("<PointData>"),
+    }
+    let getters: Vec<_> = vectors.iter().map(|(_, v)| move |i: usize| v[i]).collect();
+    for ((name, _), get) in vectors.iter().zip(&getters) {
+        let names: Vec<String> = AXES.iter().map(|a| format!("{name}_{a}")).collect();
+        f.array(name, 3, 3 * n, &names, Values::F64(get));
+    }
+    f.line("</PointData>\n<Points>");
+    let point = |i: usize| points[i];
+    f.array("Points", 3, 3 * n, &[], Values::F64(&point));
+    f.line("</Points>\n<Lines>");
+    let run_len: usize = lines.iter().map(|l| l.1).sum();
+    let starts: Vec<usize> = lines.iter().flat_map(|&(a, len)| a..a + len).collect();
+    let line_conn = |i: usize| starts[i] as i64;
+    let mut ends = Vec::with_capacity(lines.len());
+    lines.iter().fold(0usize, |acc, l| {
+        ends.push((acc + l.1) as i64);
+        acc + l.1
+    });
+    let line_off = |i: usize| ends[i];
+    f.array("connectivity", 1, run_len, &[], Values::I64(&line_conn));
+    f.array("offsets", 1, lines.len(), &[], Values::I64(&line_off));
+    f.line("</Lines>\n<Polys>");
+    let poly_conn = |i: usize| polys[i / 3][i % 3] as i64;
+    let poly_off = |i: usize| 3 * (i as i64 + 1);
+    f.array("connectivity", 1, 3 * polys.len(), &[], Values::I64(&poly_conn));
+    f.array("offsets", 1, polys.len(), &[], Values::I64(&poly_off));
+    f.line("</Polys>\n</Piece>");
+    f.write("PolyData", w)
+}
+
 /// Value `i` of the 3-vectors padded from the D-vectors `a` (0 beyond `a`).
 fn vec3<const D: usize>(a: &[f64]) -> impl Fn(usize) -> f64 + '_ {
     move |i| if i % 3 < D { a.get(i / 3 * D + i % 3).copied().unwrap_or(0.0) } else { 0.0 }
@@ -362,6 +415,27 @@ mod tests {
         assert_eq!(f64s(&arrays[4]), [0.1, 0.2, 0.0, 0.3, 0.4, 0.0]);
         assert_eq!(i64s(&arrays[5]), [0, 1]);
         assert_eq!(i64s(&arrays[6]), [1, 2]);
+    }
+
+    #[test]
+    fn cells_hold_triangles_and_polylines() {
+        let pts = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let disp = [0.5; 12];
+        let mut v = Vec::new();
+        write_cells(&mut v, &pts, &[[0, 1, 2], [0, 2, 3]], &[(1, 3)], &[("d", &disp), ("short", &[1.0])])
+            .unwrap();
+        let (head, arrays) = parse(&v);
+        assert!(head.contains("NumberOfPoints=\"4\" NumberOfLines=\"1\" NumberOfPolys=\"2\""), "{head}");
+        assert!(head.contains("<PointData Vectors=\"d\">"), "{head}");
+        let names: Vec<&str> = arrays.iter().map(|a| a.name.as_str()).collect();
+        assert_eq!(names, ["d", "Points", "connectivity", "offsets", "connectivity", "offsets"]);
+        assert_eq!(f64s(&arrays[0]), disp);
+        assert_eq!(f64s(&arrays[1]), pts);
+        assert_eq!((i64s(&arrays[2]), i64s(&arrays[3])), (vec![1, 2, 3], vec![3]));
+        assert_eq!((i64s(&arrays[4]), i64s(&arrays[5])), (vec![0, 1, 2, 0, 2, 3], vec![3, 6]));
+        let lines_at = head.find("<Lines>").unwrap();
+        let polys_at = head.find("<Polys>").unwrap();
+        assert!(lines_at < polys_at && head[lines_at..polys_at].matches("<DataArray").count() == 2);
     }
 
     #[test]
