@@ -1,21 +1,40 @@
-//! Curve matching through currents on the grid (Cotter 2008): the result does not depend on
-//! how either curve is sampled.
+//! Shapes matched through their currents on the grid (Cotter 2008; Vaillant & Glaunès
+//! 2005): the result does not depend on how either shape is sampled.
 //!
-//! A polyline with vertices $x_i$ has segments $s = (x_i, x_{i+1})$ with midpoints
-//! $m_s = \tfrac12(x_i + x_{i+1})$ and tangents $\tau_s = x_{i+1} - x_i$; its current on the
-//! grid is the spread $c_k = \sum_s \tau_s\,\psi_k(m_s)$. Two curves are compared in the
-//! metric's dual norm, with the same inverse Legendre (FFT) solve $K = H^{-1}$ as the flow:
-//! $$D(Q) = \frac{1}{2\sigma^2}\,\langle r, K r\rangle,\qquad r = c(Q) - c(Y).$$
-//! With $w = K r/\sigma^2$: $\partial D/\partial\tau_s = \[w\]^P(m_s)$ and
-//! $\partial D/\partial m_s = \tau_s\,A_w(m_s)$ ($A_w$ the gradient of $w$), chained to the
-//! vertices. The template's vertices are the shooting particles; the target may have any
-//! number of points. $J(P_0) = E(P_0) + D(Q(T))$, its gradient by the discrete adjoint.
+//! A shape is a set of elements $e$ — the segments of a polyline ([`Polyline`]), the
+//! triangles of a surface ([`crate::TriangleMesh`]) — each with a centre $m_e$ and a vector
+//! $\tau_e$: for a segment $(x_i, x_{i+1})$, $m_e = \tfrac12(x_i + x_{i+1})$ and the tangent
+//! $\tau_e = x_{i+1} - x_i$; for a triangle $(a, b, c)$, $m_e = \tfrac13(a + b + c)$ and the
+//! area normal $\tau_e = \tfrac12 (b - a)\times(c - a)$. Its current on the grid is the
+//! spread $c_k = \sum_e \tau_e\,\psi_k(m_e)$. Two shapes are compared in the metric's dual
+//! norm, with the same inverse Legendre (FFT) solve $K = H^{-1}$ as the flow:
+//! $$D(Q) = \frac{1}{2\sigma^2}\,\langle r, K r\rangle,\qquad r = c(Q) - c(Y),$$
+//! which costs one spread, one solve and one gather: $O(\text{elements} + \text{grid})$.
+//! With $w = K r/\sigma^2$: $\partial D/\partial\tau_e = \[w\]^P(m_e)$ and
+//! $\partial D/\partial m_e = \tau_e\,A_w(m_e)$ ($A_w$ the gradient of $w$), chained to the
+//! vertices by the shape ([`CurrentShape::pull_back`]). The template's vertices are the
+//! shooting particles; the target may have any number of points.
+//! $J(P_0) = E(P_0) + D(Q(T))$, its gradient by the discrete adjoint.
 
 use vpm::adjoint::Shooting;
 use vpm::{FluidLagrangian, GridField, VpmDistribution};
 
 use crate::landmarks::{Evaluation, MatchError};
 use crate::lbfgs::MatchingProblem;
+
+/// A shape compared as a current: vertices and elements with a centre and a vector each.
+pub trait CurrentShape {
+    /// The vertices (`n D`, flat): the shot particles of a template.
+    fn points(&self) -> &[f64];
+    /// Why this is not a shape in `D` dimensions, if it is not (the message names the
+    /// offending element).
+    fn check<const D: usize>(&self) -> Result<(), String>;
+    /// Centres and vectors of the elements (`e D` each) with the vertices at `q`.
+    fn elements<const D: usize>(&self, q: &[f64]) -> (Vec<f64>, Vec<f64>);
+    /// The chain rule to the vertices: `grad` (`n D`, overwritten) from $\partial D/\partial m_e$
+    /// (`g_centre`) and $\partial D/\partial\tau_e$ (`g_vector`), with the vertices at `q`.
+    fn pull_back<const D: usize>(&self, q: &[f64], g_centre: &[f64], g_vector: &[f64], grad: &mut [f64]);
+}
 
 /// A polyline: `n D` vertex coordinates, open or closed.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,10 +44,32 @@ pub struct Polyline {
 }
 
 impl Polyline {
+    fn segment_count(&self, n: usize) -> usize {
+        if self.closed {
+            n
+        } else {
+            n.saturating_sub(1)
+        }
+    }
+}
+
+impl CurrentShape for Polyline {
+    fn points(&self) -> &[f64] {
+        &self.points
+    }
+
+    fn check<const D: usize>(&self) -> Result<(), String> {
+        let p = &self.points;
+        if p.len() < 2 * D || p.len() % D != 0 || p.iter().any(|v| !v.is_finite()) {
+            return Err(format!("need at least 2 finite {D}-D points"));
+        }
+        Ok(())
+    }
+
     /// Midpoints and tangents of its segments.
-    fn segments<const D: usize>(&self, points: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    fn elements<const D: usize>(&self, points: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let n = points.len() / D;
-        let segs = if self.closed { n } else { n.saturating_sub(1) };
+        let segs = self.segment_count(n);
         let (mut m, mut t) = (Vec::with_capacity(segs * D), Vec::with_capacity(segs * D));
         for s in 0..segs {
             let (i, j) = (s, (s + 1) % n);
@@ -39,35 +80,51 @@ impl Polyline {
         }
         (m, t)
     }
+
+    fn pull_back<const D: usize>(&self, q: &[f64], g_centre: &[f64], g_vector: &[f64], grad: &mut [f64]) {
+        let n = q.len() / D;
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        for s in 0..self.segment_count(n) {
+            let (i, j) = (s, (s + 1) % n);
+            for b in 0..D {
+                let (gt, gm) = (g_vector[s * D + b], g_centre[s * D + b]);
+                grad[j * D + b] += gt + 0.5 * gm;
+                grad[i * D + b] += -gt + 0.5 * gm;
+            }
+        }
+    }
 }
 
-/// A curve-matching problem: template (shot) and target compared as currents.
-pub struct Curves<const D: usize, L, X> {
+/// Curves matched through currents.
+pub type Curves<const D: usize, L, X> = Currents<D, L, X, Polyline>;
+
+/// A matching problem: template (shot) and target shapes compared as currents.
+pub struct Currents<const D: usize, L, X, S> {
     shooting: Shooting<D, L, X>,
     lag: L,
     dist: X,
-    template: Polyline,
+    template: S,
     target_current: GridField<D>,
     sigma: f64,
     dt: f64,
     steps: usize,
 }
 
-impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, X> {
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>, S: CurrentShape> Currents<D, L, X, S> {
     /// `lag` and `dist` give the currents' metric (e.g. clones of the flow's); σ > 0.
     pub fn new(
         shooting: Shooting<D, L, X>,
         (lag, dist): (L, X),
-        template: Polyline,
-        target: &Polyline,
+        template: S,
+        target: &S,
         sigma: f64,
         t_end: f64,
         steps: usize,
     ) -> Result<Self, MatchError> {
         let bad = |reason: String| Err(MatchError::BadInput { reason });
         for (name, c) in [("template", &template), ("target", target)] {
-            if c.points.len() < 2 * D || c.points.len() % D != 0 || c.points.iter().any(|v| !v.is_finite()) {
-                return bad(format!("{name}: need at least 2 finite {D}-D points"));
+            if let Err(e) = c.check::<D>() {
+                return bad(format!("{name}: {e}"));
             }
         }
         if !(sigma.is_finite() && sigma > 0.0 && t_end.is_finite() && t_end > 0.0) || steps == 0 {
@@ -84,7 +141,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, 
             dt: t_end / steps as f64,
             steps,
         };
-        let (m, t) = target.segments::<D>(&target.points);
+        let (m, t) = target.elements::<D>(target.points());
         me.dist.locate(&m);
         me.dist.spread(&t, &mut me.target_current);
         Ok(me)
@@ -92,7 +149,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, 
 
     /// $D(Q)$ for template vertices `q`, and $\partial D/\partial Q$ into `grad`.
     pub fn data(&mut self, q: &[f64], grad: &mut [f64]) -> Result<f64, MatchError> {
-        let (m, t) = self.template.segments::<D>(q);
+        let (m, t) = self.template.elements::<D>(q);
         let nodes = self.lag.grid().nodes();
         let (mut r, mut w) = (GridField::<D>::zeros(nodes), GridField::<D>::zeros(nodes));
         self.dist.locate(&m);
@@ -101,20 +158,17 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, 
         self.lag.velocity(&r, &[], &mut w)?;
         let s2 = self.sigma * self.sigma;
         let value = 0.5 * r.dot(&w) / s2;
-        let segs = m.len() / D;
-        let (mut gv, mut ga) = (vec![0.0; segs * D], vec![0.0; segs * D * D]);
+        let elems = m.len() / D;
+        let (mut gv, mut ga) = (vec![0.0; elems * D], vec![0.0; elems * D * D]);
         self.dist.gather(&w, Some(&mut gv), Some(&mut ga));
-        let n = q.len() / D;
-        grad.iter_mut().for_each(|g| *g = 0.0);
-        for s in 0..segs {
-            let (i, j) = (s, (s + 1) % n);
+        let mut gm = vec![0.0; elems * D];
+        for e in 0..elems {
             for b in 0..D {
-                let gt = gv[s * D + b] / s2;
-                let gm: f64 = (0..D).map(|a| t[s * D + a] * ga[s * D * D + a * D + b]).sum::<f64>() / s2;
-                grad[j * D + b] += gt + 0.5 * gm;
-                grad[i * D + b] += -gt + 0.5 * gm;
+                gv[e * D + b] /= s2;
+                gm[e * D + b] = (0..D).map(|a| t[e * D + a] * ga[e * D * D + a * D + b]).sum::<f64>() / s2;
             }
         }
+        self.template.pull_back::<D>(q, &gm, &gv, grad);
         Ok(value)
     }
 
@@ -124,7 +178,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, 
     }
 
     /// The template.
-    pub fn template(&self) -> &Polyline {
+    pub fn template(&self) -> &S {
         &self.template
     }
 
@@ -133,7 +187,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, 
         let nodes = self.lag.grid().nodes();
         let (mut b, mut u) = (GridField::<D>::zeros(nodes), GridField::<D>::zeros(nodes));
         let (lag, dist) = self.shooting.integrator_mut().parts_mut();
-        dist.locate(&self.template.points);
+        dist.locate(self.template.points());
         dist.spread(p0, &mut b);
         lag.velocity(&b, &[], &mut u)?;
         let mut v = vec![0.0; p0.len()];
@@ -144,22 +198,24 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Curves<D, L, 
     /// $Q(T)$ for initial momenta `p0`.
     pub fn shoot(&mut self, p0: &[f64]) -> Result<Vec<f64>, MatchError> {
         self.check_p(p0)?;
-        Ok(self.shooting.shoot(&self.template.points, p0, self.dt, self.steps)?.0)
+        Ok(self.shooting.shoot(self.template.points(), p0, self.dt, self.steps)?.0)
     }
 
     fn check_p(&self, p0: &[f64]) -> Result<(), MatchError> {
-        if p0.len() != self.template.points.len() || p0.iter().any(|v| !v.is_finite()) {
+        if p0.len() != self.template.points().len() || p0.iter().any(|v| !v.is_finite()) {
             return Err(MatchError::BadInput {
-                reason: format!("p0 must hold {} finite entries", self.template.points.len()),
+                reason: format!("p0 must hold {} finite entries", self.template.points().len()),
             });
         }
         Ok(())
     }
 }
 
-impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MatchingProblem for Curves<D, L, X> {
+impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>, S: CurrentShape> MatchingProblem
+    for Currents<D, L, X, S>
+{
     fn dim(&self) -> usize {
-        self.template.points.len()
+        self.template.points().len()
     }
 
     fn check(&self, p0: &[f64]) -> Result<(), MatchError> {
@@ -169,14 +225,14 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> MatchingProbl
     fn evaluate(&mut self, p0: &[f64]) -> Result<Evaluation, MatchError> {
         self.check_p(p0)?;
         let (energy, mut gradient) = self.energy(p0)?;
-        let (q_final, _) = self.shooting.shoot(&self.template.points, p0, self.dt, self.steps)?;
+        let (q_final, _) = self.shooting.shoot(self.template.points(), p0, self.dt, self.steps)?;
         let mut dq = vec![0.0; q_final.len()];
         let data = self.data(&q_final, &mut dq)?;
         let cot = |_: &[f64], _: &[f64], gq: &mut [f64], _: &mut [f64]| {
             gq.copy_from_slice(&dq);
             data
         };
-        let g = self.shooting.gradient(&self.template.points, p0, self.dt, self.steps, cot)?;
+        let g = self.shooting.gradient(self.template.points(), p0, self.dt, self.steps, cot)?;
         gradient.iter_mut().zip(&g.dp0).for_each(|(a, b)| *a += b);
         Ok(Evaluation { objective: energy + data, energy, data, gradient, q_final })
     }

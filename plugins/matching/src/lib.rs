@@ -18,9 +18,11 @@
 //!   Gauss–Newton with the Jacobian $\partial Q(T)/\partial P_0$ from the tangent-linear
 //!   model (one forward sweep with $nD$ directions, a dense LU solve).
 //!
-//! - curves ([`Curves`]): a polyline template matched to a polyline target with any number
-//!   of points through their currents on the grid, compared in the metric's dual norm
-//!   (Cotter 2008), by the same L-BFGS ([`minimize`]).
+//! - curves ([`Curves`], 2D and 3D) and surfaces ([`Surfaces`], triangle meshes in 3D): a
+//!   template matched to a target with any number of points through their currents on the
+//!   grid ([`Currents`]: tangents of segments, area normals of faces, each at its centre),
+//!   compared in the metric's dual norm (Cotter 2008; Vaillant & Glaunès 2005), by the same
+//!   L-BFGS ([`minimize`]).
 //!
 //! - `vpm match` (cargo feature `program`): the command of the `vpm` program that runs a
 //!   scene's `[matching]` section, writes its run folder and draws its figures.
@@ -38,10 +40,12 @@ mod lbfgs;
 /// `vpm match`, the command of the `vpm` program (cargo feature `program`).
 #[cfg(feature = "program")]
 pub mod program;
+mod surfaces;
 
-pub use curves::{Curves, Polyline};
+pub use curves::{CurrentShape, Currents, Curves, Polyline};
 pub use exact::{ExactInfo, ExactParams};
 pub use gauss_newton::GaussNewtonParams;
 pub use history::{IterHook, IterRow, MatchResult, Optimizer};
 pub use landmarks::{Evaluation, Landmarks, MatchError};
 pub use lbfgs::{match_landmarks, minimize, minimize_observed, MatchParams, MatchingProblem};
+pub use surfaces::{MeshError, Surfaces, TriangleMesh, DEGENERATE_RATIO};

@@ -104,3 +104,64 @@ fn circle_matched_to_a_concave_shape() {
     assert!(res.best.data < 0.01, "data term only fell to {}", res.best.data);
     assert!(res.converged, "stopped: {} at |grad J| = {g:e}", res.reason);
 }
+
+/// A closed curve in 3D: a ring of radius 0.2 tilted about the x axis, its radius modulated
+/// by `wobble cos 2θ` and lifted by `lift cos 3θ` along z.
+fn ring3(n: usize, wobble: f64, lift: f64) -> Polyline {
+    let tilt = 0.5f64;
+    let points = (0..n)
+        .flat_map(|i| {
+            let th = std::f64::consts::TAU * i as f64 / n as f64;
+            let r = 0.2 * (1.0 + wobble * (2.0 * th).cos());
+            let (x, y) = (r * th.cos(), r * th.sin());
+            [0.5 + x, 0.5 + y * tilt.cos(), 0.5 + y * tilt.sin() + lift * (3.0 * th).cos()]
+        })
+        .collect();
+    Polyline { points, closed: true }
+}
+
+#[test]
+fn curves_in_3d_data_and_objective_gradients_match_finite_differences() {
+    let grid = Grid::new([12, 12, 12], [1.0; 3]).unwrap();
+    let mut terms = vpm::linalg::fe::mass(&grid, 1.0);
+    terms.extend(vpm::linalg::fe::stiffness(&grid, 0.15f64.powi(2)));
+    let lag = CirculantLagrangian::new(grid.clone(), terms).unwrap();
+    let dist = BSplineDistribution::<3, BSpline3>::new(grid);
+    let metric = (lag.clone(), dist.clone());
+    let solver = SolverParams { tol: 1e-13, ..SolverParams::with_kind(SolverKind::Newton) };
+    let integ = Integrator::new(lag, dist, Scheme::stormer_verlet(), solver).unwrap();
+    let shooting = Shooting::new(integ, AdjointParams { rtol: 1e-13, ..Default::default() }).unwrap();
+    let mut cv =
+        Curves::new(shooting, metric, ring3(16, 0.0, 0.0), &ring3(27, 0.2, 0.04), 0.05, 1.0, 4).unwrap();
+    let q = ring3(16, 0.05, 0.02).points;
+    let (mut g, mut scratch) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+    cv.data(&q, &mut g).unwrap();
+    // The gradient leaves the template's plane: the problem is 3D.
+    assert!(g.chunks_exact(3).any(|v| v[2].abs() > 1e-2 * v[0].abs().max(v[1].abs())), "{g:?}");
+    let eps = 1e-6;
+    let fd: Vec<f64> = (0..q.len())
+        .map(|k| {
+            let (mut a, mut b) = (q.clone(), q.clone());
+            a[k] += eps;
+            b[k] -= eps;
+            (cv.data(&a, &mut scratch).unwrap() - cv.data(&b, &mut scratch).unwrap()) / (2.0 * eps)
+        })
+        .collect();
+    let e_data = rel(&fd, &g);
+    let n = cv.dim();
+    let p: Vec<f64> = (0..n).map(|k| 2e-4 * ((k * 7919 % 13) as f64 / 13.0 - 0.5)).collect();
+    let grad = cv.evaluate(&p).unwrap().gradient;
+    let eps = 1e-7;
+    let fd: Vec<f64> = (0..n)
+        .map(|k| {
+            let (mut a, mut b) = (p.clone(), p.clone());
+            a[k] += eps;
+            b[k] -= eps;
+            (cv.evaluate(&a).unwrap().objective - cv.evaluate(&b).unwrap().objective) / (2.0 * eps)
+        })
+        .collect();
+    let e_j = rel(&fd, &grad);
+    eprintln!("3D curves: data gradient against central differences {e_data:.2e}, J gradient {e_j:.2e}");
+    assert!(e_data <= 1e-7, "data gradient {e_data:e}");
+    assert!(e_j <= 1e-6, "J gradient {e_j:e}");
+}

@@ -5,3 +5,4 @@
 mod curves;
 mod gauss_newton;
 mod landmarks;
+mod surfaces;
