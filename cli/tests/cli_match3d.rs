@@ -5,7 +5,7 @@
 //! shot; exact shooting (σ = 0) reaches a target made by a `vpm run` shot and recovers the
 //! momenta that made it; the 3D outputs (grid lines (lines, points, 3), the shapes figure
 //! projected onto the x–y plane); landmark files of the wrong column count exit 2 naming the
-//! file, and `kind = "curves"` is refused in 3D.
+//! file; a closed curve in 3D matched to a curve of another sampling through currents.
 
 mod cli_support;
 use cli_support::*;
@@ -275,12 +275,57 @@ fn bad_3d_landmark_input_exits_2_naming_the_file() {
             &["matching.initial_p_file", "two_columns.npy", "(n_p, 3)"],
         ),
         (&["matching.target_file=outside.npy"], &["matching.target_file", "point 5 has coordinate 2 = 1.25"]),
-        (
-            &["matching.kind=\"curves\"", "matching.sigma=0.05"],
-            &["matching.kind = \"curves\"", "need a 2D domain", "domain.length has 3 entries"],
-        ),
     ];
     for (sets, needles) in cases {
         refused(&t, &sp, sets, needles);
     }
+}
+
+#[test]
+fn curves_in_3d_match_through_currents() {
+    let t = Tmp::new("match3d-curves");
+    // The target: 13 points (another sampling) on the wobbled ring lifted out of its plane.
+    let m = 13;
+    let target: Vec<f64> = (0..m)
+        .flat_map(|i| {
+            let tilt = std::f64::consts::FRAC_PI_6;
+            let th = std::f64::consts::TAU * i as f64 / m as f64;
+            let rr = 0.2 * (1.0 + 0.3 * (2.0 * th).cos());
+            let (x, y) = (rr * th.cos(), rr * th.sin());
+            [0.5 + x, 0.5 + y * tilt.cos(), 0.5 + y * tilt.sin() + 0.05 * th.cos()]
+        })
+        .collect();
+    write_npy_f64(&t.path("template.npy"), &[N, D], &ring(0.2, 0.0, 0.0));
+    write_npy_f64(&t.path("target.npy"), &[m, D], &target);
+    let scene = format!(
+        "{COMMON}\n[matching]\ntemplate_file = \"template.npy\"\ntarget_file = \"target.npy\"\nkind = \"curves\"\nsigma = 1.0\nmax_iter = 400\n"
+    );
+    let sp = t.write("curves.toml", &scene);
+    // σ so that the unmatched ring's data term is 0.05, gtol 1e-4 of the initial |∇J|.
+    let eval = |out: &Path, sets: &[&str]| {
+        ok(&vpm_match(&sp, out, sets));
+        json(&out.join("run.json"))
+    };
+    let sigma = (eval(&t.path("sigma1"), &["matching.max_iter=0"])["data"].as_f64().unwrap() / 0.05).sqrt();
+    let (s, out) = (format!("matching.sigma={sigma}"), t.path("eval"));
+    let info = eval(&out, &[&s, "matching.max_iter=0"]);
+    let (d0, g0) = (info["data"].as_f64().unwrap(), info["grad_norm"].as_f64().unwrap());
+    let grad = npy_f64(&out.join("final/gradient.npy"));
+    // The gradient has components out of the template's plane.
+    assert!(grad.chunks_exact(D).any(|g| g[2].abs() > 1e-2 * g[0].abs().max(g[1].abs())), "{grad:?}");
+    let (gtol, out) = (format!("matching.gtol={}", 1e-4 * g0), t.path("out"));
+    let info = eval(&out, &[&s, &gtol]);
+    let d = info["data"].as_f64().unwrap();
+    eprintln!(
+        "3D curves (σ = {sigma:.4}): {} iterations, data {d0:.3e} -> {d:.3e}, |grad J| {g0:.3e} -> {}, {}",
+        info["iterations"], info["grad_norm"], info["termination_reason"]
+    );
+    assert_eq!(
+        (info["converged"].as_bool(), info["optimizer"].as_str()),
+        (Some(true), Some("lbfgs")),
+        "{info}"
+    );
+    assert!(d < 0.1 * d0, "data term {d0} -> {d}");
+    let svg = std::fs::read_to_string(out.join("plots/matching.svg")).unwrap();
+    assert!(svg.contains("curves matched through currents") && svg.contains("projected onto the x–y plane"));
 }

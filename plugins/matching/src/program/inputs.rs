@@ -1,13 +1,15 @@
 //! The files of a `[matching]` section read and checked against the domain: the template
-//! and target points, the initial guess of $P_0$.
+//! and target points, the faces of surfaces (indices in range, no zero-area face, a
+//! consistent orientation, the same orientation for a closed template and target), the
+//! initial guess of $P_0$.
 
 use std::path::Path;
 
-use vpm_driver::kit::read_particles;
+use vpm_driver::kit::{read_int, read_particles};
 use vpm_driver::{CliError, CliResult, Resolved};
 
 use super::section::Matching;
-use crate::Optimizer;
+use crate::{Optimizer, TriangleMesh};
 
 /// The `[matching]` inputs read from their files and checked against the domain.
 pub struct Spec {
@@ -21,6 +23,8 @@ pub struct Spec {
     pub gtol: f64,
     pub curves: bool,
     pub closed: bool,
+    /// Surfaces: the template and target meshes (their points are `template`, `target`).
+    pub surfaces: Option<(TriangleMesh, TriangleMesh)>,
     /// The optimiser `matching.optimizer` resolves to for this problem.
     pub optimizer: Optimizer,
 }
@@ -61,6 +65,39 @@ fn check_sigma(sigma: f64, res: &Resolved) -> CliResult<()> {
     Ok(())
 }
 
+/// The mesh of `points` and the faces of `key = path`: integer (f, 3), checked
+/// ([`TriangleMesh::check_faces`]).
+pub(crate) fn mesh(key: &str, path: &str, points: &[f64]) -> CliResult<TriangleMesh> {
+    let a = read_int(Path::new(path), &format!("{key} ="))?;
+    if a.shape.len() != 2 || a.shape[1] != 3 || a.shape[0] == 0 {
+        return Err(CliError::input(format!(
+            "{key} = {path}: shape {:?}; expected (f, 3) with f >= 1: one row of three vertex indices per triangle",
+            a.shape
+        )));
+    }
+    let faces: Vec<[i64; 3]> = a.data.chunks_exact(3).map(|f| [f[0], f[1], f[2]]).collect();
+    let m = TriangleMesh::from_indices(points.to_vec(), &faces)
+        .and_then(|m| m.check_faces().map(|()| m))
+        .map_err(|e| CliError::input(format!("{key} = {path}: {e}")))?;
+    Ok(m)
+}
+
+/// The template's and target's meshes, oriented alike when both are closed.
+fn meshes(m: &Matching, template: &[f64], target: &[f64]) -> CliResult<(TriangleMesh, TriangleMesh)> {
+    let path = |f: &Option<String>| f.clone().unwrap_or_default();
+    let (tf, yf) = (path(&m.template_faces_file), path(&m.target_faces_file));
+    let t = mesh("matching.template_faces_file", &tf, template)?;
+    let y = mesh("matching.target_faces_file", &yf, target)?;
+    if let (Some(vt), Some(vy)) = (t.signed_volume(), y.signed_volume()) {
+        if vt * vy < 0.0 {
+            return Err(CliError::input(format!(
+                "matching.target_faces_file = {yf}: the target's faces turn the other way round its volume than the template's (signed volumes {vy:.3e} and {vt:.3e} of matching.template_faces_file = {tf}), so their currents have opposite signs; reverse the vertex order of every face of one of them"
+            )));
+        }
+    }
+    Ok((t, y))
+}
+
 /// Read and check the files of the scene's `[matching]` section.
 pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
     let m = Matching::of(res)?;
@@ -69,8 +106,8 @@ pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
     let template = points("matching.template_file", &m.template_file, res)?;
     let target = points("matching.target_file", &m.target_file, res)?;
     let (n, nt) = (template.len() / d, target.len() / d);
-    let curves = m.kind == "curves";
-    if !curves && n != nt {
+    let (curves, surfaces) = (m.kind == "curves", m.kind == "surfaces");
+    if !curves && !surfaces && n != nt {
         return Err(CliError::input(format!(
             "matching.target_file = {} has {nt} points but matching.template_file = {} has {n}: landmarks need one target point per template point (kind = \"curves\" matches curves of any sampling)",
             m.target_file, m.template_file
@@ -96,10 +133,12 @@ pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
         }
         None => vec![0.0; template.len()],
     };
+    let surfaces = if surfaces { Some(meshes(&m, &template, &target)?) } else { None };
     Ok(Spec {
         template,
         target,
         p_init,
+        surfaces,
         sigma: m.sigma,
         max_iter: m.max_iter as u64,
         gtol: m.gtol,
@@ -108,7 +147,7 @@ pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
         optimizer: match m.optimizer.as_str() {
             "lbfgs" => Optimizer::Lbfgs,
             "gauss-newton" => Optimizer::GaussNewton,
-            _ if curves => Optimizer::Lbfgs,
+            _ if m.kind != "landmarks" => Optimizer::Lbfgs,
             _ => Optimizer::GaussNewton,
         },
     })

@@ -10,10 +10,11 @@
 //! - `inputs.rs`: the section's files read and checked against the domain;
 //! - `run.rs`: the run folder, `run.json`, the outputs, the summary;
 //! - `solve.rs`: the problem built for the scene's dimension and basis and optimised;
-//! - `plot.rs`: the shapes and the convergence.
+//! - `plot.rs`: the shapes and the convergence; `plot_surface.rs`: surfaces from two views.
 
 pub mod inputs;
 pub mod plot;
+mod plot_surface;
 pub mod run;
 pub mod section;
 mod solve;
@@ -39,7 +40,7 @@ impl Command for MatchCommand {
         "match"
     }
     fn about(&self) -> &'static str {
-        "Match a template to a target by geodesic shooting: the scene's [matching] section (template_file, target_file, kind, sigma, optimizer, max_iter, gtol, initial_p_file)"
+        "Match a template to a target by geodesic shooting: the scene's [matching] section (template_file, target_file, kind, sigma, optimizer, max_iter, gtol, initial_p_file, closed, template_faces_file, target_faces_file)"
     }
     fn section(&self) -> &'static str {
         section::SECTION

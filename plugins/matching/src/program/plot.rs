@@ -1,6 +1,7 @@
 //! The plots of a `vpm match` run folder: the shapes (template, target, the template shot
 //! to T, and the grid lines carried by the flow) on equal-scale axes (2D; in 3D projected
-//! onto the x–y plane, said in the title), and the optimiser's
+//! onto the x–y plane, said in the title; surfaces shaded from two directions,
+//! `plot_surface.rs`), and the optimiser's
 //! convergence (objective, energy, data term and gradient norm against the iteration; for
 //! exact shooting the residual max |Q(T) − Y|).
 
@@ -18,7 +19,9 @@ use vpm_driver::plot::shapes::square_axes;
 use vpm_driver::plot::ticks::Axis;
 use vpm_driver::{CliError, CliResult, Csv, Resolved};
 
+use super::plot_surface::{surface, SurfaceFigure, COLORS};
 use super::section::Matching;
+use crate::TriangleMesh;
 
 /// One curve of the shape panel.
 struct Curve {
@@ -241,6 +244,38 @@ fn shape_figure(dir: &Path, res: &Resolved, m: &Matching) -> CliResult<ShapeFigu
     })
 }
 
+/// The surfaces figure of a match run folder: template, target and matched from two views.
+fn surface_figure(dir: &Path, m: &Matching) -> CliResult<SurfaceFigure> {
+    let mesh =
+        |points_key: &str, points: &str, key: &str, faces: &Option<String>| -> CliResult<TriangleMesh> {
+            let v = read_particles(Path::new(points), points_key, 3)?;
+            super::inputs::mesh(key, faces.as_deref().unwrap_or_default(), &v)
+        };
+    let t = mesh(
+        "matching.template_file",
+        &m.template_file,
+        "matching.template_faces_file",
+        &m.template_faces_file,
+    )?;
+    let y = mesh("matching.target_file", &m.target_file, "matching.target_faces_file", &m.target_faces_file)?;
+    let q = read_particles(&dir.join("final").join("q.npy"), "final/q.npy", 3)?;
+    let [ct, cy, cq] = COLORS;
+    Ok(SurfaceFigure {
+        title: format!(
+            "surfaces matched through currents (σ = {}): template {} faces, target {} faces; black: the target's outline",
+            short(m.sigma),
+            t.faces.len(),
+            y.faces.len()
+        ),
+        surfaces: [
+            surface("template Q₀", t.points, t.faces.clone(), ct),
+            surface("target Y", y.points, y.faces, cy),
+            surface("matched Q(T)", q, t.faces, cq),
+        ],
+        side: 260.0,
+    })
+}
+
 /// The shapes figure (2D; 3D projected onto the x–y plane) and the convergence figure of a
 /// match run folder; returns the files (each PNG, then its SVG).
 pub fn render(dir: &Path, res: &Resolved) -> CliResult<Vec<PathBuf>> {
@@ -249,7 +284,9 @@ pub fn render(dir: &Path, res: &Resolved) -> CliResult<Vec<PathBuf>> {
     std::fs::create_dir_all(&plots)
         .map_err(|e| CliError::input(format!("cannot create {}: {e}", plots.display())))?;
     let mut written = Vec::new();
-    if res.dim >= 2 {
+    if m.kind == "surfaces" {
+        written.extend(save(&plots.join("matching.png"), &surface_figure(dir, &m)?)?);
+    } else if res.dim >= 2 {
         written.extend(save(&plots.join("matching.png"), &shape_figure(dir, res, &m)?)?);
     }
     written.extend(convergence(dir, &plots.join("convergence.png"), m.gtol)?);

@@ -5,8 +5,12 @@
 //! iteration), `final/p0.npy`, `final/q.npy` (the template at T), `final/gradient.npy`
 //! (∇J at P₀, not for exact shooting), `final/grid_lines.npy` (2D, 3D: the grid lines carried
 //! by the flow, (lines, points, d); in 3D lines of the x–y plane through the middle of the
-//! shapes' z range), `run.json` and `plots/` (shapes, in 3D projected onto the x–y plane,
-//! and convergence).
+//! shapes' z range), for surfaces `final/template.vtp`, `final/target.vtp`,
+//! `final/matched.vtp` (VTK PolyData triangles for ParaView; the template with its P₀, the
+//! matched surface with its displacement Q(T) − Q₀) and `final/grid_lines.vtp` (the carried
+//! grid lines as polylines), `run.json` and `plots/` (shapes — landmarks and curves in 3D
+//! projected onto the x–y plane, surfaces shaded from two view directions — and
+//! convergence).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,7 +18,7 @@ use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
 use vpm::Basis1d;
-use vpm_driver::kit::{self, write_file, write_npy, Progress};
+use vpm_driver::kit::{self, write_file, write_npy, write_vtp_cells, Progress};
 use vpm_driver::{CliError, CliResult, Configured, Generic, ModelFor, Resolved, StepHook};
 
 use super::inputs::{load_spec, Spec};
@@ -110,6 +114,10 @@ impl Info<'_> {
             "target_points": spec.target.len() / res.dim,
             "grid_nodes": res.scene.domain.cells.iter().product::<i64>(),
         });
+        if let Some((t, y)) = &spec.surfaces {
+            v["template_faces"] = t.faces.len().into();
+            v["target_faces"] = y.faces.len().into();
+        }
         if let Some(o) = o {
             let extra = serde_json::json!({
                 "optimizer": o.optimizer,
@@ -201,6 +209,7 @@ pub fn match_resolved_with(
     };
     let wall_s = t0.elapsed().as_secs_f64();
     write_outputs(&out, res.dim, &outcome)?;
+    write_vtk(&out, &spec, &outcome)?;
     let stopped = interrupted.load(Ordering::Relaxed);
     info.write(&out, if stopped { "interrupted" } else { "finished" }, wall_s, Some(&outcome), None)?;
     super::plot::render(&out, res)?;
@@ -255,6 +264,21 @@ fn print_summary(o: &Outcome, wall_s: f64, out: &Path) {
             out.display()
         );
     }
+}
+
+/// Surfaces: `final/{template,target,matched,grid_lines}.vtp` for ParaView.
+fn write_vtk(out: &Path, spec: &Spec, o: &Outcome) -> CliResult<()> {
+    let Some((t, y)) = &spec.surfaces else { return Ok(()) };
+    let fin = out.join("final");
+    write_vtp_cells(&fin.join("template.vtp"), &t.points, &t.faces, &[], &[("P0", &o.p0)])?;
+    write_vtp_cells(&fin.join("target.vtp"), &y.points, &y.faces, &[], &[])?;
+    let disp: Vec<f64> = o.q.iter().zip(&t.points).map(|(a, b)| a - b).collect();
+    write_vtp_cells(&fin.join("matched.vtp"), &o.q, &t.faces, &[], &[("displacement", &disp)])?;
+    if let Some((lines, per, pts)) = &o.grid_lines {
+        let runs: Vec<(usize, usize)> = (0..*lines).map(|l| (l * per, *per)).collect();
+        write_vtp_cells(&fin.join("grid_lines.vtp"), pts, &[], &runs, &[])?;
+    }
+    Ok(())
 }
 
 /// `final/*.npy` and, where the optimiser did not write it, `matching.csv`.

@@ -12,27 +12,29 @@ use vpm_driver::{CliError, CliResult, Resolved, SectionContext};
 pub const SECTION: &str = "matching";
 
 /// Matching kinds (`matching.kind`).
-pub const KINDS: [&str; 2] = ["landmarks", "curves"];
+pub const KINDS: [&str; 3] = ["landmarks", "curves", "surfaces"];
 
 /// Optimisers (`matching.optimizer`).
 pub const OPTIMIZERS: [&str; 3] = ["auto", "lbfgs", "gauss-newton"];
 
 /// The keys of `[matching]`, for `vpm list`.
-pub const KEYS: [KeyDoc; 9] = [
-    KeyDoc { key: "template_file", kind: "path", default: "required", doc: "template points, NPY float64 (n, d): the shot particles" },
-    KeyDoc { key: "target_file", kind: "path", default: "required", doc: "target points, NPY float64 (m, d)" },
+pub const KEYS: [KeyDoc; 11] = [
+    KeyDoc { key: "template_file", kind: "path", default: "required", doc: "template points, NPY float64 (n, d): the shot particles (surfaces: the mesh's vertices)" },
+    KeyDoc { key: "target_file", kind: "path", default: "required", doc: "target points, NPY float64 (m, d) (surfaces: the mesh's vertices)" },
+    KeyDoc { key: "template_faces_file", kind: "path", default: "surfaces: required", doc: "surfaces: the template's triangles, NPY integer (f, 3) of vertex indices, consistently oriented" },
+    KeyDoc { key: "target_faces_file", kind: "path", default: "surfaces: required", doc: "surfaces: the target's triangles, NPY integer (g, 3) of vertex indices, oriented as the template" },
     KeyDoc {
         key: "kind",
-        kind: "landmarks | curves",
+        kind: "landmarks | curves | surfaces",
         default: "landmarks",
-        doc: "landmarks: m = n, J = E(P0) + |Q(T) - Y|^2 / (2 sigma^2), sigma = 0 exact shooting; curves: 2D polylines of any sampling compared as currents on the grid (sigma > 0)",
+        doc: "landmarks: m = n, J = E(P0) + |Q(T) - Y|^2 / (2 sigma^2), sigma = 0 exact shooting; curves: polylines (2D, 3D) of any sampling compared as currents on the grid (sigma > 0); surfaces: 3D triangle meshes of any resolution compared as currents (area normals at face centres; sigma > 0)",
     },
     KeyDoc { key: "sigma", kind: "float >= 0", default: "required", doc: "data-term width; 0: exact shooting (landmarks)" },
     KeyDoc {
         key: "optimizer",
         kind: "auto | lbfgs | gauss-newton",
         default: "auto",
-        doc: "auto: gauss-newton (Levenberg-Marquardt with the exact shooting Jacobian) for landmarks with sigma > 0, lbfgs (restarted from steepest descent when its line search fails) for curves; sigma = 0 is exact shooting",
+        doc: "auto: gauss-newton (Levenberg-Marquardt with the exact shooting Jacobian) for landmarks with sigma > 0, lbfgs (restarted from steepest descent when its line search fails) for curves and surfaces; sigma = 0 is exact shooting",
     },
     KeyDoc { key: "max_iter", kind: "integer >= 0", default: "200", doc: "most optimiser (Gauss-Newton) iterations; 0 evaluates J only" },
     KeyDoc { key: "gtol", kind: "float > 0", default: "1e-6", doc: "stop when |grad J| <= gtol (exact shooting: max |Q(T) - Y|)" },
@@ -49,7 +51,14 @@ pub struct Matching {
     pub template_file: String,
     /// Target points, NPY float64 (m, d).
     pub target_file: String,
-    /// `landmarks` (m = n, point to point) or `curves` (closed polylines through currents).
+    /// Surfaces: the template's triangles, NPY integer (f, 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub template_faces_file: Option<String>,
+    /// Surfaces: the target's triangles, NPY integer (g, 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_faces_file: Option<String>,
+    /// `landmarks` (m = n, point to point), `curves` (polylines through currents) or
+    /// `surfaces` (3D triangle meshes through currents).
     #[serde(default = "default_kind")]
     pub kind: String,
     /// Data-term width σ ≥ 0; 0: exact shooting (landmarks only).
@@ -111,10 +120,12 @@ pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Tab
     }
     check_name("matching.kind", &m.kind, &KINDS)?;
     check_name("matching.optimizer", &m.optimizer, &OPTIMIZERS)?;
-    if m.kind == "curves" && m.optimizer == "gauss-newton" {
-        return Err(CliError::input(
-            "matching.optimizer = \"gauss-newton\": the Gauss-Newton model is for landmarks (a residual per point); curves use optimizer = \"lbfgs\" (or \"auto\")",
-        ));
+    let currents = m.kind == "curves" || m.kind == "surfaces";
+    if currents && m.optimizer == "gauss-newton" {
+        return Err(CliError::input(format!(
+            "matching.optimizer = \"gauss-newton\": the Gauss-Newton model is for landmarks (a residual per point); {} use optimizer = \"lbfgs\" (or \"auto\")",
+            m.kind
+        )));
     }
     if m.sigma == 0.0 && m.optimizer == "lbfgs" {
         return Err(CliError::input(
@@ -129,25 +140,57 @@ pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Tab
             m.max_iter
         )));
     }
-    if m.kind == "curves" {
-        if m.sigma == 0.0 {
-            return Err(CliError::input(
-                "matching.sigma = 0: curves are compared as currents and need sigma > 0 (exact shooting, sigma = 0, is for landmarks)",
-            ));
-        }
-        if ctx.dim != 2 {
-            return Err(CliError::input(format!(
-                "matching.kind = \"curves\": curves are 2D polylines compared as currents and need a 2D domain (domain.length has {} entries); in {}D use kind = \"landmarks\"",
-                ctx.dim, ctx.dim
-            )));
-        }
-    }
+    check_kind(&m, ctx.dim)?;
     absolute(ctx.base, "matching.template_file", &mut m.template_file)?;
     absolute(ctx.base, "matching.target_file", &mut m.target_file)?;
-    if let Some(f) = m.initial_p_file.as_mut() {
-        absolute(ctx.base, "matching.initial_p_file", f)?;
+    for (key, f) in [
+        ("matching.initial_p_file", m.initial_p_file.as_mut()),
+        ("matching.template_faces_file", m.template_faces_file.as_mut()),
+        ("matching.target_faces_file", m.target_faces_file.as_mut()),
+    ] {
+        if let Some(f) = f {
+            absolute(ctx.base, key, f)?;
+        }
     }
     Ok(vpm_driver::model::to_table(&m))
+}
+
+/// What `matching.kind` asks of σ, the domain's dimension and the faces files.
+fn check_kind(m: &Matching, dim: usize) -> CliResult<()> {
+    if m.kind != "landmarks" && m.sigma == 0.0 {
+        return Err(CliError::input(format!(
+            "matching.sigma = 0: {} are compared as currents and need sigma > 0 (exact shooting, sigma = 0, is for landmarks)",
+            m.kind
+        )));
+    }
+    let faces =
+        [("template_faces_file", &m.template_faces_file), ("target_faces_file", &m.target_faces_file)];
+    if m.kind == "surfaces" {
+        if dim != 3 {
+            return Err(CliError::input(format!(
+                "matching.kind = \"surfaces\": surfaces are 3D triangle meshes and need a 3D domain (domain.length has {dim} entries); in {dim}D use kind = \"curves\" or \"landmarks\""
+            )));
+        }
+        if let Some((key, _)) = faces.iter().find(|f| f.1.is_none()) {
+            return Err(CliError::input(format!(
+                "matching.{key}: required for kind = \"surfaces\" (the triangles, NPY integer (f, 3) of vertex indices into the points of matching.{})",
+                key.replace("_faces", "")
+            )));
+        }
+        return Ok(());
+    }
+    if let Some((key, _)) = faces.iter().find(|f| f.1.is_some()) {
+        return Err(CliError::input(format!(
+            "matching.{key}: only for kind = \"surfaces\" (matching.kind = {:?} has no faces)",
+            m.kind
+        )));
+    }
+    if m.kind == "curves" && dim < 2 {
+        return Err(CliError::input(
+            "matching.kind = \"curves\": curves compared as currents need a 2D or 3D domain (domain.length has 1 entry); in 1D use kind = \"landmarks\"",
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -202,6 +245,11 @@ mod tests {
         }
         let e = resolve(&["matching.kind=\"curves\"", "matching.sigma=0"]).unwrap_err();
         assert!(e.msg.contains("matching.sigma = 0"), "{}", e.msg);
+        // Surfaces: 3D only, with both faces files; faces files only for surfaces.
+        let e = resolve(&["matching.kind=\"surfaces\""]).unwrap_err();
+        assert!(e.msg.contains("need a 3D domain (domain.length has 2 entries)"), "{}", e.msg);
+        let e = resolve(&["matching.template_faces_file=\"f.npy\""]).unwrap_err();
+        assert!(e.msg.contains("matching.template_faces_file: only for kind = \"surfaces\""), "{}", e.msg);
         let e = resolve(&["matching=3"]).unwrap_err();
         assert!(e.msg.contains("must be a table"), "{}", e.msg);
     }

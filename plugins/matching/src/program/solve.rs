@@ -1,7 +1,7 @@
 //! The matching run for one dimension and basis: the scene's integrator as a shooting map
 //! ([`vpm::adjoint::Shooting`] over the model's boxed Lagrangian), the problem of
-//! `matching.kind` and `matching.sigma`, its solution, and the grid lines carried by the
-//! flow of the solution.
+//! `matching.kind` (landmarks; curves and surfaces through their currents) and
+//! `matching.sigma`, its solution, and the grid lines carried by the flow of the solution.
 
 use std::path::Path;
 
@@ -11,8 +11,8 @@ use vpm_driver::{CliError, CliResult, Configured, DynLagrangian, ModelFor, Resol
 
 use super::inputs::Spec;
 use crate::{
-    minimize_observed, Curves, Evaluation, ExactParams, GaussNewtonParams, IterHook, IterRow, Landmarks,
-    MatchError, MatchParams, MatchResult, MatchingProblem, Optimizer, Polyline,
+    minimize_observed, Currents, Curves, Evaluation, ExactParams, GaussNewtonParams, IterHook, IterRow,
+    Landmarks, MatchError, MatchParams, MatchResult, MatchingProblem, Optimizer, Polyline,
 };
 
 type Shoot<const D: usize, K> = Shooting<D, DynLagrangian<D>, BSplineDistribution<D, K>>;
@@ -237,6 +237,14 @@ where
     let sh = shooting::<D, K>(res, &grid)?;
     let (steps, t_end) = (res.steps as usize, res.t_end());
     let dt = t_end / steps as f64;
+    if let Some((template, target)) = &spec.surfaces {
+        let metric = (res.lagrangian(&grid)?, BSplineDistribution::<D, K>::new(grid.clone()));
+        let sf = Currents::new(sh, metric, template.clone(), target, spec.sigma, t_end, steps)
+            .map_err(match_err)?;
+        let (mut o, mut sf) = optimise(sf, spec, log)?;
+        o.grid_lines = carried_grid(sf.shooting_mut(), spec, &o.p0, (dt, steps), &grid.length())?;
+        return Ok(o);
+    }
     if spec.curves {
         let lag = res.lagrangian(&grid)?;
         let metric = (lag, BSplineDistribution::<D, K>::new(grid.clone()));
