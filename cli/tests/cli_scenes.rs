@@ -28,7 +28,9 @@ fn every_scene_checks_and_runs_shrunk() {
         if text.contains("\n[matching]") {
             // A matching scene: a few iterations on a coarser grid.
             let out = t.path(&name);
-            let sets = ["--set", "matching.max_iter=3", "--set", "domain.cells=[24, 24]"];
+            let cells = if text.contains("length = [1.0, 1.0, 1.0]") { "[16, 16, 16]" } else { "[24, 24]" };
+            let cells = format!("domain.cells={cells}");
+            let sets = ["--set", "matching.max_iter=3", "--set", cells.as_str()];
             let mut args = vec!["match", s, "--out", out.to_str().unwrap(), "--quiet"];
             args.extend(sets);
             ok(&vpm(&args));
