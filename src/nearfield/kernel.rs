@@ -27,7 +27,7 @@ pub trait ExactKernel<const D: usize>: Send + Sync {
     fn self_value(&self) -> Option<f64>;
     /// In 1D, $G$ as a sum of exponentials $G(d) = \sum_m c_m e^{-\kappa_m |d|}$: the terms
     /// $(c_m, \kappa_m)$ (periodic images included). Where given, the near sums cost $O(n)$
-    /// instead of one entry per pair (`line.rs`); the default, `None`, keeps the pair table.
+    /// instead of one entry per pair (`line/`); the default, `None`, keeps the pair table.
     fn exponential_sum(&self) -> Option<Vec<(f64, f64)>> {
         None
     }

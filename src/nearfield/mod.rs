@@ -23,7 +23,7 @@
 //!
 //! Files: `kernel.rs` (the [`ExactKernel`] trait and the [`Switch`]), `mesh.rs` (the mesh
 //! kernel), `pairs.rs` (near pairs by cells, the entries of $\delta K$ and their second
-//! derivatives), `line.rs` (a 1D kernel that is a sum of exponentials in $O(n)$, without
+//! derivatives), `line/` (a 1D kernel that is a sum of exponentials in $O(n)$, without
 //! pairs: prefix sums of moments over particles sorted within their cells).
 //!
 //! [`Summation`] chooses between the two: a peakon gathers hundreds of particles within
