@@ -47,7 +47,7 @@ use line::LineSums;
 use mesh::MeshKernel;
 use pairs::{PairContext, PairTable};
 
-/// The crowding from which [`Summation::Auto`] takes the line sums. The line sums cost ≈ 0.65
+/// The crowding from which [`Summation::Auto`] takes the line sums. The line sums cost ≈ 0.65–2
 /// µs per particle to prepare and ≈ 0.45 µs per particle per application, the table ≈ 50 ns
 /// per pair to build and ≈ 4 ns per pair per application (BENCHMARKS §8): with the Euler A
 /// stage's ≈ 4 applications per step they break even near 37 pairs per particle, ≈ 42
@@ -64,7 +64,8 @@ pub enum Summation {
     #[default]
     Auto,
     /// The line sums wherever the kernel and the grid allow them, however sparse the
-    /// particles (else the pair table).
+    /// particles (else the pair table; positions last prepared with second derivatives, for
+    /// a Newton step of the generic stage, keep that table).
     Line,
     /// A table of every pair within the cutoff (any dimension and kernel).
     Pairs,
