@@ -143,11 +143,63 @@ pub fn pool_stack() -> usize {
 /// The program's thread pool: sized by [`pool_threads`] (one thread per core by default),
 /// each thread with [`pool_stack`] bytes of stack.
 pub fn build_pool() -> CliResult<rayon::ThreadPool> {
-    let mut b = rayon::ThreadPoolBuilder::new().stack_size(pool_stack());
-    if let Some(n) = pool_threads()? {
-        b = b.num_threads(n);
-    } else {
-        b = b.num_threads(std::thread::available_parallelism().map_or(1, |n| n.get()));
-    }
+    let asked = pool_threads()?;
+    let n = asked.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    check_pool_address_space(n, asked.is_some(), address_space_limit())?;
+    let b = rayon::ThreadPoolBuilder::new().stack_size(pool_stack()).num_threads(n);
     b.build().map_err(|e| CliError::run(format!("cannot start the thread pool: {e}")))
+}
+
+/// Address space each thread of the pool maps besides its stack: std's signal stack with its
+/// guard page (a few pages; 64 KiB bounds it).
+const THREAD_EXTRA: f64 = 64.0 * 1024.0;
+
+/// Address space a pool of `threads` threads maps: the program, each thread's stack
+/// ([`pool_stack`]) and signal stack, and glibc's arenas (at most 8 per core, 64 MiB each).
+fn pool_address_space(threads: usize) -> f64 {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let arenas = threads.min(8 * cores) as f64;
+    ADDRESS_BASE + threads as f64 * (pool_stack() as f64 + THREAD_EXTRA) + arenas * ARENA
+}
+
+/// Refuse a pool that cannot fit under the address-space limit `limit` (`ulimit -v`) before
+/// it is started: past the limit, a thread whose stack was mapped can still fail to map its
+/// signal stack, and std aborts that thread with a panic instead of an error (1024 threads
+/// of 8 MiB under a 4 GiB limit did so in one run of three).
+fn check_pool_address_space(threads: usize, asked: bool, limit: Option<f64>) -> CliResult<()> {
+    let need = pool_address_space(threads);
+    let Some(limit) = limit.filter(|&l| need > l) else { return Ok(()) };
+    let gib = |b: f64| format!("{:.2} GiB", b / (1u64 << 30) as f64);
+    let what = if asked {
+        format!("RAYON_NUM_THREADS={threads}")
+    } else {
+        format!("{threads} threads (one per core)")
+    };
+    Err(CliError::input(format!(
+        "{what}: a pool of {threads} threads with {} MiB stacks maps about {} of address space; this process may map {} (ulimit -v); ask for fewer threads or raise the limit",
+        pool_stack() >> 20,
+        gib(need),
+        gib(limit)
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 1024 threads of 8 MiB cannot fit under 4 GiB (the fuzz campaign's limit): refused with
+    /// the variable and the limit named; two threads fit; no limit refuses nothing.
+    #[test]
+    fn a_pool_past_the_address_space_limit_is_refused_before_it_starts() {
+        let four_gib = Some(4.0 * (1u64 << 30) as f64);
+        let e = check_pool_address_space(1024, true, four_gib).unwrap_err();
+        assert_eq!(e.code, 2);
+        assert!(
+            e.to_string().contains("RAYON_NUM_THREADS=1024") && e.to_string().contains("ulimit -v"),
+            "{e}"
+        );
+        assert!(check_pool_address_space(2, true, four_gib).is_ok());
+        assert!(check_pool_address_space(1024, true, None).is_ok());
+        assert!(pool_address_space(1024) > 8.0 * (1u64 << 30) as f64);
+    }
 }
