@@ -4,23 +4,42 @@
 //! peak of u fitted over t ∈ [30, 50]), with the energy drift and the time per step.
 //!
 //! `cargo run --release -p epdiff --example nearfield_fig5 -- [CUTOFF SWITCH] [PER_ALPHA...]`
-//! (radii in cells; default 4 2 and 4 8 16 nodes per α).
+//! (radii in cells, or in units of α with a trailing `a`: `1a 0.5a` is a cutoff of α with the
+//! switch from α/2 at every resolution; default 4 2 and 4 8 16 nodes per α).
 use epdiff::scenes::fig5_speed;
 use vpm::nearfield::NearFieldParams;
 
+/// A radius in cells (`4`) or in units of α (`1a`), as the pair (value, in units of α).
+fn radius(arg: &str) -> Option<(f64, bool)> {
+    match arg.strip_suffix('a') {
+        Some(a) => a.parse().ok().map(|v| (v, true)),
+        None => arg.parse().ok().map(|v| (v, false)),
+    }
+}
+
 fn main() {
-    let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().expect("numbers")).collect();
-    let (params, res) = if args.len() >= 2 {
-        (
-            NearFieldParams { cutoff: args[0], switch_from: args[1], ..Default::default() },
-            args[2..].iter().map(|&x| x as usize).collect(),
-        )
-    } else {
-        (NearFieldParams::default(), Vec::new())
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let radii = match (args.first().and_then(|a| radius(a)), args.get(1).and_then(|a| radius(a))) {
+        (Some(c), Some(s)) if args.len() >= 2 => Some((c, s)),
+        _ => None,
     };
+    let skip = if radii.is_some() { 2 } else { 0 };
+    let res: Vec<usize> = args[skip..].iter().map(|a| a.parse().expect("nodes per α")).collect();
     let res: Vec<usize> = if res.is_empty() { vec![4, 8, 16] } else { res };
-    println!("threads {}, near field {params:?}", rayon::current_num_threads());
+    let ((cutoff, c_alpha), (switch, s_alpha)) = radii.unwrap_or(((4.0, false), (2.0, false)));
+    println!(
+        "threads {}, cutoff {cutoff}{}, switch {switch}{}",
+        rayon::current_num_threads(),
+        if c_alpha { " α" } else { " cells" },
+        if s_alpha { " α" } else { " cells" }
+    );
     for &r in &res {
+        let cells = |v: f64, alpha: bool| if alpha { v * r as f64 } else { v };
+        let params = NearFieldParams {
+            cutoff: cells(cutoff, c_alpha),
+            switch_from: cells(switch, s_alpha),
+            ..Default::default()
+        };
         for near in [None, Some(params)] {
             let t0 = std::time::Instant::now();
             let (c, rep) = fig5_speed(r, near).expect("run");

@@ -2,7 +2,8 @@
 //! the time to prepare the positions and to apply the correction once (medians of 7,
 //! alternating) with the line sums and with the pair table, and how far the two differ.
 //!
-//! `cargo run --release -p epdiff --example nearfield_pairs -- [PER_ALPHA]` (default 8)
+//! `cargo run --release -p epdiff --example nearfield_pairs -- [PER_ALPHA [CUTOFF SWITCH]]`
+//! (default 8 per α, and the default radii in cells)
 use epdiff::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
 use epdiff::{h1_lagrangian, H1Kernel1d};
 use vpm::nearfield::{NearField, NearFieldParams, Summation};
@@ -14,14 +15,18 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let per_alpha: usize = std::env::args().nth(1).map_or(8, |a| a.parse().expect("an integer"));
+    let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().expect("numbers")).collect();
+    let per_alpha = args.first().map_or(8, |&a| a as usize);
+    let mut params = NearFieldParams::default();
+    if let [_, cutoff, switch] = args[..] {
+        (params.cutoff, params.switch_from) = (cutoff, switch);
+    }
     let (length, cells) = (50.0, 50 * per_alpha);
     let grid = Grid::new([cells], [length]).unwrap();
     let near = |summation| {
         let mut lag = h1_lagrangian(&grid, 1.0).unwrap();
         let kernel = Box::new(H1Kernel1d::new(1.0, length).unwrap());
-        NearField::new::<BSpline3, _>(&mut lag, kernel, NearFieldParams { summation, ..Default::default() })
-            .unwrap()
+        NearField::new::<BSpline3, _>(&mut lag, kernel, NearFieldParams { summation, ..params }).unwrap()
     };
     // Fig 5's particles, moved to t = 50 by the plain scheme (the peakons gather them).
     let q = lattice(&grid, 2).unwrap();

@@ -131,14 +131,18 @@ fn fig5_error(per_alpha: usize, near: Option<NearFieldParams>) -> f64 {
 #[test]
 fn near_field_makes_the_fig5_peakon_speed_second_order() {
     // 16 nodes per α takes minutes with the correction: the example `nearfield_fig5` runs it
-    // (BENCHMARKS.md); here 4 and 8.
+    // (BENCHMARKS.md); here 4 and 8. Radii in units of α (cutoff α, switch from α/2): fixed in
+    // cells, the mesh kernel's error beyond the cutoff keeps the order near 1.6.
     let plain: Vec<f64> = [4, 8].iter().map(|&r| fig5_error(r, None)).collect();
-    let near: Vec<f64> = [4, 8].iter().map(|&r| fig5_error(r, Some(NearFieldParams::default()))).collect();
+    let in_alpha =
+        |r: usize| NearFieldParams { cutoff: r as f64, switch_from: 0.5 * r as f64, ..Default::default() };
+    let near: Vec<f64> = [4, 8].iter().map(|&r| fig5_error(r, Some(in_alpha(r)))).collect();
     let order = (near[0] / near[1]).abs().log2();
     println!("Fig 5 speed error: plain {plain:?}, corrected {near:?} (order {order:.2})");
-    assert!(near[1].abs() < 1.2e-3, "corrected error at 8 per α: {:e}", near[1]);
-    assert!(near[1].abs() * 15.0 < plain[1].abs(), "correction gains less than 15×: {near:?} vs {plain:?}");
-    assert!(order > 1.1, "order {order}");
+    // Measured: +2.30e-3 and +5.74e-4 (order 2.0) against −4.17e-2 and −2.17e-2.
+    assert!(near[1].abs() < 7e-4, "corrected error at 8 per α: {:e}", near[1]);
+    assert!(near[1].abs() * 30.0 < plain[1].abs(), "correction gains less than 30×: {near:?} vs {plain:?}");
+    assert!(order > 1.8, "order {order}");
 }
 
 #[test]
