@@ -48,4 +48,4 @@ pub use gauss_newton::GaussNewtonParams;
 pub use history::{IterHook, IterRow, MatchResult, Optimizer};
 pub use landmarks::{Evaluation, Landmarks, MatchError};
 pub use lbfgs::{match_landmarks, minimize, minimize_observed, MatchParams, MatchingProblem};
-pub use surfaces::{MeshError, Surfaces, TriangleMesh, DEGENERATE_RATIO};
+pub use surfaces::{MeshError, Surfaces, TriangleMesh, DEGENERATE_RATIO, MAX_ICOSPHERE_LEVEL};

@@ -52,7 +52,12 @@ pub enum MeshError {
     /// Two faces traverse the same directed edge: the orientation is inconsistent (or the
     /// edge is shared by more than two faces).
     Orientation { edge: (usize, usize), faces: (usize, usize) },
+    /// An icosphere finer than [`MAX_ICOSPHERE_LEVEL`] refinements.
+    TooFine { level: usize, max: usize },
 }
+
+/// The finest [`TriangleMesh::icosphere`]: 9 refinements, 2,621,442 vertices.
+pub const MAX_ICOSPHERE_LEVEL: usize = 9;
 
 /// Below this, twice a face's area over its longest edge squared (√3/2 for an equilateral
 /// face) is a face of zero area: its vertices are collinear to about 12 digits.
@@ -79,6 +84,10 @@ impl fmt::Display for MeshError {
                 f,
                 "faces {} and {} both traverse the edge {} -> {}: the faces are not consistently oriented (or the edge is shared by more than two faces); currents need every face's vertices in the same (e.g. counter-clockwise seen from outside) order",
                 faces.0, faces.1, edge.0, edge.1
+            ),
+            MeshError::TooFine { level, max } => write!(
+                f,
+                "an icosphere of {level} refinements has 10·4^{level} + 2 vertices: at most {max} refinements"
             ),
         }
     }
@@ -177,6 +186,78 @@ impl TriangleMesh {
             pa[0] * n[0] + pa[1] * n[1] + pa[2] * n[2]
         });
         Some(v.sum::<f64>() / 6.0)
+    }
+
+    /// The icosahedron refined `level` times (10·4^level + 2 vertices), faces counter-clockwise
+    /// seen from outside, projected onto the surface r = radius(direction) about `c`; a level
+    /// above [`MAX_ICOSPHERE_LEVEL`] is refused.
+    pub fn icosphere(level: usize, c: [f64; 3], radius: impl Fn([f64; 3]) -> f64) -> Result<Self, MeshError> {
+        if level > MAX_ICOSPHERE_LEVEL {
+            return Err(MeshError::TooFine { level, max: MAX_ICOSPHERE_LEVEL });
+        }
+        let t = (1.0 + 5f64.sqrt()) / 2.0;
+        let mut v: Vec<[f64; 3]> = [
+            [-1.0, t, 0.0],
+            [1.0, t, 0.0],
+            [-1.0, -t, 0.0],
+            [1.0, -t, 0.0],
+            [0.0, -1.0, t],
+            [0.0, 1.0, t],
+            [0.0, -1.0, -t],
+            [0.0, 1.0, -t],
+            [t, 0.0, -1.0],
+            [t, 0.0, 1.0],
+            [-t, 0.0, -1.0],
+            [-t, 0.0, 1.0],
+        ]
+        .to_vec();
+        let mut f: Vec<[usize; 3]> = vec![
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
+        ];
+        for _ in 0..level {
+            let mut mid = std::collections::HashMap::new();
+            let mut split = |a: usize, b: usize, v: &mut Vec<[f64; 3]>| {
+                *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                    v.push([0, 1, 2].map(|k| 0.5 * (v[a][k] + v[b][k])));
+                    v.len() - 1
+                })
+            };
+            let mut g = Vec::with_capacity(4 * f.len());
+            for &[a, b, cc] in &f {
+                let (ab, bc, ca) = (split(a, b, &mut v), split(b, cc, &mut v), split(cc, a, &mut v));
+                g.extend([[a, ab, ca], [b, bc, ab], [cc, ca, bc], [ab, bc, ca]]);
+            }
+            f = g;
+        }
+        let points = v
+            .iter()
+            .flat_map(|p| {
+                let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+                let u = [p[0] / n, p[1] / n, p[2] / n];
+                let r = radius(u);
+                [c[0] + r * u[0], c[1] + r * u[1], c[2] + r * u[2]]
+            })
+            .collect();
+        Ok(Self { points, faces: f })
     }
 
     /// The total area $\sum_f \lvert n_f\rvert$.

@@ -11,72 +11,9 @@ use vpm_matching::{minimize, MatchParams, MatchingProblem, MeshError, Surfaces, 
 
 type Sf = Surfaces<CirculantLagrangian<3>, BSplineDistribution<3, BSpline3>>;
 
-/// The icosahedron refined `level` times (10·4^level + 2 vertices), faces counter-clockwise
-/// seen from outside, projected onto the surface r = radius(direction) about `c`.
+/// The icosahedron refined `level` times, projected onto r = radius(direction) about `c`.
 pub fn icosphere(level: usize, c: [f64; 3], radius: impl Fn([f64; 3]) -> f64) -> TriangleMesh {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<[f64; 3]> = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .to_vec();
-    let mut f: Vec<[usize; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..level {
-        let mut mid = std::collections::HashMap::new();
-        let mut split = |a: usize, b: usize, v: &mut Vec<[f64; 3]>| {
-            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                v.push([0, 1, 2].map(|k| 0.5 * (v[a][k] + v[b][k])));
-                v.len() - 1
-            })
-        };
-        let mut g = Vec::with_capacity(4 * f.len());
-        for &[a, b, cc] in &f {
-            let (ab, bc, ca) = (split(a, b, &mut v), split(b, cc, &mut v), split(cc, a, &mut v));
-            g.extend([[a, ab, ca], [b, bc, ab], [cc, ca, bc], [ab, bc, ca]]);
-        }
-        f = g;
-    }
-    let points = v
-        .iter()
-        .flat_map(|p| {
-            let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-            let u = [p[0] / n, p[1] / n, p[2] / n];
-            let r = radius(u);
-            [c[0] + r * u[0], c[1] + r * u[1], c[2] + r * u[2]]
-        })
-        .collect();
-    TriangleMesh { points, faces: f }
+    TriangleMesh::icosphere(level, c, radius).unwrap()
 }
 
 /// A sphere of radius 0.2 with three lobes about the z axis and a flattened top.
@@ -113,6 +50,8 @@ fn norm(v: &[f64]) -> f64 {
 fn bad_meshes_are_refused_naming_the_face() {
     let m = icosphere(1, C, |_| 0.2);
     assert_eq!((m.points.len() / 3, m.faces.len()), (42, 80));
+    let e = TriangleMesh::icosphere(10, C, |_| 0.2).unwrap_err();
+    assert_eq!(e, MeshError::TooFine { level: 10, max: vpm_matching::MAX_ICOSPHERE_LEVEL });
     assert!(m.check_faces().is_ok() && m.is_closed());
     let v = m.signed_volume().unwrap();
     let exact = 4.0 / 3.0 * std::f64::consts::PI * 0.2f64.powi(3);
