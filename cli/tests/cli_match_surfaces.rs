@@ -31,70 +31,10 @@ tol = 1e-13
 "#;
 
 /// An icosphere refined `level` times about (0.5, 0.5, 0.5) on the surface r(direction),
-/// faces counter-clockwise seen from outside.
+/// faces counter-clockwise seen from outside ([`vpm_matching::TriangleMesh::icosphere`]).
 fn icosphere(level: usize, radius: impl Fn([f64; 3]) -> f64) -> (Vec<f64>, Vec<[i64; 3]>) {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<[f64; 3]> = vec![
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ];
-    let mut f: Vec<[usize; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..level {
-        let mut mid = std::collections::HashMap::new();
-        let mut g = Vec::new();
-        for &[a, b, c] in &f {
-            let mut split = |i: usize, j: usize| {
-                *mid.entry((i.min(j), i.max(j))).or_insert_with(|| {
-                    v.push([0, 1, 2].map(|k| 0.5 * (v[i][k] + v[j][k])));
-                    v.len() - 1
-                })
-            };
-            let (ab, bc, ca) = (split(a, b), split(b, c), split(c, a));
-            g.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        f = g;
-    }
-    let pts = v
-        .iter()
-        .flat_map(|p| {
-            let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-            let u = p.map(|x| x / n);
-            let r = radius(u);
-            u.map(|x| 0.5 + r * x)
-        })
-        .collect();
-    (pts, f.iter().map(|f| f.map(|i| i as i64)).collect())
+    let m = vpm_matching::TriangleMesh::icosphere(level, [0.5; 3], radius).expect("a small level");
+    (m.points, m.faces.iter().map(|f| f.map(|i| i as i64)).collect())
 }
 
 fn lobed(u: [f64; 3]) -> f64 {
