@@ -61,6 +61,12 @@ pub trait DiscretePhi: Send + Sync + fmt::Debug {
             *o = a + tau * b;
         }
     }
+    /// This map as a [`ThetaPhi`], if it is one: the generic stage then calls its methods
+    /// directly (inlined), computes its constant Jacobians once per stage, and at θ = 0
+    /// (where $\bar Q = Q^n$) locates the particles once per stage.
+    fn as_theta(&self) -> Option<&ThetaPhi> {
+        None
+    }
 }
 
 /// The difference quotient sampled at $\bar Q = (1 - \theta) Q^n + \theta Q^{n+1}$.
@@ -95,6 +101,9 @@ impl DiscretePhi for ThetaPhi {
             c0[i * d + i] = 1.0 - self.theta;
             c1[i * d + i] = self.theta;
         }
+    }
+    fn as_theta(&self) -> Option<&ThetaPhi> {
+        Some(self)
     }
 }
 

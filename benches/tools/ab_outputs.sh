@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Two builds of the `vpm` program, output for output: runs the same seven short scenes with
+# Two builds of the `vpm` program, output for output: runs the same eight short scenes with
 # each (Fig 8 with fixed point + tracers, with Newton, with Stormer-Verlet + tracers; the 1D
-# demo; the dam break; Fig 10 with J; the 2D hump) and compares every NPY file byte by byte.
+# demo; the dam break; Fig 10 with J; the 2D hump; EPDiff with potential energy) and compares
+# every NPY file byte by byte.
 # Usage: benches/tools/ab_outputs.sh VPM_A VPM_B [WORKDIR]   (exit 1 if any file differs)
 set -euo pipefail
 [ $# -ge 2 ] || { echo "usage: $0 VPM_A VPM_B [WORKDIR]" >&2; exit 2; }
@@ -20,6 +21,7 @@ runs() {
   "$bin" run "$scenes/swe-dam-break.toml" --out "$out/dam" --set time.t_end=0.1 "${common[@]}"
   "$bin" run "$scenes/fig10-pj.toml" --out "$out/fig10" --set time.t_end=0.2 "${common[@]}"
   "$bin" run "$scenes/swe-hump-2d.toml" --out "$out/hump" --set time.t_end=0.05 "${common[@]}"
+  "$bin" run "$scenes/epdiff-potential-2d.toml" --out "$out/pot" --set time.t_end=0.02 "${fields[@]}" "${common[@]}"
 }
 [ ! -e "$work/A" ] && [ ! -e "$work/B" ] || { echo "$work/A or $work/B exists; give an empty WORKDIR" >&2; exit 2; }
 runs "$a" "$work/A"

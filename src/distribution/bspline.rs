@@ -6,6 +6,8 @@ use std::marker::PhantomData;
 
 use rayon::prelude::*;
 
+mod fused;
+
 use super::kernels::{gather_one, visit, visit_hessian, Stencil};
 use super::locate::{for_stencils, Block, Locator};
 use super::padded::Padded;
@@ -40,6 +42,9 @@ pub struct BSplineDistribution<const D: usize, K: Basis1d> {
     chunks: Vec<Vec<f64>>,
     /// Padded copy of the field being gathered.
     gathered: Vec<f64>,
+    /// Padded copy of the scalar field being gathered (`D` components, the first one used:
+    /// the others stay zero for the 3D gradient kernel).
+    scalar_pad: Vec<f64>,
     _basis: PhantomData<K>,
 }
 
@@ -105,6 +110,7 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
             grid,
             chunks: Vec::new(),
             gathered: vec![0.0; D * padded.len],
+            scalar_pad: Vec::new(),
             padded,
             st: Stencils::default(),
             _basis: PhantomData,
@@ -139,10 +145,16 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
         self.padded.fold(&self.chunks[..nchunks], &self.st.bands[..nchunks], b);
     }
 
-    fn ensure_chunks(&mut self, nchunks: usize) {
-        let len = D * self.padded.len;
-        while self.chunks.len() < nchunks {
-            self.chunks.push(vec![0.0; len]);
+    /// At least `nchunks` scatter buffers of at least `comps` padded components each.
+    fn ensure_chunks(&mut self, nchunks: usize, comps: usize) {
+        let len = comps * self.padded.len;
+        if self.chunks.len() < nchunks {
+            self.chunks.resize_with(nchunks, Vec::new);
+        }
+        for c in &mut self.chunks[..nchunks] {
+            if c.len() < len {
+                c.resize(len, 0.0);
+            }
         }
     }
 
@@ -158,10 +170,10 @@ impl<const D: usize, K: Basis1d> BSplineDistribution<D, K> {
             return;
         }
         let (nchunks, clen) = self.chunking();
-        self.ensure_chunks(nchunks);
+        self.ensure_chunks(nchunks, D);
         let (st, padded) = (&self.st, &self.padded);
         self.chunks[..nchunks].par_iter_mut().enumerate().for_each(|(t, buf)| {
-            padded.zero_band(buf, st.bands[t]);
+            padded.zero_band(buf, st.bands[t], D);
             let lo = (t * clen).min(st.n);
             let hi = ((t + 1) * clen).min(st.n);
             for beta in lo..hi {
@@ -444,46 +456,39 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
     ) where
         F: Fn(usize, &[f64], &[f64], &mut [f64], &mut [f64]) + Sync,
     {
-        assert_eq!(c.len(), self.st.n * D);
-        assert_eq!(extra.len(), self.st.n * extra_stride, "gradient_map_spread: wrong extra length");
-        if self.st.n == 0 {
-            b.fill_zero();
-            return;
-        }
-        self.fill_gathered(u);
-        let (nchunks, clen) = self.chunking();
-        self.ensure_chunks(nchunks);
-        let len = self.padded.len;
-        let strides = self.padded.strides;
-        let (st, padded) = (&self.st, &self.padded);
-        let pu = &self.gathered;
-        let es = extra_stride;
-        // One chunk: per particle the velocity and gradient, the user's update, and the
-        // scatter of the new vector.
-        let chunk = |t: usize, buf: &mut [f64], cc: &mut [f64], ec: &mut [f64]| {
-            padded.zero_band(buf, st.bands[t]);
-            let lo = t * clen;
-            for i in 0..cc.len() / D {
-                let s = st.stencil(lo + i, K::WIDTH, D);
-                let (vv, aa) = gather_one::<D, true, true>(pu, len, &s, K::WIDTH, &strides);
-                let mut flat = [0.0; 9];
-                for r in 0..D {
-                    flat[r * D..r * D + D].copy_from_slice(&aa[r]);
-                }
-                let cb = &mut cc[i * D..i * D + D];
-                f(lo + i, &vv, &flat[..D * D], cb, &mut ec[i * es..i * es + es]);
-                let cv: [f64; D] = std::array::from_fn(|r| cb[r]);
-                scatter::<D>(buf, len, &s, K::WIDTH, &strides, &cv);
-            }
+        let map = |beta: usize, v: &[f64], a: &[f64], _: &[f64], cb: &mut [f64], eb: &mut [f64]| {
+            f(beta, v, a, cb, eb)
         };
-        let chunks = self.chunks[..nchunks].par_iter_mut().zip(c.par_chunks_mut(clen * D)).enumerate();
-        if es == 0 {
-            chunks.for_each(|(t, (buf, cc))| chunk(t, buf, cc, &mut []));
-        } else {
-            chunks
-                .zip(extra.par_chunks_mut(clen * es))
-                .for_each(|((t, (buf, cc)), ec)| chunk(t, buf, cc, ec));
+        self.fused_pass::<false, true, _>(u, &[], map, (c, extra, extra_stride), Some(b));
+    }
+
+    fn gather_map<F>(
+        &mut self,
+        u: &GridField<D>,
+        f: &[f64],
+        map: F,
+        out: (&mut [f64], &mut [f64], usize),
+        b: Option<&mut GridField<D>>,
+    ) where
+        F: Fn(usize, &[f64], &[f64], &[f64], &mut [f64], &mut [f64]) + Sync,
+    {
+        match (f.is_empty(), b.is_some()) {
+            (true, false) => self.fused_pass::<false, false, _>(u, f, map, out, b),
+            (true, true) => self.fused_pass::<false, true, _>(u, f, map, out, b),
+            (false, false) => self.fused_pass::<true, false, _>(u, f, map, out, b),
+            (false, true) => self.fused_pass::<true, true, _>(u, f, map, out, b),
         }
-        self.reduce_into(nchunks, b);
+    }
+
+    fn spread_scalar(&mut self, c: &[f64], out: &mut [f64]) {
+        self.spread_scalars(None, c, out);
+    }
+
+    fn spread_with_scalar(&mut self, c: &[f64], s: &[f64], b: &mut GridField<D>, out: &mut [f64]) {
+        self.spread_scalars(Some((c, b)), s, out);
+    }
+
+    fn gather_scalar_gradient(&mut self, f: &[f64], g: &mut [f64]) {
+        self.scalar_gradient(f, g);
     }
 }

@@ -197,3 +197,81 @@ pub(crate) fn gather_one<const D: usize, const V: bool, const A: bool>(
     });
     (v, a)
 }
+
+/// Gradient $\nabla[f]^P$ of a padded scalar field at one particle: `pf` holds `f` as its
+/// first component (`len` nodes) and, in 3D, zeros in the next two. The same operations as
+/// the first row of [`gather_one`]'s gradient of the field $(f, 0, \dots)$, so the same bits:
+/// 1D inline, 2D by the one-component kernels of [`kernels2d`], otherwise [`gather_one`].
+#[inline(always)]
+pub(crate) fn gradient_one<const D: usize>(
+    pf: &[f64],
+    len: usize,
+    s: &Stencil<'_>,
+    width: usize,
+    strides: &[usize; D],
+) -> [f64; D] {
+    let mut g = [0.0; D];
+    if D == 1 {
+        let r = &pf[s.first..s.first + width];
+        for j in 0..width {
+            g[0] += s.dw[j] * r[j];
+        }
+        return g;
+    }
+    if D == 2 {
+        let (f, st1, pf) = (s.first, strides[1], &pf[..len]);
+        let fixed = match width {
+            2 => Some(kernels2d::gradient::<2>(pf, f, st1, s.w, s.dw)),
+            3 => Some(kernels2d::gradient::<3>(pf, f, st1, s.w, s.dw)),
+            4 => Some(kernels2d::gradient4(pf, f, st1, s.w, s.dw)),
+            5 => Some(kernels2d::gradient::<5>(pf, f, st1, s.w, s.dw)),
+            _ => None,
+        };
+        if let Some(g2) = fixed {
+            g[..2].copy_from_slice(&g2);
+            return g;
+        }
+    }
+    gather_one::<D, false, true>(pf, len, s, width, strides).1[0]
+}
+
+/// Add $c\,\psi_k$ over one particle's stencil into one padded scalar field `b` (`len`
+/// nodes): one component of the vector scatter, the same bits (fixed-width kernels in 2D and
+/// 3D, the visit otherwise).
+#[inline(always)]
+pub(crate) fn scatter_scalar<const D: usize>(
+    b: &mut [f64],
+    s: &Stencil<'_>,
+    width: usize,
+    strides: &[usize; D],
+    c: f64,
+) {
+    if D == 1 {
+        let r = &mut b[s.first..s.first + width];
+        for j in 0..width {
+            r[j] += s.w[j] * c;
+        }
+        return;
+    }
+    if D == 2 {
+        let (f, st1) = (s.first, strides[1]);
+        match width {
+            2 => return kernels2d::scatter_scalar::<2>(b, f, st1, s.w, c),
+            3 => return kernels2d::scatter_scalar::<3>(b, f, st1, s.w, c),
+            4 => return kernels2d::scatter4_scalar(b, f, st1, s.w, c),
+            5 => return kernels2d::scatter_scalar::<5>(b, f, st1, s.w, c),
+            _ => {}
+        }
+    }
+    if D == 3 {
+        let (f, st) = (s.first, (strides[1], strides[2]));
+        match width {
+            2 => return kernels3d::scatter_scalar::<2>(b, f, st, s.w, c),
+            3 => return kernels3d::scatter_scalar::<3>(b, f, st, s.w, c),
+            4 => return kernels3d::scatter4_scalar(b, f, st, s.w, c),
+            5 => return kernels3d::scatter_scalar::<5>(b, f, st, s.w, c),
+            _ => {}
+        }
+    }
+    visit::<D, _>(s, width, strides, |k, wt, _| b[k] += wt * c);
+}

@@ -67,6 +67,47 @@ pub(crate) fn scatter<const W: usize>(
     }
 }
 
+/// The gradient $\nabla[s]^P$ of one padded scalar field `s` at one particle: the `A` row of
+/// [`gather`] for one component, the same operations (so the same bits).
+#[inline(always)]
+pub(crate) fn gradient<const W: usize>(
+    s: &[f64],
+    first: usize,
+    stride: usize,
+    w: &[f64],
+    dw: &[f64],
+) -> [f64; 2] {
+    let (w0, w1) = split::<W>(w);
+    let (d0, d1) = split::<W>(dw);
+    let (mut rw, mut rd) = ([0.0; W], [0.0; W]);
+    for j1 in 0..W {
+        let row = first + j1 * stride;
+        let x: &[f64; W] = s[row..row + W].try_into().expect("row of width W");
+        let (a, b) = (w1[j1], d1[j1]);
+        for l in 0..W {
+            rw[l] += a * x[l];
+            rd[l] += b * x[l];
+        }
+    }
+    let dot = |x: &[f64; W], y: &[f64; W]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+    [dot(&d0, &rw), dot(&w0, &rd)]
+}
+
+/// Add $c\,\psi_k$ over one particle's stencil into one padded scalar field `b`: one
+/// component of [`scatter`] (the same bits).
+#[inline(always)]
+pub(crate) fn scatter_scalar<const W: usize>(b: &mut [f64], first: usize, stride: usize, w: &[f64], c: f64) {
+    let (w0, w1) = split::<W>(w);
+    for j1 in 0..W {
+        let row = first + j1 * stride;
+        let cw = w1[j1] * c;
+        let r: &mut [f64; W] = (&mut b[row..row + W]).try_into().expect("row of width W");
+        for l in 0..W {
+            r[l] += w0[l] * cw;
+        }
+    }
+}
+
 /// The two axes' 1D weights of a 2D stencil, `[axis 0 | axis 1]`.
 #[inline(always)]
 fn split<const W: usize>(w: &[f64]) -> ([f64; W], [f64; W]) {
@@ -144,5 +185,34 @@ pub(crate) fn scatter4(b0: &mut [f64], b1: &mut [f64], first: usize, stride: usi
         b0[row..row + 4].copy_from_slice(r0.as_array());
         let r1 = load4(b1, row) + w0 * f64x4::splat(c1);
         b1[row..row + 4].copy_from_slice(r1.as_array());
+    }
+}
+
+/// [`gradient`] for the cubic (`W = 4`), one SIMD register per row: the operations of
+/// [`gather4`]'s gradient for one component (the same bits).
+#[inline(always)]
+pub(crate) fn gradient4(s: &[f64], first: usize, stride: usize, w: &[f64], dw: &[f64]) -> [f64; 2] {
+    let (w0, d0) = (load4(w, 0), load4(dw, 0));
+    let zero = f64x4::splat(0.0);
+    let (mut rw, mut rd) = (zero, zero);
+    let bx = &s[first..first + 3 * stride + 4];
+    for j1 in 0..4 {
+        let x = load4(bx, j1 * stride);
+        rw += f64x4::splat(w[4 + j1]) * x;
+        rd += f64x4::splat(dw[4 + j1]) * x;
+    }
+    let t = sums4([d0 * rw, w0 * rd, zero, zero]);
+    [t[0], t[1]]
+}
+
+/// [`scatter_scalar`] for the cubic (`W = 4`): one component of [`scatter4`] (the same bits).
+#[inline(always)]
+pub(crate) fn scatter4_scalar(b: &mut [f64], first: usize, stride: usize, w: &[f64], c: f64) {
+    let w0 = load4(w, 0);
+    let bx = &mut b[first..first + 3 * stride + 4];
+    for j1 in 0..4 {
+        let row = j1 * stride;
+        let r = load4(bx, row) + w0 * f64x4::splat(w[4 + j1] * c);
+        bx[row..row + 4].copy_from_slice(r.as_array());
     }
 }

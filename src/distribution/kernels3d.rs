@@ -78,17 +78,30 @@ pub(crate) fn scatter<const W: usize>(
     w: &[f64],
     c: [f64; 3],
 ) {
-    let [w0, w1, w2] = split::<W>(w);
     for (bc, cc) in b.into_iter().zip(c) {
-        for j2 in 0..W {
-            let c2 = w2[j2] * cc;
-            for j1 in 0..W {
-                let row = first + j1 * s1 + j2 * s2;
-                let cw = w1[j1] * c2;
-                let r: &mut [f64; W] = (&mut bc[row..row + W]).try_into().expect("row of width W");
-                for l in 0..W {
-                    r[l] += w0[l] * cw;
-                }
+        scatter_scalar::<W>(bc, first, (s1, s2), w, cc);
+    }
+}
+
+/// Add $c\,\psi_k$ over one particle's stencil into one padded scalar field `b` (one
+/// component of [`scatter`]).
+#[inline(always)]
+pub(crate) fn scatter_scalar<const W: usize>(
+    b: &mut [f64],
+    first: usize,
+    (s1, s2): (usize, usize),
+    w: &[f64],
+    c: f64,
+) {
+    let [w0, w1, w2] = split::<W>(w);
+    for j2 in 0..W {
+        let c2 = w2[j2] * c;
+        for j1 in 0..W {
+            let row = first + j1 * s1 + j2 * s2;
+            let cw = w1[j1] * c2;
+            let r: &mut [f64; W] = (&mut b[row..row + W]).try_into().expect("row of width W");
+            for l in 0..W {
+                r[l] += w0[l] * cw;
             }
         }
     }
@@ -147,17 +160,22 @@ pub(crate) fn gather4<const V: bool, const A: bool>(
 /// [`scatter`] for the cubic (`W = 4`), one register per row and component.
 #[inline(always)]
 pub(crate) fn scatter4(b: [&mut [f64]; 3], first: usize, (s1, s2): (usize, usize), w: &[f64], c: [f64; 3]) {
-    let w0 = load4(w, 0);
-    let span = 3 * s1 + 3 * s2 + 4;
     for (bc, cc) in b.into_iter().zip(c) {
-        let bx = &mut bc[first..first + span];
-        for j2 in 0..4 {
-            let c2 = w[8 + j2] * cc;
-            for j1 in 0..4 {
-                let row = j1 * s1 + j2 * s2;
-                let r = w0.mul_add(f64x4::splat(w[4 + j1] * c2), load4(bx, row));
-                bx[row..row + 4].copy_from_slice(r.as_array());
-            }
+        scatter4_scalar(bc, first, (s1, s2), w, cc);
+    }
+}
+
+/// [`scatter_scalar`] for the cubic (`W = 4`): one component of [`scatter4`].
+#[inline(always)]
+pub(crate) fn scatter4_scalar(b: &mut [f64], first: usize, (s1, s2): (usize, usize), w: &[f64], c: f64) {
+    let w0 = load4(w, 0);
+    let bx = &mut b[first..first + 3 * s1 + 3 * s2 + 4];
+    for j2 in 0..4 {
+        let c2 = w[8 + j2] * c;
+        for j1 in 0..4 {
+            let row = j1 * s1 + j2 * s2;
+            let r = w0.mul_add(f64x4::splat(w[4 + j1] * c2), load4(bx, row));
+            bx[row..row + 4].copy_from_slice(r.as_array());
         }
     }
 }

@@ -110,6 +110,51 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
             gb.copy_from_slice(&ab[..D]);
         }
     }
+    /// $b = [c]^G$ and the scalar spread `out` $= [s]^G$ (`s`: one per particle) in one sweep
+    /// over the stencils, bit for bit [`spread`](Self::spread) and
+    /// [`spread_scalar`](Self::spread_scalar) (the default calls both).
+    fn spread_with_scalar(&mut self, c: &[f64], s: &[f64], b: &mut GridField<D>, out: &mut [f64]) {
+        self.spread(c, b);
+        self.spread_scalar(s, out);
+    }
+    /// Fused pass with a scalar field: at each particle $v_\beta = [u]^P_\beta$, $A_\beta$ and
+    /// $g_\beta = \nabla[f]^P_\beta$ (`f` one per node; empty: $g = 0$), then
+    /// `map(β, v_β, A_β, g_β, c_β, e_β)` writes the vector $c_\beta$ (a `D`-slice of `out.0`)
+    /// and the extras $e_\beta$ (an `out.2`-slice of `out.1`); with `b`, the new `c` is spread
+    /// into it as by [`gradient_map_spread`](Self::gradient_map_spread). The same bits as
+    /// [`gather`](Self::gather), [`gather_scalar_gradient`](Self::gather_scalar_gradient) and
+    /// [`spread`](Self::spread) (the default calls them).
+    fn gather_map<F>(
+        &mut self,
+        u: &GridField<D>,
+        f: &[f64],
+        map: F,
+        (c, extra, es): (&mut [f64], &mut [f64], usize),
+        b: Option<&mut GridField<D>>,
+    ) where
+        F: Fn(usize, &[f64], &[f64], &[f64], &mut [f64], &mut [f64]) + Sync,
+    {
+        let n = self.particles();
+        let (mut v, mut a, mut g) = (vec![0.0; n * D], vec![0.0; n * D * D], vec![0.0; n * D]);
+        self.gather(u, Some(&mut v), Some(&mut a));
+        if !f.is_empty() {
+            self.gather_scalar_gradient(f, &mut g);
+        }
+        for beta in 0..n {
+            let (r, rr) = (beta * D..beta * D + D, beta * D * D..(beta + 1) * D * D);
+            map(
+                beta,
+                &v[r.clone()],
+                &a[rr],
+                &g[r.clone()],
+                &mut c[r],
+                &mut extra[beta * es..(beta + 1) * es],
+            );
+        }
+        if let Some(b) = b {
+            self.spread(c, b);
+        }
+    }
     /// Fused pass: at each particle compute $v_\beta = \[u\]^P_\beta$ and $A_\beta$, let
     /// `f(β, v_β, A_β, c_β, e_β)` write a new particle vector $c_\beta$ (a `D`-slice of `c`)
     /// and per-particle extras $e_\beta$ (an `extra_stride`-slice of `extra`; stride 0 with an

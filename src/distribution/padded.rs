@@ -56,16 +56,20 @@ impl<const D: usize> Padded<D> {
     /// Copy the periodic field `u` onto the padded layout `out` (component-major, `len` per
     /// component), row by row.
     pub fn fill(&self, u: &GridField<D>, out: &mut [f64]) {
-        let Padded { len, row_len, n0, ref row_start, .. } = *self;
         // The components in parallel (as `fold`).
-        out[..D * len].par_chunks_mut(len).enumerate().for_each(|(c, dst)| {
-            let src = u.component(c);
-            for (row, &start) in dst.chunks_exact_mut(row_len).zip(row_start) {
-                let from = &src[start as usize..start as usize + n0];
-                row[..n0].copy_from_slice(from);
-                row[n0..].copy_from_slice(&from[..row_len - n0]);
-            }
+        out[..D * self.len].par_chunks_mut(self.len).enumerate().for_each(|(c, dst)| {
+            self.fill_scalar(u.component(c), dst);
         });
+    }
+
+    /// Copy one periodic scalar field `src` onto one padded component `dst` (`len` nodes).
+    pub fn fill_scalar(&self, src: &[f64], dst: &mut [f64]) {
+        let Padded { row_len, n0, ref row_start, .. } = *self;
+        for (row, &start) in dst.chunks_exact_mut(row_len).zip(row_start) {
+            let from = &src[start as usize..start as usize + n0];
+            row[..n0].copy_from_slice(from);
+            row[n0..].copy_from_slice(&from[..row_len - n0]);
+        }
     }
 
     /// Fold padded scatter buffers onto the periodic grid `b`, buffer after buffer in a fixed
@@ -74,28 +78,34 @@ impl<const D: usize> Padded<D> {
     /// to its periodic row and its last `row_len - n0` to the start of that row (the same
     /// order as node by node).
     pub fn fold(&self, bufs: &[Vec<f64>], bands: &[(usize, usize)], b: &mut GridField<D>) {
-        let Padded { len, row_len, n0, ref row_start, .. } = *self;
-        b.components_mut().into_par_iter().enumerate().for_each(|(c, dst)| {
-            dst.fill(0.0);
-            for (buf, &(lo, hi)) in bufs.iter().zip(bands) {
-                let src = &buf[c * len + lo..c * len + hi];
-                let starts = &row_start[lo / row_len..hi / row_len];
-                for (row, &start) in src.chunks_exact(row_len).zip(starts) {
-                    let to = &mut dst[start as usize..start as usize + n0];
-                    for (t, x) in to.iter_mut().zip(&row[..n0]) {
-                        *t += x;
-                    }
-                    for (t, x) in to.iter_mut().zip(&row[n0..]) {
-                        *t += x;
-                    }
-                }
-            }
-        });
+        b.components_mut()
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, dst)| self.fold_component(bufs, bands, c, dst));
     }
 
-    /// Zero the band `[lo, hi)` of a scatter buffer, every component.
-    pub fn zero_band(&self, buf: &mut [f64], band: (usize, usize)) {
-        for c in 0..D {
+    /// [`fold`](Self::fold) of component `c` of the buffers onto the periodic field `dst`.
+    pub fn fold_component(&self, bufs: &[Vec<f64>], bands: &[(usize, usize)], c: usize, dst: &mut [f64]) {
+        let Padded { len, row_len, n0, ref row_start, .. } = *self;
+        dst.fill(0.0);
+        for (buf, &(lo, hi)) in bufs.iter().zip(bands) {
+            let src = &buf[c * len + lo..c * len + hi];
+            let starts = &row_start[lo / row_len..hi / row_len];
+            for (row, &start) in src.chunks_exact(row_len).zip(starts) {
+                let to = &mut dst[start as usize..start as usize + n0];
+                for (t, x) in to.iter_mut().zip(&row[..n0]) {
+                    *t += x;
+                }
+                for (t, x) in to.iter_mut().zip(&row[n0..]) {
+                    *t += x;
+                }
+            }
+        }
+    }
+
+    /// Zero the band `[lo, hi)` of the first `comps` components of a scatter buffer.
+    pub fn zero_band(&self, buf: &mut [f64], band: (usize, usize), comps: usize) {
+        for c in 0..comps {
             buf[c * self.len + band.0..c * self.len + band.1].fill(0.0);
         }
     }

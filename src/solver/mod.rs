@@ -315,23 +315,41 @@ pub trait FixedPointProblem {
     fn map_derivative(&mut self, dx: &[f64], out: &mut [f64]) -> Result<(), MapError>;
 }
 
-/// Weighted max-norm of `gx - x`.
+/// Unknowns per parallel task of the norms below (shorter vectors run in one). A maximum
+/// is exact in any order, so the norms do not depend on the thread count.
+const NORM_TASK: usize = 1 << 14;
+
+/// Weighted max-norm of `gx - x` (NaN if any difference is).
 pub fn residual(weights: &[f64], x: &[f64], gx: &[f64]) -> f64 {
-    let mut r: f64 = 0.0;
-    for ((a, b), w) in x.iter().zip(gx).zip(weights) {
-        let d = (b - a).abs() * w;
-        if d.is_nan() {
-            return f64::NAN;
+    let part = |(x, (gx, w)): (&[f64], (&[f64], &[f64]))| {
+        let mut r: f64 = 0.0;
+        for ((a, b), w) in x.iter().zip(gx).zip(w) {
+            let d = (b - a).abs() * w;
+            if d.is_nan() {
+                return f64::NAN;
+            }
+            r = r.max(d);
         }
-        r = r.max(d);
+        r
+    };
+    if x.len() <= NORM_TASK {
+        return part((x, (gx, weights)));
     }
-    r
+    use rayon::prelude::*;
+    let chunks = x.par_chunks(NORM_TASK).zip(gx.par_chunks(NORM_TASK).zip(weights.par_chunks(NORM_TASK)));
+    chunks.map(part).reduce(|| 0.0, |a, b| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) })
 }
 
 /// The tolerance actually used at iterate `x`: `tol`, raised to the round-off floor
 /// $8\varepsilon \max_i w_i |x_i|$ below which the residual cannot be resolved.
 pub fn effective_tol(tol: f64, weights: &[f64], x: &[f64]) -> f64 {
-    let m = x.iter().zip(weights).fold(0.0f64, |m, (xi, w)| m.max((xi * w).abs()));
+    let part = |(x, w): (&[f64], &[f64])| x.iter().zip(w).fold(0.0f64, |m, (xi, w)| m.max((xi * w).abs()));
+    let m = if x.len() <= NORM_TASK {
+        part((x, weights))
+    } else {
+        use rayon::prelude::*;
+        x.par_chunks(NORM_TASK).zip(weights.par_chunks(NORM_TASK)).map(part).reduce(|| 0.0, f64::max)
+    };
     tol.max(8.0 * f64::EPSILON * m)
 }
 

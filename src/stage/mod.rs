@@ -6,6 +6,7 @@
 //! so that $P' \cdot J' = P \cdot J$ holds to round-off whatever the solver tolerance.
 
 mod generic;
+mod generic_passes;
 mod left;
 mod midpoint;
 mod right;
@@ -147,7 +148,10 @@ pub(crate) fn position_momentum_weights<const D: usize>(
 
 /// Check a vector for NaN or Inf.
 pub(crate) fn check_finite(x: &[f64]) -> Result<(), MapError> {
-    if x.iter().all(|v| v.is_finite()) {
+    use rayon::prelude::*;
+    let finite = |c: &[f64]| c.iter().all(|v| v.is_finite());
+    let ok = if x.len() > 1 << 15 { x.par_chunks(1 << 13).all(finite) } else { finite(x) };
+    if ok {
         Ok(())
     } else {
         Err(MapError::NonFinite)
