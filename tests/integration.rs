@@ -5,6 +5,7 @@
 mod common;
 
 mod adjoint;
+mod adjoint_density;
 mod convergence;
 mod density;
 mod density_action;

@@ -16,7 +16,13 @@
 //! $(\bar A : \partial_X A)_l = \sum_{ij} \bar A_{ij}\,\partial_l A_{ij}$. Every product is
 //! built from the [`VpmDistribution`] methods (spread, gather, their position derivatives),
 //! so the transpose is exact for any distribution that implements them exactly.
+//!
+//! With masses (a [`FluidLagrangian`] with density) the core also forms the density
+//! $\rho(X)$, the force $F$ and their tangents and transposes (`mass.rs`): $u$ solves
+//! $\partial_u L(u, \rho) = S_X c$, $\delta u$ gains $-K\partial^2_{u\rho}L\,\delta\rho$, and the
+//! transpose takes a force cotangent $\bar F$ too.
 
+use super::mass::Mass;
 use super::AdjointError;
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
@@ -31,6 +37,11 @@ pub(crate) struct Core<const D: usize> {
     pub u: GridField<D>,
     /// $A_\beta$ at the sample point (`n D²`).
     pub a: Vec<f64>,
+    /// The force $F$ at the sample point and $\delta F$ of the last tangent (`n D` each;
+    /// zero without density).
+    pub f: Vec<f64>,
+    pub df: Vec<f64>,
+    mass: Mass,
     b: GridField<D>,
     db: GridField<D>,
     du: GridField<D>,
@@ -46,6 +57,9 @@ impl<const D: usize> Core<D> {
             c: Vec::new(),
             u: GridField::zeros(nodes),
             a: Vec::new(),
+            f: Vec::new(),
+            df: Vec::new(),
+            mass: Mass::default(),
             b: GridField::zeros(nodes),
             db: GridField::zeros(nodes),
             du: GridField::zeros(nodes),
@@ -56,29 +70,35 @@ impl<const D: usize> Core<D> {
         }
     }
 
-    /// Locate `x`, form $u$ and $A$ for momenta `c`.
+    /// Locate `x`, form $u$, $A$ and (with masses `m`; empty: none) $\rho$ and $F$ for
+    /// momenta `c`.
     pub fn setup<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         &mut self,
         lag: &mut L,
         dist: &mut X,
-        x: &[f64],
-        c: &[f64],
+        (x, c): (&[f64], &[f64]),
+        m: &[f64],
     ) -> Result<(), AdjointError> {
         let n = x.len() / D;
         dist.locate(x);
         self.c.clear();
         self.c.extend_from_slice(c);
         self.a.resize(n * D * D, 0.0);
+        self.f.resize(n * D, 0.0);
+        self.df.resize(n * D, 0.0);
         self.ones.resize(n * D, 0.0);
         self.row.resize(n * D, 0.0);
         self.work.resize(n * D * D, 0.0);
+        self.mass.density(dist, m);
         dist.spread(c, &mut self.b);
-        lag.velocity(&self.b, &[], &mut self.u)?;
+        lag.velocity(&self.b, &self.mass.rho, &mut self.u)?;
         dist.gather(&self.u, None, Some(&mut self.a));
+        self.mass.force(lag, dist, &self.u, &mut self.f);
         Ok(())
     }
 
-    /// Tangent: $(\delta X, \delta c) \mapsto (\delta v, \delta A)$.
+    /// Tangent: $(\delta X, \delta c) \mapsto (\delta v, \delta A)$, and $\delta F$ into
+    /// [`Self::df`].
     pub fn tangent<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         &mut self,
         lag: &mut L,
@@ -91,7 +111,9 @@ impl<const D: usize> Core<D> {
         dist.spread(dc, &mut self.db);
         dist.spread_position_derivative(&self.c, dx, &mut self.tmp);
         add_field(&mut self.db, &self.tmp);
-        lag.velocity_derivative(&self.u, &[], &self.db, &[], &mut self.du)?;
+        self.mass.tangent_density(dist, dx);
+        lag.velocity_derivative(&self.u, &self.mass.rho, &self.db, &self.mass.drho, &mut self.du)?;
+        self.mass.tangent_force(lag, dist, (&self.u, &self.du), dx, &mut self.df);
         dist.gather(&self.du, Some(dv), Some(da));
         dist.gradient_position_derivative(&self.u, dx, &mut self.work);
         let dd = D * D;
@@ -108,13 +130,13 @@ impl<const D: usize> Core<D> {
         Ok(())
     }
 
-    /// Transpose: $(\bar v, \bar A) \mapsto$ `xbar += ` $\bar X$, `cbar += ` $\bar c$.
+    /// Transpose: $(\bar v, \bar A, \bar F) \mapsto$ `xbar += ` $\bar X$, `cbar += ` $\bar c$
+    /// (`fbar` empty: $\bar F = 0$).
     pub fn transpose<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         &mut self,
         lag: &mut L,
         dist: &mut X,
-        vbar: &[f64],
-        abar: &[f64],
+        (vbar, abar, fbar): (&[f64], &[f64], &[f64]),
         xbar: &mut [f64],
         cbar: &mut [f64],
     ) -> Result<(), AdjointError> {
@@ -149,8 +171,11 @@ impl<const D: usize> Core<D> {
                 xbar[beta * D + l] += s;
             }
         }
-        // b̄ = K ū; c̄ += [b̄]^P; X̄ += c · A(b̄).
-        lag.velocity_derivative(&self.u, &[], &self.db, &[], &mut self.du)?;
+        // With density: the force's part of X̄ and −σ̄; b̄ = K(ū + L_uρ σ̄); ρ̄'s part of X̄.
+        self.mass.transpose_force(dist, fbar, xbar);
+        lag.velocity_derivative(&self.u, &self.mass.rho, &self.db, &self.mass.drho, &mut self.du)?;
+        self.mass.transpose_density(lag, dist, (&self.u, &self.du), xbar);
+        // c̄ += [b̄]^P; X̄ += c · A(b̄).
         dist.gather(&self.du, Some(&mut self.row), Some(&mut self.work));
         cbar.iter_mut().zip(&self.row).for_each(|(c, r)| *c += r);
         for beta in 0..n {

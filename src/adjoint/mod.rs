@@ -1,6 +1,8 @@
 //! Tangent-linear and discrete adjoint models of the schemes: exact derivatives of the
 //! discrete shooting map $z_0 = (Q_0, P_0) \mapsto z_N = (Q_N, P_N)$ for a Lagrangian $L(u)$
-//! without density (EPDiff-H¹ and every other [`crate::GridLagrangian`]).
+//! without density (EPDiff-H¹ and every other [`crate::GridLagrangian`]) and for a
+//! [`crate::FluidLagrangian`] with density, whose particles carry constant masses $m$ (a
+//! parameter of the map, given by [`Shooting::with_masses`]).
 //!
 //! Every scheme is a sequence of stages, and every stage an implicit map
 //! $$F(x; z_{in}) = 0,\qquad z_{out} = H(x; z_{in})$$
@@ -22,12 +24,20 @@
 //! [`Checkpointing`] picks $k$ ($k \approx \sqrt{N/s}$ by default, or the best $k$ under a
 //! state budget).
 //!
+//! With density every stage is the generic discrete-action stage, linearised in `theta.rs`;
+//! its core gains the density $\rho = \[m\]^G/V$ and the force
+//! $F = m\nabla\[\partial_\rho L/V\]^P$ with their transposes (`mass.rs`), which need only the
+//! Lagrangian's `velocity_derivative` and `density_derivative_derivative` (its Hessian
+//! being symmetric).
+//!
 //! The forward map is the [`crate::Integrator`]'s own stages, run one stage at a time, so the
 //! derivative is that of the map the integrator computes (up to its solver tolerance: solve
 //! tightly, e.g. `tol = 1e-13` with Newton, when comparing with finite differences).
 
 mod core;
+mod mass;
 mod stage;
+mod theta;
 mod trajectory;
 
 use std::fmt;
@@ -105,7 +115,7 @@ pub struct AdjointInfo {
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum AdjointError {
-    /// The model or scheme is outside what the adjoint covers (density, custom φ maps).
+    /// The model or scheme is outside what the adjoint covers (custom φ maps, the near field).
     Unsupported { reason: String },
     /// Bad arguments (lengths, step size, parameters); the message names them.
     BadInput { reason: String },

@@ -17,19 +17,25 @@
 //! then $\delta z_{out} = H_x\delta x + H_z\delta z$. Adjoint: solve
 //! $F_x^\top\lambda = -H_x^\top\bar z_{out}$, then $\bar z_{in} = H_z^\top\bar z_{out} + F_z^\top\lambda$.
 //! Both solves run GMRES ([`crate::linalg::gmres`]) on the matrix-free products.
+//!
+//! A Lagrangian with density runs every stage as the generic stage: [`Kind::Theta`], with
+//! unknown $(Q', \Pi)$ and the masses' density and force (equations in `theta.rs`).
 
 use super::core::Core;
+use super::theta::ThetaLin;
 use super::{AdjointError, AdjointParams};
 use crate::distribution::VpmDistribution;
 use crate::lagrangian::FluidLagrangian;
 use crate::linalg::gmres::{gmres, GmresParams, GmresWorkspace};
 
 /// Which stage equations.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Kind {
     Left,
     Right,
     Midpoint,
+    /// The generic stage with density, sampled at θ (0 `Left`, 1 `Right`, ½ `Midpoint`).
+    Theta(f64),
 }
 
 /// A stage linearised at its solution.
@@ -39,7 +45,10 @@ pub(crate) struct StageLin<const D: usize> {
     tau: f64,
     /// Input momenta $P$.
     p: Vec<f64>,
+    /// Masses (empty: none).
+    m: Vec<f64>,
     core: Core<D>,
+    theta: ThetaLin,
     dv: Vec<f64>,
     da: Vec<f64>,
     abar: Vec<f64>,
@@ -54,7 +63,7 @@ pub(crate) struct StageLin<const D: usize> {
 }
 
 /// `out_β += s · p_β A_β` (row vector times matrix).
-fn add_pa<const D: usize>(p: &[f64], a: &[f64], s: f64, beta: usize, out: &mut [f64]) {
+pub(super) fn add_pa<const D: usize>(p: &[f64], a: &[f64], s: f64, beta: usize, out: &mut [f64]) {
     for j in 0..D {
         let mut acc = 0.0;
         for i in 0..D {
@@ -65,7 +74,7 @@ fn add_pa<const D: usize>(p: &[f64], a: &[f64], s: f64, beta: usize, out: &mut [
 }
 
 /// `out_β += s · A_β λ_β` (matrix times column).
-fn add_al<const D: usize>(a: &[f64], lam: &[f64], s: f64, beta: usize, out: &mut [f64]) {
+pub(super) fn add_al<const D: usize>(a: &[f64], lam: &[f64], s: f64, beta: usize, out: &mut [f64]) {
     for i in 0..D {
         let mut acc = 0.0;
         for j in 0..D {
@@ -76,7 +85,7 @@ fn add_al<const D: usize>(a: &[f64], lam: &[f64], s: f64, beta: usize, out: &mut
 }
 
 /// `abar_β += s · p_β ⊗ λ_β`.
-fn add_outer<const D: usize>(p: &[f64], lam: &[f64], s: f64, beta: usize, abar: &mut [f64]) {
+pub(super) fn add_outer<const D: usize>(p: &[f64], lam: &[f64], s: f64, beta: usize, abar: &mut [f64]) {
     for i in 0..D {
         for j in 0..D {
             abar[beta * D * D + i * D + j] += s * p[beta * D + i] * lam[beta * D + j];
@@ -90,7 +99,9 @@ impl<const D: usize> StageLin<D> {
             kind: Kind::Left,
             tau: 0.0,
             p: Vec::new(),
+            m: Vec::new(),
             core: Core::new(nodes),
+            theta: ThetaLin::default(),
             dv: Vec::new(),
             da: Vec::new(),
             abar: Vec::new(),
@@ -108,9 +119,15 @@ impl<const D: usize> StageLin<D> {
     /// Number of unknowns.
     pub fn dim(&self) -> usize {
         match self.kind {
-            Kind::Midpoint => 2 * self.p.len(),
+            Kind::Midpoint | Kind::Theta(_) => 2 * self.p.len(),
             _ => self.p.len(),
         }
+    }
+
+    /// The particles' masses for [`Kind::Theta`] stages.
+    pub fn set_masses(&mut self, m: &[f64]) {
+        self.m.clear();
+        self.m.extend_from_slice(m);
     }
 
     /// Linearise stage `kind` of step `tau` from input `(q0, p0)` to output `(q1, p1)`.
@@ -130,12 +147,16 @@ impl<const D: usize> StageLin<D> {
         self.p.clear();
         self.p.extend_from_slice(p0);
         match kind {
-            Kind::Left => self.core.setup(lag, dist, q0, p1)?,
-            Kind::Right => self.core.setup(lag, dist, q1, p0)?,
+            Kind::Left => self.core.setup(lag, dist, (q0, p1), &[])?,
+            Kind::Right => self.core.setup(lag, dist, (q1, p0), &[])?,
             Kind::Midpoint => {
                 let y: Vec<f64> = q0.iter().zip(q1).map(|(a, b)| 0.5 * (a + b)).collect();
                 let pi: Vec<f64> = p0.iter().zip(p1).map(|(a, b)| 0.5 * (a + b)).collect();
-                self.core.setup(lag, dist, &y, &pi)?;
+                self.core.setup(lag, dist, (&y, &pi), &[])?;
+            }
+            Kind::Theta(theta) => {
+                let (x, pi) = self.theta.setup::<D>((theta, tau), (q0, p0), (q1, p1));
+                self.core.setup(lag, dist, (&x, &pi), &self.m)?;
             }
         }
         let m = self.dim();
@@ -214,6 +235,7 @@ impl<const D: usize> StageLin<D> {
                     add_pa::<D>(pi, da, h, beta, f2);
                 }
             }
+            Kind::Theta(_) => self.theta.apply(&mut self.core, lag, dist, (dx, dz), (df, dzo))?,
         }
         Ok(())
     }
@@ -248,7 +270,7 @@ impl<const D: usize> StageLin<D> {
                     add_al::<D>(a, lam, tau, beta, xbar);
                     add_outer::<D>(pi, lam, tau, beta, abar);
                 }
-                self.core.transpose(lag, dist, vbar, abar, qb, xbar)?;
+                self.core.transpose(lag, dist, (vbar, abar, &[]), qb, xbar)?;
             }
             Kind::Right => {
                 // dF = dY − dQ − τ dv; dQ' = dY; dP' = dP(I−τA) − τP dA.
@@ -263,7 +285,7 @@ impl<const D: usize> StageLin<D> {
                     add_al::<D>(a, po, -tau, beta, pb);
                     add_outer::<D>(&self.p, po, -tau, beta, abar);
                 }
-                self.core.transpose(lag, dist, vbar, abar, xbar, pb)?;
+                self.core.transpose(lag, dist, (vbar, abar, &[]), xbar, pb)?;
             }
             Kind::Midpoint => {
                 let h = 0.5 * tau;
@@ -281,8 +303,9 @@ impl<const D: usize> StageLin<D> {
                     add_al::<D>(a, l2, h, beta, pib);
                     add_outer::<D>(pi, l2, h, beta, abar);
                 }
-                self.core.transpose(lag, dist, vbar, abar, yb, pib)?;
+                self.core.transpose(lag, dist, (vbar, abar, &[]), yb, pib)?;
             }
+            Kind::Theta(_) => self.theta.apply_t(&mut self.core, lag, dist, (lam, zo), (xbar, zbar))?,
         }
         Ok(())
     }

@@ -1,9 +1,11 @@
 //! Sweeps over a trajectory: the forward map stage by stage, the tangent-linear sweep and
 //! the checkpointed reverse sweep (see the module docs of [`crate::adjoint`]).
 
+use super::mass::Mass;
 use super::stage::{Kind, StageLin};
 use super::{AdjointError, AdjointInfo, AdjointParams, Checkpointing};
 use crate::distribution::VpmDistribution;
+use crate::grid::GridField;
 use crate::integrator::Integrator;
 use crate::lagrangian::FluidLagrangian;
 use crate::scheme::{ConstraintSample, Scheme, Stage};
@@ -12,8 +14,13 @@ use crate::state::ParticleState;
 /// The shooting map of an integrator with its tangent and adjoint.
 pub struct Shooting<const D: usize, L, X> {
     integ: Integrator<D, L, X>,
-    /// Per stage: kind, fraction of Δt, the one-stage scheme that runs it.
-    stages: Vec<(Kind, f64, Scheme)>,
+    /// Per stage: kind (without density), fraction of Δt, the one-stage scheme that runs it,
+    /// θ of its sample (the kind with density).
+    stages: Vec<(Kind, f64, Scheme, f64)>,
+    /// The particles' masses (empty: none).
+    masses: Vec<f64>,
+    /// Whether the Lagrangian uses a density.
+    density: bool,
     /// Index of the stage scheme the integrator holds.
     current: Option<usize>,
     params: AdjointParams,
@@ -46,14 +53,13 @@ pub struct Gradient {
 }
 
 impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L, X> {
-    /// The shooting map of `integ` (its scheme and solver). Fails for a Lagrangian with
-    /// density, a near field or a scheme with custom φ maps.
+    /// The shooting map of `integ` (its scheme and solver). Fails for a near field or a
+    /// scheme with custom φ maps. A Lagrangian with density needs the particles' masses
+    /// ([`Self::with_masses`]).
     pub fn new(integ: Integrator<D, L, X>, params: AdjointParams) -> Result<Self, AdjointError> {
         params.validate()?;
         let mut integ = integ;
-        if integ.parts_mut().0.uses_density() {
-            return Err(AdjointError::Unsupported { reason: "the Lagrangian uses a density".into() });
-        }
+        let density = integ.parts_mut().0.uses_density();
         if integ.near_field().is_some() {
             return Err(AdjointError::Unsupported {
                 reason: "the near field (vpm::nearfield) is not linearised by the adjoint".into(),
@@ -61,10 +67,10 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
         }
         let mut stages = Vec::new();
         for (i, st) in integ.scheme().stages().iter().enumerate() {
-            let kind = match st.sample {
-                ConstraintSample::Left => Kind::Left,
-                ConstraintSample::Right => Kind::Right,
-                ConstraintSample::Midpoint => Kind::Midpoint,
+            let (kind, theta) = match st.sample {
+                ConstraintSample::Left => (Kind::Left, 0.0),
+                ConstraintSample::Right => (Kind::Right, 1.0),
+                ConstraintSample::Midpoint => (Kind::Midpoint, 0.5),
                 ConstraintSample::Custom(_) => {
                     return Err(AdjointError::Unsupported {
                         reason: format!("stage {i} has a custom φ map")
@@ -77,10 +83,47 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
                 false,
                 vec![Stage { sample: st.sample.clone(), fraction: 1.0 }],
             );
-            stages.push((kind, st.fraction, one));
+            stages.push((kind, st.fraction, one, theta));
         }
         let nodes = integ.parts_mut().0.grid().nodes();
-        Ok(Self { integ, stages, current: None, params, lin: StageLin::new(nodes) })
+        let lin = StageLin::new(nodes);
+        Ok(Self { integ, stages, masses: Vec::new(), density, current: None, params, lin })
+    }
+
+    /// The particles' constant masses $m_\beta \ge 0$ (one per particle), for a Lagrangian
+    /// with density; [`AdjointError::BadInput`] for a negative or non-finite mass, or for a
+    /// Lagrangian without density.
+    pub fn with_masses(mut self, m: Vec<f64>) -> Result<Self, AdjointError> {
+        let bad = |reason: String| Err(AdjointError::BadInput { reason });
+        if !self.density {
+            return bad("masses given, but the Lagrangian has no density".into());
+        }
+        if let Some(k) = m.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+            return bad(format!("mass {k} is {}: masses must be finite and >= 0", m[k]));
+        }
+        self.lin.set_masses(&m);
+        self.masses = m;
+        Ok(self)
+    }
+
+    /// The masses (empty: none).
+    pub fn masses(&self) -> &[f64] {
+        &self.masses
+    }
+
+    /// Whether the stages run with a density (as the integrator decides: a Lagrangian with
+    /// density and some positive mass).
+    fn with_density(&self) -> bool {
+        self.density && self.masses.iter().any(|&m| m > 0.0)
+    }
+
+    /// The linearised equations of stage `s`.
+    fn kind(&self, s: usize) -> Kind {
+        if self.with_density() {
+            Kind::Theta(self.stages[s].3)
+        } else {
+            self.stages[s].0
+        }
     }
 
     /// The integrator (its scheme is replaced by one stage at a time while sweeping).
@@ -114,6 +157,13 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
         if let Some(k) = q0.iter().chain(p0).position(|v| !v.is_finite()) {
             return bad(format!("entry {k} of (q0, p0) is not finite"));
         }
+        if self.density && self.masses.len() != q0.len() / D {
+            return bad(format!(
+                "the Lagrangian uses a density: {} masses given (Shooting::with_masses) for {} particles",
+                self.masses.len(),
+                q0.len() / D
+            ));
+        }
         Ok(())
     }
 
@@ -125,6 +175,11 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
         }
         let n = z.len() / 2;
         let mut st = ParticleState::<D>::new(z[..n].to_vec(), z[n..].to_vec());
+        if !self.masses.is_empty() {
+            st = st
+                .with_masses(self.masses.clone())
+                .map_err(|e| AdjointError::BadInput { reason: e.to_string() })?;
+        }
         self.integ.step(&mut st, self.stages[s].1 * dt)?;
         z[..n].copy_from_slice(&st.q);
         z[n..].copy_from_slice(&st.p);
@@ -137,6 +192,25 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
             self.run_stage(s, dt, z)?;
         }
         Ok(())
+    }
+
+    /// The Hamiltonian $H(Q, P) = \langle b, u\rangle - L(u, \rho)$ and its gradient
+    /// $\partial H/\partial P = \[u\]^P(Q)$, with $b = \[P\]^G(Q)$, $\rho = \[m\]^G(Q)/V$ (with
+    /// density) and $\partial_u L(u, \rho) = b$.
+    pub fn energy(&mut self, q: &[f64], p: &[f64]) -> Result<(f64, Vec<f64>), AdjointError> {
+        self.check(q, p, 1.0)?;
+        let m: &[f64] = if self.with_density() { &self.masses } else { &[] };
+        let (lag, dist) = self.integ.parts_mut();
+        let nodes = lag.grid().nodes();
+        let (mut b, mut u) = (GridField::<D>::zeros(nodes), GridField::<D>::zeros(nodes));
+        dist.locate(q);
+        let mut mass = Mass::default();
+        mass.density(dist, m);
+        dist.spread(p, &mut b);
+        lag.velocity(&b, &mass.rho, &mut u)?;
+        let mut v = vec![0.0; p.len()];
+        dist.gather(&u, Some(&mut v), None);
+        Ok((lag.energy(&b, &u, &mass.rho), v))
     }
 
     /// $(Q_N, P_N)$ after `steps` steps of `dt` from $(Q_0, P_0)$.
@@ -181,8 +255,8 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
             for s in 0..self.stages.len() {
                 let zin = z.clone();
                 self.run_stage(s, dt, &mut z)?;
+                let (kind, frac) = (self.kind(s), self.stages[s].1);
                 let (lag, dist) = self.integ.parts_mut();
-                let (kind, frac) = (self.stages[s].0, self.stages[s].1);
                 self.lin.setup(lag, dist, kind, frac * dt, (&zin[..n], &zin[n..]), (&z[..n], &z[n..]))?;
                 for d in dz.iter_mut() {
                     info.matvecs +=
@@ -264,8 +338,8 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
             for idx in (0..(s1 - s0) * s).rev() {
                 let (st, step) = (idx % s, s0 + idx / s);
                 let (zin, zout) = (&states[idx], &states[idx + 1]);
+                let (kind, frac) = (self.kind(st), self.stages[st].1);
                 let (lag, dist) = self.integ.parts_mut();
-                let (kind, frac) = (self.stages[st].0, self.stages[st].1);
                 self.lin.setup(
                     lag,
                     dist,
