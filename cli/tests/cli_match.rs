@@ -6,7 +6,7 @@
 mod cli_support;
 use cli_support::*;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 const N: usize = 6;
 const SIGMA: f64 = 0.1;
@@ -199,20 +199,6 @@ fn exact_shooting_recovers_the_momenta_that_made_the_target() {
     assert!(out.join("plots/convergence.png").exists() && out.join("plots/matching.png").exists());
 }
 
-/// `vpm match` (and `check`) with `sets` exits 2 naming `needle`.
-fn refused(t: &Tmp, sp: &Path, sets: &[&str], needle: &str) {
-    let o = vpm_match(sp, &t.path("bad"), sets);
-    assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", stderr(&o));
-    assert!(stderr(&o).contains(needle), "{sets:?}: expected {needle:?} in {}", stderr(&o));
-    let mut args = vec!["check", sp.to_str().unwrap()];
-    for s in sets {
-        args.extend(["--set", s]);
-    }
-    let o = vpm(&args);
-    assert_eq!(o.status.code(), Some(2), "check {sets:?}: {}", stderr(&o));
-    assert!(stderr(&o).contains(needle), "check {sets:?}: expected {needle:?} in {}", stderr(&o));
-}
-
 #[test]
 fn bad_matching_input_exits_2_naming_the_key_or_file() {
     let t = Tmp::new("match-bad");
@@ -246,7 +232,12 @@ fn bad_matching_input_exits_2_naming_the_key_or_file() {
         (&["matching.sigma=0", "matching.optimizer=\"lbfgs\""], "matching.optimizer"),
         (&["matching.sigmaa=1"], "did you mean \"matching.sigma\""),
         (&["matching.kind=\"curves\"", "matching.sigma=0"], "matching.sigma"),
-        (&["model.name=\"epdiff-h1-potential\"", "model.g=1.0"], "model.name"),
+        // A model with density needs the template's masses (tests/cli_match_density.rs).
+        (&["model.name=\"epdiff-h1-potential\"", "model.g=1.0"], "matching.mass_file: required"),
+        (
+            &["matching.mass_file=\"template.npy\""],
+            "matching.mass_file: model.name = \"epdiff-h1\" has no advected density",
+        ),
     ];
     for (sets, needle) in cases {
         refused(&t, &sp, sets, needle);
@@ -256,7 +247,7 @@ fn bad_matching_input_exits_2_naming_the_key_or_file() {
         "swe.toml",
         &text.replace("name = \"epdiff-h1\"\nalpha = 0.15", "name = \"shallow-water\"\ng = 1.0"),
     );
-    refused(&t, &swe, &[], "model.name = \"shallow-water\"");
+    refused(&t, &swe, &[], "matching.mass_file: required for model.name = \"shallow-water\"");
     // A scene without [matching], and `vpm run` of a matching scene.
     let plain = t.write(
         "plain.toml",

@@ -9,7 +9,7 @@ use crate::error::{CliError, CliResult};
 pub use crate::input::{read_bounded, read_text_bounded, MAX_CSV_BYTES, MAX_INFO_BYTES};
 pub use crate::lock::FolderLock;
 pub use crate::manifest::{Tracked, MANIFEST};
-pub use crate::npy::{read_f64, read_int, read_particles, Array, IntArray};
+pub use crate::npy::{read_f64, read_int, read_masses, read_particles, Array, IntArray};
 pub use crate::output::{git_hash, prepare_dir, rfc3339, write_file, write_npy};
 
 /// The signal (SIGINT, SIGTERM) that asked the `vpm` binary to stop, if one did: a command

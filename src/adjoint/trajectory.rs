@@ -94,6 +94,13 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
     /// with density; [`AdjointError::BadInput`] for a negative or non-finite mass, or for a
     /// Lagrangian without density.
     pub fn with_masses(mut self, m: Vec<f64>) -> Result<Self, AdjointError> {
+        self.set_masses(m)?;
+        Ok(self)
+    }
+
+    /// Replace the masses (as [`Self::with_masses`]; e.g. with zero masses appended for
+    /// passive points shot along).
+    pub fn set_masses(&mut self, m: Vec<f64>) -> Result<(), AdjointError> {
         let bad = |reason: String| Err(AdjointError::BadInput { reason });
         if !self.density {
             return bad("masses given, but the Lagrangian has no density".into());
@@ -103,7 +110,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Shooting<D, L
         }
         self.lin.set_masses(&m);
         self.masses = m;
-        Ok(self)
+        Ok(())
     }
 
     /// The masses (empty: none).

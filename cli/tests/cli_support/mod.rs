@@ -66,6 +66,20 @@ pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
+/// `vpm match` (and `check`) of `sp` with `sets` exits 2 naming `needle`.
+pub fn refused(t: &Tmp, sp: &Path, sets: &[&str], needle: &str) {
+    let o = vpm_match(sp, &t.path("bad"), sets);
+    assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", stderr(&o));
+    assert!(stderr(&o).contains(needle), "{sets:?}: expected {needle:?} in {}", stderr(&o));
+    let mut args = vec!["check", sp.to_str().unwrap()];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = vpm(&args);
+    assert_eq!(o.status.code(), Some(2), "check {sets:?}: {}", stderr(&o));
+    assert!(stderr(&o).contains(needle), "check {sets:?}: expected {needle:?} in {}", stderr(&o));
+}
+
 /// Assert success and return stdout.
 pub fn ok(o: &Output) -> String {
     assert!(

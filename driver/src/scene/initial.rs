@@ -161,7 +161,7 @@ pub(super) fn resolve_initial(
         spec.momentum.push(MomentumSpec { amplitude: pr.amplitude.clone(), shape });
     }
     spec.density = check_density(ini, dim)?;
-    check_masses(ini, name, model)?;
+    check_masses(ini, name, model, needs_initial)?;
     for (i, pk) in ini.peakons.iter().enumerate() {
         spec.peakons.push(point(&format!("initial.peakons[{i}]"), pk, dim, (kind, model))?);
     }
@@ -305,8 +305,9 @@ fn check_wave(k: &str, pr: &DensityProfile, dim: usize) -> CliResult<Option<(Vec
     Ok(Some((n.clone(), phase)))
 }
 
-/// Masses are given exactly when the model needs them, in one way.
-fn check_masses(ini: &Initial, name: &str, model: &dyn Configured) -> CliResult<()> {
+/// Masses are given exactly when the model needs them, in one way (a command that needs no
+/// initial condition, given none, brings its own particles and masses: `vpm match`).
+fn check_masses(ini: &Initial, name: &str, model: &dyn Configured, needs_initial: bool) -> CliResult<()> {
     let given = ini.m_file.is_some() || !ini.density.is_empty();
     if !model.needs_mass() {
         if given {
@@ -322,6 +323,9 @@ fn check_masses(ini: &Initial, name: &str, model: &dyn Configured) -> CliResult<
         return Err(CliError::input(format!(
             "initial.q_file is given without initial.m_file: model {name:?} needs particle masses; with particle files, give them as initial.m_file"
         )));
+    }
+    if !given && !needs_initial && !has_initial(ini) {
+        return Ok(());
     }
     if !given {
         return Err(CliError::input(format!(

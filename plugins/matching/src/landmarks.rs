@@ -3,7 +3,7 @@
 use std::fmt;
 
 use vpm::adjoint::{AdjointError, Shooting};
-use vpm::{FluidLagrangian, GridField, LagrangianError, VpmDistribution};
+use vpm::{FluidLagrangian, LagrangianError, VpmDistribution};
 
 /// Why matching failed.
 #[derive(Clone, Debug, PartialEq)]
@@ -137,18 +137,11 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Landmarks<D, 
         Ok(self.shooting.shoot(&self.template, p0, self.dt, self.steps)?.0)
     }
 
-    /// $E(P_0)$ and its gradient $\[u\]^P(Q_0)$.
+    /// $E(P_0) = H(Q_0, P_0)$ and its gradient $\[u\]^P(Q_0)$ (with density: at the
+    /// template's density $\[m\]^G(Q_0)/V$, [`Shooting::energy`]).
     pub fn energy(&mut self, p0: &[f64]) -> Result<(f64, Vec<f64>), MatchError> {
         self.check(p0)?;
-        let (lag, dist) = self.shooting.integrator_mut().parts_mut();
-        let nodes = lag.grid().nodes();
-        let (mut b, mut u) = (GridField::<D>::zeros(nodes), GridField::<D>::zeros(nodes));
-        dist.locate(&self.template);
-        dist.spread(p0, &mut b);
-        lag.velocity(&b, &[], &mut u)?;
-        let mut v = vec![0.0; p0.len()];
-        dist.gather(&u, Some(&mut v), None);
-        Ok((lag.energy(&b, &u, &[]), v))
+        Ok(self.shooting.energy(&self.template, p0)?)
     }
 
     /// $J(P_0)$, its parts and its gradient (one forward and one reverse sweep).

@@ -6,7 +6,9 @@
 //!
 //! - inexact matching ([`match_landmarks`]): minimise
 //!   $$J(P_0) = E(P_0) + \frac{1}{2\sigma^2}\,\lvert Q(T) - Y\rvert^2,\qquad E(P_0) = H(Q_0, P_0) = \tfrac12\, b\cdot u,$$
-//!   with $\nabla_{P_0} E = \[u\]^P(Q_0)$ (Hamilton's equation) and the data term's gradient
+//!   with $\nabla_{P_0} E = \[u\]^P(Q_0)$ (Hamilton's equation; with a density model the
+//!   particles carry masses, [`vpm::adjoint::Shooting::with_masses`], and $E$ is the
+//!   Hamiltonian at the template's density) and the data term's gradient
 //!   from the discrete adjoint ([`vpm::adjoint`]), by Levenberg–Marquardt on the
 //!   Gauss–Newton model $H = K + A^\top A/\sigma^2$ with the exact Jacobian
 //!   $A = \partial Q(T)/\partial P_0$ of the tangent-linear model

@@ -1,11 +1,11 @@
 //! The files of a `[matching]` section read and checked against the domain: the template
 //! and target points, the faces of surfaces (indices in range, no zero-area face, a
 //! consistent orientation, the same orientation for a closed template and target), the
-//! initial guess of $P_0$.
+//! initial guess of $P_0$, the masses of a model with density.
 
 use std::path::Path;
 
-use vpm_driver::kit::{read_int, read_particles};
+use vpm_driver::kit::{read_int, read_masses, read_particles};
 use vpm_driver::{CliError, CliResult, Resolved};
 
 use super::section::Matching;
@@ -27,6 +27,8 @@ pub struct Spec {
     pub surfaces: Option<(TriangleMesh, TriangleMesh)>,
     /// The optimiser `matching.optimizer` resolves to for this problem.
     pub optimizer: Optimizer,
+    /// `matching.mass_file`: the template particles' masses (`n`; empty without density).
+    pub masses: Vec<f64>,
 }
 
 /// Points of `key = path`: shape (n, d), finite, inside the periodic box [0, L).
@@ -134,7 +136,21 @@ pub fn load_spec(res: &Resolved) -> CliResult<Spec> {
         None => vec![0.0; template.len()],
     };
     let surfaces = if surfaces { Some(meshes(&m, &template, &target)?) } else { None };
+    let masses = match &m.mass_file {
+        Some(f) => {
+            let masses = read_masses(Path::new(f), "matching.mass_file")?;
+            if masses.len() != n {
+                return Err(CliError::input(format!(
+                    "matching.mass_file = {f} has {} masses but matching.template_file has {n} points: give one per point",
+                    masses.len()
+                )));
+            }
+            masses
+        }
+        None => Vec::new(),
+    };
     Ok(Spec {
+        masses,
         template,
         target,
         p_init,

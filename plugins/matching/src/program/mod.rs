@@ -2,7 +2,8 @@
 //! behind the cargo feature `program`.
 //!
 //! A scene with a `[matching]` section (`section.rs`) and no `[initial]`: the template's
-//! points are the shot particles; the scene's `model` (without density), `domain`,
+//! points are the shot particles (with a model with density, landmarks only: the fluid's
+//! particles, with the masses of `matching.mass_file`); the scene's `model`, `domain`,
 //! `discretization`, `time` (T = `time.t_end`, default 1) and `solver` give the shooting map
 //! exactly as `vpm run` integrates it.
 //!
@@ -40,7 +41,7 @@ impl Command for MatchCommand {
         "match"
     }
     fn about(&self) -> &'static str {
-        "Match a template to a target by geodesic shooting: the scene's [matching] section (template_file, target_file, kind, sigma, optimizer, max_iter, gtol, initial_p_file, closed, template_faces_file, target_faces_file)"
+        "Match a template to a target by geodesic shooting: the scene's [matching] section (template_file, target_file, kind, sigma, optimizer, max_iter, gtol, initial_p_file, closed, template_faces_file, target_faces_file, mass_file)"
     }
     fn section(&self) -> &'static str {
         section::SECTION

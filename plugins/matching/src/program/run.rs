@@ -27,9 +27,10 @@ use super::solve::{self, Outcome};
 use crate::IterHook;
 
 /// `vpm check` of a matching scene: the files read and checked, the model built on the
-/// grid; returns (template points, target points).
+/// grid (with masses: the shooting map, and the masses checked to cover the grid); returns
+/// (template points, target points).
 pub fn check(res: &Resolved) -> CliResult<(usize, usize)> {
-    struct Build<'a>(&'a Resolved);
+    struct Build<'a>(&'a Resolved, &'a Spec);
     impl Generic for Build<'_> {
         type Output = CliResult<()>;
         fn call<const D: usize, K: Basis1d>(self) -> CliResult<()>
@@ -38,12 +39,16 @@ pub fn check(res: &Resolved) -> CliResult<(usize, usize)> {
         {
             let grid = self.0.grid::<D>()?;
             self.0.check_grid::<D, K>(&grid)?;
-            self.0.lagrangian(&grid).map(drop)
+            if self.1.masses.is_empty() {
+                self.0.lagrangian(&grid).map(drop)
+            } else {
+                solve::shooting::<D, K>(self.0, &grid, self.1).map(drop)
+            }
         }
     }
     no_correction(res)?;
     let spec = load_spec(res)?;
-    res.dispatch(Build(res))??;
+    res.dispatch(Build(res, &spec))??;
     Ok((spec.template.len() / res.dim, spec.target.len() / res.dim))
 }
 

@@ -18,7 +18,7 @@ pub const KINDS: [&str; 3] = ["landmarks", "curves", "surfaces"];
 pub const OPTIMIZERS: [&str; 3] = ["auto", "lbfgs", "gauss-newton"];
 
 /// The keys of `[matching]`, for `vpm list`.
-pub const KEYS: [KeyDoc; 11] = [
+pub const KEYS: [KeyDoc; 12] = [
     KeyDoc { key: "template_file", kind: "path", default: "required", doc: "template points, NPY float64 (n, d): the shot particles (surfaces: the mesh's vertices)" },
     KeyDoc { key: "target_file", kind: "path", default: "required", doc: "target points, NPY float64 (m, d) (surfaces: the mesh's vertices)" },
     KeyDoc { key: "template_faces_file", kind: "path", default: "surfaces: required", doc: "surfaces: the template's triangles, NPY integer (f, 3) of vertex indices, consistently oriented" },
@@ -40,6 +40,7 @@ pub const KEYS: [KeyDoc; 11] = [
     KeyDoc { key: "gtol", kind: "float > 0", default: "1e-6", doc: "stop when |grad J| <= gtol (exact shooting: max |Q(T) - Y|)" },
     KeyDoc { key: "initial_p_file", kind: "path", default: "zero", doc: "initial guess of P0, NPY float64 (n, d)" },
     KeyDoc { key: "closed", kind: "bool", default: "true", doc: "curves: template and target are closed polylines" },
+    KeyDoc { key: "mass_file", kind: "path", default: "models with density: required", doc: "models with an advected density (shallow-water, epdiff-h1-potential; landmarks only): the template particles' masses, NPY float64 (n,), each >= 0; the particles with mass must cover every grid node" },
 ];
 
 /// A `[matching]` section: find the initial momenta $P_0$ on the template points whose
@@ -79,6 +80,9 @@ pub struct Matching {
     /// Curves: whether template and target are closed polylines.
     #[serde(default = "yes")]
     pub closed: bool,
+    /// Models with an advected density: the template particles' masses, NPY float64 (n,).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_file: Option<String>,
 }
 
 fn default_kind() -> String {
@@ -112,12 +116,7 @@ impl Matching {
 /// Check the section against the scene and resolve its defaults and paths.
 pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Table> {
     let mut m: Matching = deserialize_at(toml::Value::Table(table.clone()), SECTION)?;
-    if ctx.model.needs_mass() {
-        return Err(CliError::input(format!(
-            "model.name = {:?}: [matching] needs a model without an advected density (the discrete adjoint does not cover particle masses); use model.name = \"epdiff-h1\"",
-            ctx.model_name
-        )));
-    }
+    check_mass(&m, ctx)?;
     check_name("matching.kind", &m.kind, &KINDS)?;
     check_name("matching.optimizer", &m.optimizer, &OPTIMIZERS)?;
     let currents = m.kind == "curves" || m.kind == "surfaces";
@@ -147,12 +146,32 @@ pub fn resolve(table: &toml::Table, ctx: &SectionContext) -> CliResult<toml::Tab
         ("matching.initial_p_file", m.initial_p_file.as_mut()),
         ("matching.template_faces_file", m.template_faces_file.as_mut()),
         ("matching.target_faces_file", m.target_faces_file.as_mut()),
+        ("matching.mass_file", m.mass_file.as_mut()),
     ] {
         if let Some(f) = f {
             absolute(ctx.base, key, f)?;
         }
     }
     Ok(vpm_driver::model::to_table(&m))
+}
+
+/// Masses for a model with an advected density, and only for one: landmarks, whose
+/// particles are the fluid's.
+fn check_mass(m: &Matching, ctx: &SectionContext) -> CliResult<()> {
+    let name = ctx.model_name;
+    match (ctx.model.needs_mass(), &m.mass_file) {
+        (true, None) => Err(CliError::input(format!(
+            "matching.mass_file: required for model.name = {name:?}, which has an advected density: the template particles' masses, NPY float64 (n,), covering every grid node"
+        ))),
+        (true, Some(_)) if m.kind != "landmarks" => Err(CliError::input(format!(
+            "matching.kind = {:?}: model.name = {name:?} has an advected density, matched as landmarks only (the currents' metric is a model without density); use kind = \"landmarks\" or model.name = \"epdiff-h1\"",
+            m.kind
+        ))),
+        (false, Some(_)) => Err(CliError::input(format!(
+            "matching.mass_file: model.name = {name:?} has no advected density, so its particles carry no masses; remove the key or use a model with density (shallow-water, epdiff-h1-potential)"
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// What `matching.kind` asks of σ, the domain's dimension and the faces files.

@@ -63,8 +63,13 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// The scene's integrator as a shooting map.
-fn shooting<const D: usize, K: Basis1d>(res: &Resolved, grid: &Grid<D>) -> CliResult<Shoot<D, K>>
+/// The scene's integrator as a shooting map, with `matching.mass_file`'s masses for a model
+/// with density (checked to cover the grid: the inverse Legendre map at the template).
+pub(crate) fn shooting<const D: usize, K: Basis1d>(
+    res: &Resolved,
+    grid: &Grid<D>,
+    spec: &Spec,
+) -> CliResult<Shoot<D, K>>
 where
     dyn Configured: ModelFor<D>,
 {
@@ -73,7 +78,15 @@ where
     let integ =
         Integrator::new(lag, BSplineDistribution::<D, K>::new(grid.clone()), scheme, res.solver.clone())
             .map_err(|e| CliError::input(e.to_string()))?;
-    Shooting::new(integ, AdjointParams::default()).map_err(|e| CliError::input(format!("matching: {e}")))
+    let sh = Shooting::new(integ, AdjointParams::default())
+        .map_err(|e| CliError::input(format!("matching: {e}")))?;
+    if spec.masses.is_empty() {
+        return Ok(sh);
+    }
+    let input = |e: vpm::adjoint::AdjointError| CliError::input(format!("matching.mass_file: {e}"));
+    let mut sh = sh.with_masses(spec.masses.clone()).map_err(input)?;
+    sh.energy(&spec.template, &vec![0.0; spec.template.len()]).map_err(input)?;
+    Ok(sh)
 }
 
 /// The outcome of an optimised (or, with `max_iter = 0`, evaluated) objective.
@@ -234,7 +247,7 @@ where
 {
     let grid = res.grid::<D>()?;
     res.check_grid::<D, K>(&grid)?;
-    let sh = shooting::<D, K>(res, &grid)?;
+    let sh = shooting::<D, K>(res, &grid, spec)?;
     let (steps, t_end) = (res.steps as usize, res.t_end());
     let dt = t_end / steps as f64;
     if let Some((template, target)) = &spec.surfaces {
@@ -315,8 +328,19 @@ fn carried_grid<const D: usize, K: Basis1d>(
     }
     let mut p = p0.to_vec();
     p.resize(q.len(), 0.0);
-    let (qt, _) =
-        sh.shoot(&q, &p, dt, steps).map_err(|e| CliError::run(format!("matching: grid lines: {e}")))?;
+    let err = |e: vpm::adjoint::AdjointError| CliError::run(format!("matching: grid lines: {e}"));
+    // The lines' points carry neither momentum nor mass: passive tracers.
+    let masses = sh.masses().to_vec();
+    if !masses.is_empty() {
+        let mut m = masses.clone();
+        m.resize(q.len() / D, 0.0);
+        sh.set_masses(m).map_err(err)?;
+    }
+    let shot = sh.shoot(&q, &p, dt, steps);
+    if !masses.is_empty() {
+        sh.set_masses(masses).map_err(err)?;
+    }
+    let (qt, _) = shot.map_err(err)?;
     Ok(Some((2 * lines, per, qt[spec.template.len()..].to_vec())))
 }
 
