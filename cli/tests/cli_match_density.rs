@@ -117,7 +117,7 @@ fn exact_shooting_recovers_the_momenta_of_a_run_shot() {
         let info = json(&out.join("run.json"));
         assert_eq!(info["converged"], true, "{tag}: {info}");
         let p0 = npy_f64(&out.join("final/p0.npy"));
-        let err = max_diff(&p0, &p_true) / max_diff(&p_true, &vec![0.0; N]);
+        let err = max_diff(&p0, &p_true) / max_diff(&p_true, &[0.0; N]);
         eprintln!(
             "{tag}: exact shooting recovers P0 to {err:.2e} (relative), {} iterations",
             info["iterations"]
