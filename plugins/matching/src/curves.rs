@@ -182,17 +182,9 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>, S: CurrentSha
         &self.template
     }
 
-    /// $E(P_0)$ and its gradient $\[u\]^P(Q_0)$.
+    /// $E(P_0)$ and its gradient $\[u\]^P(Q_0)$ ([`Shooting::energy`]).
     pub fn energy(&mut self, p0: &[f64]) -> Result<(f64, Vec<f64>), MatchError> {
-        let nodes = self.lag.grid().nodes();
-        let (mut b, mut u) = (GridField::<D>::zeros(nodes), GridField::<D>::zeros(nodes));
-        let (lag, dist) = self.shooting.integrator_mut().parts_mut();
-        dist.locate(self.template.points());
-        dist.spread(p0, &mut b);
-        lag.velocity(&b, &[], &mut u)?;
-        let mut v = vec![0.0; p0.len()];
-        dist.gather(&u, Some(&mut v), None);
-        Ok((lag.energy(&b, &u, &[]), v))
+        Ok(self.shooting.energy(self.template.points(), p0)?)
     }
 
     /// $Q(T)$ for initial momenta `p0`.
