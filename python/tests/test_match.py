@@ -82,11 +82,13 @@ def test_bad_input_raises_scene_error_naming_the_key(tmp_path):
     with pytest.raises(vpm.SceneError) as e:
         vpm.match(landmark_scene(tmp_path), set={"matching.sigmaa": 1.0})
     assert "matching.sigma" in str(e.value)
+    # A model with density matches landmarks that carry masses: without matching.mass_file
+    # it is refused naming that key.
     scene = landmark_scene(tmp_path)
     scene["model"] = {"name": "shallow-water", "g": 1.0}
     with pytest.raises(vpm.SceneError) as e:
         vpm.match(scene)
-    assert e.value.key == "model.name", str(e.value)
+    assert e.value.key == "matching.mass_file", str(e.value)
     del scene["matching"]
     scene["model"] = {"name": "epdiff-h1"}
     scene["initial"] = {"peakons": [{"position": [0.5, 0.5], "momentum": [0.1, 0.0]}]}
