@@ -196,3 +196,109 @@ fn bad_masses_exit_2_naming_the_key_or_file() {
     let no_mass = t.write("no_mass.toml", &text.replace("mass_file = \"m.npy\"\n", ""));
     refused(&t, &no_mass, &[], "matching.mass_file: required for model.name = \"shallow-water\"");
 }
+
+// ------------------------------------------------------------------------------------------
+// 2D: the shipped scene `scenes/match_swe_2d.toml` (64 fluid particles on 8², shallow water,
+// Störmer–Verlet, Newton stages) and its files.
+
+fn scene_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes")
+}
+
+#[test]
+fn the_2d_density_scene_converges_to_its_gtol() {
+    let t = Tmp::new("match-swe-2d");
+    let scene = scene_dir().join("match_swe_2d.toml");
+    ok(&vpm(&["check", scene.to_str().unwrap()]));
+    let out = t.path("out");
+    ok(&vpm_match(&scene, &out, &[]));
+    let info = json(&out.join("run.json"));
+    assert_eq!(info["converged"], true, "{info}");
+    assert_eq!(info["optimizer"], "gauss-newton", "{info}");
+    let g = info["grad_norm"].as_f64().unwrap();
+    assert!(g <= 1e-9, "{info}");
+    let template = npy_f64(&scene_dir().join("match_swe_2d_template.npy"));
+    let target = npy_f64(&scene_dir().join("match_swe_2d_target.npy"));
+    let q = npy_f64(&out.join("final/q.npy"));
+    let (before, after) = (max_diff(&template, &target), max_diff(&q, &target));
+    eprintln!(
+        "2D shallow water: {} iterations, |grad J| {g:.2e}; max |Q - Y| {before:.3e} at the template, {after:.3e} matched",
+        info["iterations"]
+    );
+    // The displacement of 0.002 is matched up to σ's compromise with the energy.
+    assert!(after < 0.02 * before, "{after:e} vs {before:e}");
+}
+
+/// (E(P0), Q(T)) from a 2D `vpm run` shot of the shipped scene's template with masses and
+/// momenta `p` (the shot must stay inside the box: `vpm run` writes wrapped positions).
+fn run_shot_2d(t: &Tmp, model: &str, p: &[f64], tag: &str) -> (f64, Vec<f64>) {
+    let n = p.len() / 2;
+    let pf = t.path(&format!("p_{tag}.npy"));
+    write_npy_f64(&pf, &[n, 2], p);
+    let dir = scene_dir();
+    let scene = format!(
+        "[model]\n{model}\n[domain]\nlength = [1.0, 1.0]\ncells = [8, 8]\n[time]\nscheme = \"stormer-verlet\"\ndt = 0.05\nt_end = 0.4\n[solver]\nkind = \"newton\"\ntol = 1e-13\n\
+         [initial]\nq_file = \"{}\"\np_file = \"{}\"\nm_file = \"{}\"\n[output]\nevery = 8\nfields = [\"q\"]\n",
+        dir.join("match_swe_2d_template.npy").display(),
+        pf.display(),
+        dir.join("match_swe_2d_m.npy").display(),
+    );
+    let sp = t.write(&format!("run_{tag}.toml"), &scene);
+    let out = t.path(&format!("run_{tag}"));
+    ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    let header: Vec<&str> = diag.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "energy").expect("an energy column");
+    let energy: f64 = diag.lines().nth(1).unwrap().split(',').nth(col).unwrap().parse().unwrap();
+    let q = npy_f64(&out.join("final/q.npy"));
+    let (lo, hi) = q.iter().fold((1.0f64, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(lo > 0.005 && hi < 0.995, "{tag}: the shot came near the periodic boundary: [{lo}, {hi}]");
+    (energy, q)
+}
+
+#[test]
+fn the_2d_gradient_agrees_with_central_differences_of_vpm_run_shots() {
+    let sigma = 0.01;
+    let dir = scene_dir();
+    let template = npy_f64(&dir.join("match_swe_2d_template.npy"));
+    let target = npy_f64(&dir.join("match_swe_2d_target.npy"));
+    let masses = npy_f64(&dir.join("match_swe_2d_m.npy"));
+    let n = masses.len();
+    // A swirl of half the target's, plus a shear: not the minimiser, so ∇J is not small.
+    let p: Vec<f64> = (0..n)
+        .flat_map(|i| {
+            let (x, y, m) = (template[2 * i], template[2 * i + 1], masses[i]);
+            let b = ((std::f64::consts::PI * x).sin() * (std::f64::consts::PI * y).sin()).powi(2);
+            [m * b * (0.5 * (0.5 - y) + 0.2 * (y - 0.5).powi(2)), m * b * 0.5 * (x - 0.5)]
+        })
+        .collect();
+    for (model, tag) in [(SWE, "swe"), (H1P, "h1p")] {
+        let t = Tmp::new(&format!("match-fd2-{tag}"));
+        write_npy_f64(&t.path("p_init.npy"), &[n, 2], &p);
+        let scene = std::fs::read_to_string(dir.join("match_swe_2d.toml")).unwrap();
+        let scene = scene
+            .replace("name = \"shallow-water\"\ng = 1.0", model)
+            .replace("\"match_swe_2d_", &format!("\"{}/match_swe_2d_", dir.display()))
+            .replace("max_iter = 100", "max_iter = 0\ninitial_p_file = \"p_init.npy\"");
+        let sp = t.write("match.toml", &scene);
+        let out = t.path("eval");
+        ok(&vpm_match(&sp, &out, &[]));
+        let grad = npy_f64(&out.join("final/gradient.npy"));
+        let j_run = |q: &[f64], e: f64| e + max_sq(q, &target) / (2.0 * sigma * sigma);
+        let (e0, q0) = run_shot_2d(&t, model, &p, "0");
+        let (j0, jm) = (j_run(&q0, e0), json(&out.join("run.json"))["objective"].as_f64().unwrap());
+        assert!((j0 - jm).abs() <= 1e-12 * jm.abs(), "{tag}: J by run {j0}, by match {jm}");
+        // The perturbation eps·d is ≈ 1e-4 of P: larger would show the O(eps²) truncation,
+        // smaller the stage solves' round-off (eps = 1e-7 gives 2.5e-6 with H¹ + potential).
+        let eps = 1e-5;
+        let d: Vec<f64> = (0..2 * n).map(|i| ((i * 7 % 5) as f64 - 2.0) * masses[i / 2]).collect();
+        let shift = |s: f64| p.iter().zip(&d).map(|(a, b)| a + s * eps * b).collect::<Vec<_>>();
+        let (ep, qp) = run_shot_2d(&t, model, &shift(1.0), "p");
+        let (en, qn) = run_shot_2d(&t, model, &shift(-1.0), "m");
+        let fd = (j_run(&qp, ep) - j_run(&qn, en)) / (2.0 * eps);
+        let an: f64 = grad.iter().zip(&d).map(|(a, b)| a * b).sum();
+        let rel = (fd - an).abs() / an.abs();
+        eprintln!("2D {tag}: central difference {fd:.12e}, adjoint {an:.12e}, relative {rel:.2e}");
+        assert!(rel <= 1e-6, "{tag}: relative disagreement {rel:e}");
+    }
+}

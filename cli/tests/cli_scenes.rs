@@ -30,9 +30,12 @@ fn every_scene_checks_and_runs_shrunk() {
             let out = t.path(&name);
             let cells = if text.contains("length = [1.0, 1.0, 1.0]") { "[16, 16, 16]" } else { "[24, 24]" };
             let cells = format!("domain.cells={cells}");
-            let sets = ["--set", "matching.max_iter=3", "--set", cells.as_str()];
-            let mut args = vec!["match", s, "--out", out.to_str().unwrap(), "--quiet"];
-            args.extend(sets);
+            let mut args =
+                vec!["match", s, "--out", out.to_str().unwrap(), "--quiet", "--set", "matching.max_iter=3"];
+            // A fluid with masses keeps its grid: a finer one would leave nodes without mass.
+            if !text.contains("\nmass_file = ") {
+                args.extend(["--set", cells.as_str()]);
+            }
             ok(&vpm(&args));
             for p in ["matching", "convergence"] {
                 assert!(out.join(format!("plots/{p}.png")).exists(), "{name}: plot {p} missing");
