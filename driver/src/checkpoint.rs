@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use vpm::predictor::{GuessHistory, StageHistory};
 
 use super::error::{CliError, CliResult};
+use super::index::InputIndex;
 use super::output::{atomic_write_stream, step_tag, write_err};
 
 const MAGIC: &[u8; 8] = b"VPMCKPT3";
@@ -28,7 +29,7 @@ pub struct Checkpoint {
     pub dim: usize,
     pub step: u64,
     pub t: f64,
-    pub idx: Vec<usize>,
+    pub idx: InputIndex,
     pub q: Vec<f64>,
     pub p: Vec<f64>,
     pub j: Option<Vec<f64>>,
@@ -58,7 +59,7 @@ pub struct CheckpointRef<'a> {
     pub dim: usize,
     pub step: u64,
     pub t: f64,
-    pub idx: &'a [usize],
+    pub idx: &'a InputIndex,
     pub q: &'a [f64],
     pub p: &'a [f64],
     pub j: Option<&'a [f64]>,
@@ -127,7 +128,7 @@ pub fn encode_to(c: &CheckpointRef<'_>, out: impl Write) -> io::Result<()> {
     w(c.t.to_bits())?;
     w(c.idx.len() as u64)?;
     w(u64::from(c.j.is_some()))?;
-    for &i in c.idx {
+    for i in c.idx.iter() {
         w(i as u64)?;
     }
     for x in c.q.iter().chain(c.p).chain(c.j.into_iter().flatten()) {
@@ -251,6 +252,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
     } else {
         None
     };
+    let idx = InputIndex::from_vec(idx);
     Ok(Checkpoint { scene_hash, dim, step, t, idx, q, p, j, logs, wall_s, guess, images })
 }
 
@@ -362,7 +364,7 @@ mod tests {
             dim: 2,
             step: 1,
             t: 0.1,
-            idx: vec![0, 1],
+            idx: InputIndex::from_vec(vec![0, 1]),
             q: vec![0.0; 4],
             p: vec![0.0; 4],
             j: None,
@@ -391,7 +393,7 @@ mod tests {
             dim: 2,
             step: 7,
             t: 0.1 + 0.2,
-            idx: vec![0, 5],
+            idx: InputIndex::from_vec(vec![0, 5]),
             q: vec![0.1, f64::MIN_POSITIVE, -0.0, 1e-310],
             p: vec![1.0 / 3.0, 2.0, 3.0, 4.0],
             j: Some(vec![1.0; 8]),
@@ -431,7 +433,7 @@ mod tests {
             dim: 1,
             step: 3,
             t: 0.3,
-            idx: vec![0],
+            idx: InputIndex::from_vec(vec![0]),
             q: vec![0.5],
             p: vec![1.0],
             j: None,

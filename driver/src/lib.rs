@@ -27,6 +27,7 @@ mod csv;
 mod diag;
 pub mod dispatch;
 mod error;
+mod index;
 mod init;
 mod input;
 pub mod kit;

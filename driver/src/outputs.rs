@@ -12,6 +12,7 @@ use vpm::{FluidLagrangian, GuessHistory, SolveInfo};
 use crate::checkpoint::{self, CheckpointRef};
 use crate::diag::Loop;
 use crate::error::{CliError, CliResult};
+use crate::index::InputIndex;
 use crate::model::{RunLog, View};
 use crate::output::{self, step_tag, write_file, write_npy, CsvLog};
 use crate::scene::Resolved;
@@ -39,7 +40,7 @@ pub struct Outputs<const D: usize> {
     pub energy: Option<CsvLog>,
     pub loops: Vec<Loop<D>>,
     /// Input indices of the integrated particles.
-    pub idx: Vec<usize>,
+    pub idx: InputIndex,
     pub all_integrated: bool,
     pub p0: Vec<f64>,
     /// Energy of the initial state (the guard compares every logged energy with it).
@@ -364,7 +365,7 @@ impl<const D: usize> Outputs<D> {
         self.write_particles(&dir, "", state, [true; 4])?;
         // Streamed: a copy of 16.8M particles' images would be 400 MB at the run's peak.
         if !self.all_integrated {
-            let idx = self.idx.iter().map(|&i| i as i64);
+            let idx = self.idx.iter().map(|i| i as i64);
             output::write_npy_i64(&dir.join("index.npy"), &[self.idx.len()], idx)?;
         }
         if let Some(images) = state.images() {

@@ -20,6 +20,8 @@ use std::io::{self, Write};
 
 use vpm::GridField;
 
+use crate::index::InputIndex;
+
 /// The type of a data array's values; `value(i)` gives value `i` in tuple-major order.
 #[derive(Clone, Copy)]
 enum Values<'a> {
@@ -158,7 +160,7 @@ pub fn write_poly_data<const D: usize>(
     p: &[f64],
     j: Option<&[f64]>,
     m: Option<&[f64]>,
-    index: &[usize],
+    index: &InputIndex,
 ) -> io::Result<()> {
     let n = q.len() / D;
     let mut f = Appended::new("PolyData");
@@ -183,7 +185,7 @@ pub fn write_poly_data<const D: usize>(
     if m.is_some() {
         f.array("m", 1, n, &[], Values::F64(&m_value));
     }
-    let index_value = |i: usize| index[i] as i64;
+    let index_value = |i: usize| index.get(i) as i64;
     if with_index {
         f.array("index", 1, n, &[], Values::I64(&index_value));
     }
@@ -325,8 +327,9 @@ mod tests {
         m: Option<&[f64]>,
         idx: &[usize],
     ) -> Vec<u8> {
+        let idx = InputIndex::from_vec(idx.to_vec());
         let mut v = Vec::new();
-        write_poly_data::<D>(&mut v, q, p, j, m, idx).unwrap();
+        write_poly_data::<D>(&mut v, q, p, j, m, &idx).unwrap();
         v
     }
 

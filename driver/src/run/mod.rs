@@ -17,6 +17,7 @@ use crate::checkpoint::{self, Checkpoint};
 use crate::diag::{self, Loop};
 use crate::dispatch::Generic;
 use crate::error::{CliError, CliResult};
+use crate::index::InputIndex;
 use crate::init;
 use crate::model::{Configured, DynLagrangian, ModelFor, RunLog};
 use crate::output::{self, CsvLog};
@@ -141,7 +142,7 @@ fn whole_scene_hash(res: &Resolved) -> u64 {
 struct Start<const D: usize> {
     state: ParticleState<D>,
     n_all: usize,
-    idx: Vec<usize>,
+    idx: InputIndex,
     loops: Vec<Loop<D>>,
     pj_sample: Vec<usize>,
 }
@@ -172,6 +173,7 @@ fn start_state<const D: usize>(res: &Resolved, grid: &Grid<D>) -> CliResult<Star
         (0..idx.len()).filter(|&b| state.p()[b * D..b * D + D].iter().any(|&x| x != 0.0)).collect();
     let ns = (res.scene.output.pj_sample as usize).min(carriers.len());
     let pj_sample: Vec<usize> = (0..ns).map(|k| carriers[k * carriers.len() / ns.max(1)]).collect();
+    let idx = InputIndex::from_vec(idx);
     Ok(Start { state, n_all, idx, loops, pj_sample })
 }
 
@@ -255,7 +257,7 @@ fn open_logs<const D: usize>(
         let mut h = String::from("step,t");
         for &b in &start.pj_sample {
             for c in 0..D {
-                let _ = write!(h, ",pj_{}_{c}", start.idx[b]);
+                let _ = write!(h, ",pj_{}_{c}", start.idx.get(b));
             }
         }
         h
@@ -326,10 +328,7 @@ fn resume_into<const D: usize>(
     }
     check_clock(res, &c, dir)?;
     let state = &mut start.state;
-    let ok = c.dim == D
-        && c.idx.len() == start.idx.len()
-        && c.idx == start.idx
-        && c.j.is_some() == state.j().is_some();
+    let ok = c.dim == D && c.idx == start.idx && c.j.is_some() == state.j().is_some();
     if !ok {
         return Err(CliError::input(format!(
             "{}: the checkpoint's particles do not match the scene's initial condition",
