@@ -114,6 +114,24 @@ fn symbol_1d(stencil: &[f64], theta: f64) -> f64 {
     s
 }
 
+/// The symbol (eigenvalue) $\sum_{\text{terms}} \text{coef} \prod_a \sigma_a(\theta_a)$,
+/// $\theta_a = 2\pi\,\text{mode}_a / n_a$, of the operator `terms` on a grid with `cells`
+/// nodes per axis at Fourier mode `mode` (each entry in `0..n_a`): the value
+/// [`CirculantOperator::solve`] divides by, computed in the same order of operations, so
+/// a distributed solve (the `vpm-distributed` crate) that divides by it gets the same bits.
+pub fn symbol<const D: usize>(terms: &[SeparableTerm<D>], cells: [usize; D], mode: [usize; D]) -> f64 {
+    let mut s = 0.0;
+    for t in terms {
+        let mut prod = t.coef;
+        for a in 0..D {
+            let theta = 2.0 * std::f64::consts::PI * mode[a] as f64 / cells[a] as f64;
+            prod *= symbol_1d(&t.stencils[a], theta);
+        }
+        s += prod;
+    }
+    s
+}
+
 impl<const D: usize> CirculantOperator<D> {
     /// Build the operator and its FFT plans; fails if it is not SPD.
     pub fn new(grid: Grid<D>, terms: Vec<SeparableTerm<D>>) -> Result<Self, CirculantError> {
@@ -417,6 +435,20 @@ fn inverse_rows(
 mod tests {
     use super::*;
     use crate::linalg::fe;
+
+    /// The public [`symbol`] is the eigenvalue `new` divides by, bit for bit (2D, odd axis).
+    #[test]
+    fn public_symbol_is_the_solve_symbol() {
+        let grid = Grid::new([7, 6], [1.0, 0.8]).unwrap();
+        let mut terms = fe::mass(&grid, 1.0);
+        terms.extend(fe::stiffness(&grid, 0.04));
+        let op = CirculantOperator::new(grid.clone(), terms.clone()).unwrap();
+        let m0 = op.spec_dims[0];
+        for (idx, &inv) in op.inv_symbol.iter().enumerate() {
+            let s = symbol(&terms, grid.cells(), [idx % m0, idx / m0]);
+            assert_eq!(1.0 / (s * grid.nodes() as f64), inv, "mode {idx}");
+        }
+    }
 
     /// The 3D solve (parallel inside each field) inverts the stencil apply, on grids with
     /// odd and even axes, and gives the same bits on one thread and on two.

@@ -1,0 +1,9 @@
+//! The decomposition on 1–4 in-process ranks ([`ThreadComm`](vpm_distributed::ThreadComm))
+//! against the serial vpm passes.
+
+mod comm;
+mod common;
+mod halo;
+mod migration;
+mod reduce;
+mod solve;

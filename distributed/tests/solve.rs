@@ -1,0 +1,84 @@
+//! The distributed circulant solve of H = M + α²K against the serial FFT solve.
+
+use vpm::grid::Grid;
+use vpm::linalg::circulant::CirculantOperator;
+use vpm::linalg::fe;
+use vpm_distributed::{Communicator, DistributedCirculant, Halo, SolveError, ThreadComm};
+
+use crate::common::{rel_diff, slab, Rng};
+
+/// Max relative difference of the distributed solve from the serial one, per rank count
+/// `1..=max_ranks`, and whether each was bit for bit equal.
+fn compare<const D: usize>(grid: Grid<D>, max_ranks: usize) -> Vec<(f64, bool)> {
+    let mut terms = fe::mass(&grid, 1.0);
+    terms.extend(fe::stiffness(&grid, 0.2f64.powi(2)));
+    let n = grid.nodes();
+    let b = Rng::new(11 + D as u64).vec(n, -1.0, 1.0);
+    let mut op = CirculantOperator::new(grid.clone(), terms.clone()).unwrap();
+    let mut u = vec![0.0; n];
+    op.solve_scalar(&b, &mut u);
+    (1..=max_ranks)
+        .map(|ranks| {
+            let parts = ThreadComm::run(ranks, |comm| {
+                let s = slab(&grid, ranks, comm.rank(), Halo { lo: 0, hi: 0 });
+                let bl = s.owned_of(&b);
+                let mut ul = vec![0.0; bl.len()];
+                let mut solver = DistributedCirculant::new(s, terms.clone()).unwrap();
+                solver.solve_scalar(comm, &bl, &mut ul).unwrap();
+                ul
+            })
+            .unwrap();
+            let ud = parts.concat();
+            let diff = rel_diff(&ud, &u);
+            eprintln!(
+                "solve {D}D {:?}, {ranks} ranks: max rel diff vs serial {diff:.2e}, bitwise {}",
+                grid.cells(),
+                ud == u
+            );
+            (diff, ud == u)
+        })
+        .collect()
+}
+
+#[test]
+fn distributed_solve_2d_matches_serial_on_1_to_4_ranks() {
+    // 11 and 13 planes: no rank count above 1 divides them; [3, 8]: fewer spectral lines
+    // (m0 = 2) than ranks, so some ranks transform none.
+    for cells in [[12, 11], [9, 13], [3, 8], [16, 16]] {
+        let grid = Grid::new(cells, [1.0, 0.7]).unwrap();
+        for (r, (diff, _)) in compare(grid, 4).into_iter().enumerate() {
+            assert!(diff <= 1e-13, "{cells:?}, {} ranks: {diff:e}", r + 1);
+        }
+    }
+}
+
+#[test]
+fn distributed_solve_3d_matches_serial_on_1_to_4_ranks() {
+    for cells in [[6, 5, 7], [8, 6, 9], [4, 4, 4]] {
+        let grid = Grid::new(cells, [1.0, 0.8, 1.3]).unwrap();
+        for (r, (diff, _)) in compare(grid, 4).into_iter().enumerate() {
+            assert!(diff <= 1e-13, "{cells:?}, {} ranks: {diff:e}", r + 1);
+        }
+    }
+}
+
+#[test]
+fn distributed_solve_1d_matches_serial_on_1_to_4_ranks() {
+    let grid = Grid::new([23], [1.0]).unwrap();
+    for (r, (diff, bitwise)) in compare(grid, 4).into_iter().enumerate() {
+        assert!(bitwise, "1D gathers and solves serially: {} ranks differ by {diff:e}", r + 1);
+    }
+}
+
+#[test]
+fn wrong_lengths_and_bad_operators_are_typed_errors() {
+    let grid = Grid::new([8, 6], [1.0, 1.0]).unwrap();
+    let s = slab(&grid, 1, 0, Halo { lo: 0, hi: 0 });
+    let mut neg = fe::mass(&grid, 1.0);
+    neg.extend(fe::stiffness(&grid, -5.0));
+    assert!(matches!(DistributedCirculant::new(s.clone(), neg), Err(SolveError::Operator(_))));
+    assert!(matches!(DistributedCirculant::new(s.clone(), Vec::new()), Err(SolveError::Operator(_))));
+    let mut solver = DistributedCirculant::new(s, fe::mass(&grid, 1.0)).unwrap();
+    let e = solver.solve_scalar(&vpm_distributed::SelfComm, &[0.0; 5], &mut [0.0; 48]).unwrap_err();
+    assert_eq!(e, SolveError::BadLength { expected: 48, got: 5 });
+}
