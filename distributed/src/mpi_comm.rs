@@ -12,6 +12,8 @@ use mpi::datatype::{Partition, PartitionMut};
 use mpi::environment::Universe;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
+// MPI's own communicator trait, beside ours of the same name.
+use mpi::topology::Communicator as _;
 use mpi::Count;
 
 use crate::comm::{CommError, Communicator};
