@@ -151,28 +151,54 @@ impl<const D: usize> DistributedCirculant<D> {
         b: &[f64],
         u: &mut [f64],
     ) -> Result<(), SolveError> {
+        self.solve(comm, b, u, 1)
+    }
+
+    /// Solve `H u = b` for `comps` fields at once (component-major, [`Slab::owned_nodes`]
+    /// values each, e.g. the `D` components of a momentum), with one transpose each way
+    /// for all of them. Collective.
+    pub fn solve<C: Communicator + ?Sized>(
+        &mut self,
+        comm: &C,
+        b: &[f64],
+        u: &mut [f64],
+        comps: usize,
+    ) -> Result<(), SolveError> {
         let owned = self.slab.owned_nodes();
         for len in [b.len(), u.len()] {
-            if len != owned {
-                return Err(SolveError::BadLength { expected: owned, got: len });
+            if len != comps * owned {
+                return Err(SolveError::BadLength { expected: comps * owned, got: len });
             }
         }
-        if let Some(op) = self.serial.as_mut() {
-            let parts = comm.all_gather(b)?;
-            let whole: Vec<f64> = parts.concat();
-            if whole.len() != op.grid().nodes() {
-                return Err(SolveError::BadLength { expected: op.grid().nodes(), got: whole.len() });
+        if self.serial.is_some() {
+            for (bc, uc) in b.chunks_exact(owned.max(1)).zip(u.chunks_exact_mut(owned.max(1))) {
+                self.solve_gathered(comm, bc, uc)?;
             }
-            let mut full = vec![0.0; whole.len()];
-            op.solve_scalar(&whole, &mut full);
-            u.copy_from_slice(&self.slab.owned_of(&full));
             return Ok(());
         }
         let mut spec = self.forward_planes(b);
-        let mut lines = self.transpose_to_lines(comm, &spec)?;
+        let mut lines = self.transpose_to_lines(comm, &spec, comps)?;
         self.solve_lines(&mut lines);
-        self.transpose_from_lines(comm, &lines, &mut spec)?;
+        self.transpose_from_lines(comm, &lines, &mut spec, comps)?;
         self.inverse_planes(&mut spec, u);
+        Ok(())
+    }
+
+    /// The 1D solve: gather the field on every rank, solve serially, keep the owned part.
+    fn solve_gathered<C: Communicator + ?Sized>(
+        &mut self,
+        comm: &C,
+        b: &[f64],
+        u: &mut [f64],
+    ) -> Result<(), SolveError> {
+        let whole: Vec<f64> = comm.all_gather(b)?.concat();
+        let Some(op) = self.serial.as_mut() else { return Ok(()) };
+        if whole.len() != op.grid().nodes() {
+            return Err(SolveError::BadLength { expected: op.grid().nodes(), got: whole.len() });
+        }
+        let mut full = vec![0.0; whole.len()];
+        op.solve_scalar(&whole, &mut full);
+        u.copy_from_slice(&self.slab.owned_of(&full));
         Ok(())
     }
 
@@ -225,23 +251,26 @@ impl<const D: usize> DistributedCirculant<D> {
         let mut sc =
             vec![Complex64::default(); fwd.get_inplace_scratch_len().max(inv.get_inplace_scratch_len())];
         fwd.process_with_scratch(lines, &mut sc);
-        for (x, &w) in lines.iter_mut().zip(&self.inv_symbol) {
+        // The same symbol for every component's lines.
+        for (x, &w) in lines.iter_mut().zip(self.inv_symbol.iter().cycle()) {
             *x *= w;
         }
         inv.process_with_scratch(lines, &mut sc);
     }
 
-    /// Plane spectra of the owned planes → this rank's complete lines along the last axis.
+    /// Plane spectra of the owned planes (`comps` fields, component-major) → this rank's
+    /// complete lines along the last axis (component-major too).
     fn transpose_to_lines<C: Communicator + ?Sized>(
         &self,
         comm: &C,
         spec: &[Complex64],
+        comps: usize,
     ) -> Result<Vec<Complex64>, SolveError> {
         let (ranks, m, n_last) = (self.slab.ranks(), self.m, self.slab.planes());
         let send: Vec<Vec<f64>> = (0..ranks)
             .map(|q| {
                 let (lo, hi) = (block_start(m, ranks, q), block_start(m, ranks, q + 1));
-                let mut buf = Vec::with_capacity(2 * (hi - lo) * self.slab.len());
+                let mut buf = Vec::with_capacity(2 * (hi - lo) * spec.len() / m.max(1));
                 for plane in spec.chunks_exact(m) {
                     buf.extend(plane[lo..hi].iter().flat_map(|z| [z.re, z.im]));
                 }
@@ -251,21 +280,22 @@ impl<const D: usize> DistributedCirculant<D> {
         let got = comm.all_to_all_v(&send)?;
         let (j_lo, j_hi) = self.my_lines();
         let width = j_hi - j_lo;
-        let mut lines = vec![Complex64::default(); width * n_last];
+        let mut lines = vec![Complex64::default(); comps * width * n_last];
         for (s, buf) in got.iter().enumerate() {
             let p0 = block_start(n_last, ranks, s);
             let planes = block_start(n_last, ranks, s + 1) - p0;
-            if buf.len() != 2 * planes * width {
-                return Err(CommError::BadLength {
-                    what: "transpose message",
-                    expected: 2 * planes * width,
-                    got: buf.len(),
-                }
-                .into());
+            let expected = 2 * comps * planes * width;
+            if buf.len() != expected {
+                return Err(
+                    CommError::BadLength { what: "transpose message", expected, got: buf.len() }.into()
+                );
             }
-            for (p, chunk) in buf.chunks_exact((2 * width).max(1)).take(planes).enumerate() {
+            // Chunk i: component i / planes, plane p0 + i % planes of rank s.
+            for (i, chunk) in buf.chunks_exact((2 * width).max(1)).take(comps * planes).enumerate() {
+                let (c, p) = (i / planes, i % planes);
+                let line0 = c * width * n_last;
                 for (jl, z) in chunk.chunks_exact(2).enumerate() {
-                    lines[jl * n_last + p0 + p] = Complex64::new(z[0], z[1]);
+                    lines[line0 + jl * n_last + p0 + p] = Complex64::new(z[0], z[1]);
                 }
             }
         }
@@ -278,6 +308,7 @@ impl<const D: usize> DistributedCirculant<D> {
         comm: &C,
         lines: &[Complex64],
         spec: &mut [Complex64],
+        comps: usize,
     ) -> Result<(), SolveError> {
         let (ranks, m, n_last) = (self.slab.ranks(), self.m, self.slab.planes());
         let (j_lo, j_hi) = self.my_lines();
@@ -285,11 +316,14 @@ impl<const D: usize> DistributedCirculant<D> {
         let send: Vec<Vec<f64>> = (0..ranks)
             .map(|q| {
                 let (p0, p1) = (block_start(n_last, ranks, q), block_start(n_last, ranks, q + 1));
-                let mut buf = Vec::with_capacity(2 * (p1 - p0) * width);
-                for p in p0..p1 {
-                    buf.extend(
-                        (0..width).flat_map(|jl| [lines[jl * n_last + p].re, lines[jl * n_last + p].im]),
-                    );
+                let mut buf = Vec::with_capacity(2 * comps * (p1 - p0) * width);
+                for c in 0..comps {
+                    let cl = &lines[c * width * n_last..(c + 1) * width * n_last];
+                    for p in p0..p1 {
+                        buf.extend(
+                            (0..width).flat_map(|jl| [cl[jl * n_last + p].re, cl[jl * n_last + p].im]),
+                        );
+                    }
                 }
                 buf
             })
@@ -297,7 +331,7 @@ impl<const D: usize> DistributedCirculant<D> {
         let got = comm.all_to_all_v(&send)?;
         for (s, buf) in got.iter().enumerate() {
             let (lo, hi) = (block_start(m, ranks, s), block_start(m, ranks, s + 1));
-            let expected = 2 * (hi - lo) * self.slab.len();
+            let expected = 2 * (hi - lo) * spec.len() / m.max(1);
             if buf.len() != expected {
                 return Err(
                     CommError::BadLength { what: "transpose message", expected, got: buf.len() }.into()

@@ -46,9 +46,7 @@ fn assemble<C: Communicator + ?Sized, const D: usize>(
     local: &[f64],
     comps: usize,
 ) -> Result<Vec<f64>, String> {
-    let ln = s.local_nodes();
-    let mine: Vec<f64> =
-        (0..comps).flat_map(|c| s.owned_part(&local[c * ln..(c + 1) * ln]).to_vec()).collect();
+    let mine = s.owned_from_local(local, comps).map_err(|e| e.to_string())?;
     let parts = comm.all_gather(&mine).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     for c in 0..comps {
@@ -80,16 +78,12 @@ pub fn spread_check<C: Communicator + ?Sized, const D: usize>(
     let mine: Vec<usize> = (0..n).filter(|&k| owner(&s, q[k * D + D - 1]) == Some(s.rank())).collect();
     let pick = |x: &[f64]| -> Vec<f64> { mine.iter().flat_map(|&k| x[k * D..k * D + D].to_vec()).collect() };
     let (qm, cm) = (pick(&q), pick(&c));
-    let (ln, p) = (s.local_nodes(), s.plane_nodes());
-    let mut local = vec![0.0; D * ln];
+    let mut local = vec![0.0; D * s.local_nodes()];
     spread::spread::<D, BSpline3>(&s, &qm, &cm, D, &mut local).map_err(|e| e.to_string())?;
     s.sum_halos(comm, &mut local, D).map_err(|e| e.to_string())?;
     let d_spread = rel_diff(&assemble(comm, &s, &local, D)?, b.as_slice());
-    let mut lu = vec![0.0; D * ln];
-    for k in 0..D {
-        let own = s.owned_of(&u[k * grid.nodes()..(k + 1) * grid.nodes()]);
-        lu[k * ln + s.halo().lo * p..k * ln + (s.halo().lo + s.len()) * p].copy_from_slice(&own);
-    }
+    let own: Vec<f64> = u.chunks_exact(grid.nodes()).flat_map(|uc| s.owned_of(uc)).collect();
+    let mut lu = s.local_from_owned(&own, D).map_err(|e| e.to_string())?;
     s.fill_halos(comm, &mut lu, D).map_err(|e| e.to_string())?;
     let mut v = vec![0.0; qm.len()];
     spread::interpolate::<D, BSpline3>(&s, &lu, D, &qm, &mut v).map_err(|e| e.to_string())?;

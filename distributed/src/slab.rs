@@ -217,6 +217,27 @@ impl<const D: usize> Slab<D> {
         global[self.start * p..(self.start + self.len) * p].to_vec()
     }
 
+    /// A local field (`comps` components, halos zero) holding this rank's owned nodes
+    /// `owned` (component-major, [`owned_nodes`](Self::owned_nodes) each).
+    pub fn local_from_owned(&self, owned: &[f64], comps: usize) -> Result<Vec<f64>, SlabError> {
+        let (on, ln, at) = (self.owned_nodes(), self.local_nodes(), self.halo.lo * self.plane_nodes());
+        if owned.len() != comps * on {
+            return Err(SlabError::BadField { expected: comps * on, got: owned.len() });
+        }
+        let mut local = vec![0.0; comps * ln];
+        for c in 0..comps {
+            local[c * ln + at..c * ln + at + on].copy_from_slice(&owned[c * on..(c + 1) * on]);
+        }
+        Ok(local)
+    }
+
+    /// The owned nodes of every component of a local field, component-major.
+    pub fn owned_from_local(&self, local: &[f64], comps: usize) -> Result<Vec<f64>, SlabError> {
+        self.check_field(local, comps)?;
+        let ln = self.local_nodes();
+        Ok((0..comps).flat_map(|c| self.owned_part(&local[c * ln..(c + 1) * ln]).to_vec()).collect())
+    }
+
     /// The owned part of one component of a local field.
     pub fn owned_part<'a>(&self, local: &'a [f64]) -> &'a [f64] {
         let p = self.plane_nodes();

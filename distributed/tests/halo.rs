@@ -50,8 +50,11 @@ fn blocks_tile_the_planes_and_owners_agree() {
 }
 
 /// Spread on every rank into its local field, sum the halos, and compare the owned nodes
-/// with the serial spread; then fill the halos of a field and interpolate.
-fn spread_and_interpolate_match_serial<const D: usize>(grid: Grid<D>, n: usize) {
+/// with the serial spread; then fill the halos of a field and interpolate. With
+/// `margin > 0`, each rank holds the particles of its block shifted down by `margin - 0.4`
+/// planes, so some lie up to that far above its block (as in an implicit stage's
+/// iterations, before migration), and the halos are `margin` planes wider.
+fn spread_and_interpolate_match_serial<const D: usize>(grid: Grid<D>, n: usize, margin: usize) {
     let mut rng = Rng::new(7 + D as u64);
     let q = positions(&mut rng, &grid, n);
     let c = rng.vec(n * D, -1.0, 1.0);
@@ -62,28 +65,24 @@ fn spread_and_interpolate_match_serial<const D: usize>(grid: Grid<D>, n: usize) 
     serial.spread(&c, &mut b);
     let mut v_serial = vec![0.0; n * D];
     serial.gather(&GridField::<D>::from_vec(grid.nodes(), u_all.clone()), Some(&mut v_serial), None);
-    let halo = Halo::for_basis::<BSpline3>(0);
-    for ranks in 1..=4 {
+    let halo = Halo::for_basis::<BSpline3>(margin);
+    let shift = if margin > 0 { (margin as f64 - 0.4) * grid.spacing()[D - 1] } else { 0.0 };
+    let max_ranks = if margin > 0 { 3 } else { 4 };
+    for ranks in 1..=max_ranks {
         let out = ThreadComm::run(ranks, |comm| {
             let s = Slab::for_comm(grid.clone(), comm, halo).unwrap();
-            let mine: Vec<usize> = (0..n)
-                .filter(|&b| vpm_distributed::migrate::owner(&s, q[b * D + D - 1]) == Some(s.rank()))
-                .collect();
+            let holds =
+                |b: usize| vpm_distributed::migrate::owner(&s, q[b * D + D - 1] - shift) == Some(s.rank());
+            let mine: Vec<usize> = (0..n).filter(|&b| holds(b)).collect();
             let qm: Vec<f64> = mine.iter().flat_map(|&b| q[b * D..b * D + D].to_vec()).collect();
             let cm: Vec<f64> = mine.iter().flat_map(|&b| c[b * D..b * D + D].to_vec()).collect();
-            let ln = s.local_nodes();
-            let mut local = vec![0.0; D * ln];
+            let mut local = vec![0.0; D * s.local_nodes()];
             spread::spread::<D, BSpline3>(&s, &qm, &cm, D, &mut local).unwrap();
             s.sum_halos(comm, &mut local, D).unwrap();
-            let owned: Vec<f64> =
-                (0..D).flat_map(|k| s.owned_part(&local[k * ln..(k + 1) * ln]).to_vec()).collect();
+            let owned = s.owned_from_local(&local, D).unwrap();
             // Interpolation: owned nodes of u, halos from the neighbours.
-            let mut lu = vec![0.0; D * ln];
-            let p = s.plane_nodes();
-            for k in 0..D {
-                let own = s.owned_of(&u_all[k * grid.nodes()..(k + 1) * grid.nodes()]);
-                lu[k * ln + s.halo().lo * p..k * ln + (s.halo().lo + s.len()) * p].copy_from_slice(&own);
-            }
+            let own: Vec<f64> = u_all.chunks_exact(grid.nodes()).flat_map(|uc| s.owned_of(uc)).collect();
+            let mut lu = s.local_from_owned(&own, D).unwrap();
             s.fill_halos(comm, &mut lu, D).unwrap();
             let mut v = vec![0.0; qm.len()];
             spread::interpolate::<D, BSpline3>(&s, &lu, D, &qm, &mut v).unwrap();
@@ -92,7 +91,8 @@ fn spread_and_interpolate_match_serial<const D: usize>(grid: Grid<D>, n: usize) 
         .unwrap();
         let parts: Vec<Vec<f64>> = out.iter().map(|o| o.0.clone()).collect();
         let diff = rel_diff(&assemble(&parts, D), b.as_slice());
-        eprintln!("spread {D}D {:?}, {ranks} ranks: max rel diff vs serial {diff:.2e}", grid.cells());
+        let cells = grid.cells();
+        eprintln!("spread {D}D {cells:?} margin {margin}, {ranks} ranks: max rel diff vs serial {diff:.2e}");
         assert!(diff <= 1e-13, "{ranks} ranks: spread differs by {diff:e}");
         let mut v_dist = vec![f64::NAN; n * D];
         for (_, mine, v) in &out {
@@ -101,19 +101,25 @@ fn spread_and_interpolate_match_serial<const D: usize>(grid: Grid<D>, n: usize) 
             }
         }
         let diff = rel_diff(&v_dist, &v_serial);
-        eprintln!("interpolate {D}D, {ranks} ranks: max rel diff vs serial {diff:.2e}");
+        eprintln!(
+            "interpolate {D}D {cells:?} margin {margin}, {ranks} ranks: max rel diff vs serial {diff:.2e}"
+        );
         assert!(diff <= 1e-13, "{ranks} ranks: interpolation differs by {diff:e}");
     }
 }
 
 #[test]
 fn spread_and_interpolation_2d_match_serial_on_1_to_4_ranks() {
-    spread_and_interpolate_match_serial(Grid::new([12, 11], [1.0, 0.9]).unwrap(), 600);
+    for margin in [0, 1] {
+        spread_and_interpolate_match_serial(Grid::new([12, 11], [1.0, 0.9]).unwrap(), 600, margin);
+    }
 }
 
 #[test]
 fn spread_and_interpolation_3d_match_serial_on_1_to_4_ranks() {
-    spread_and_interpolate_match_serial(Grid::new([6, 7, 9], [1.0, 1.1, 0.8]).unwrap(), 500);
+    for margin in [0, 1] {
+        spread_and_interpolate_match_serial(Grid::new([6, 7, 9], [1.0, 1.1, 0.8]).unwrap(), 500, margin);
+    }
 }
 
 #[test]

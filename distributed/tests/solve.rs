@@ -82,3 +82,34 @@ fn wrong_lengths_and_bad_operators_are_typed_errors() {
     let e = solver.solve_scalar(&vpm_distributed::SelfComm, &[0.0; 5], &mut [0.0; 48]).unwrap_err();
     assert_eq!(e, SolveError::BadLength { expected: 48, got: 5 });
 }
+
+/// All `D` components in one transpose each way equal the serial `solve` of the field.
+fn components_match<const D: usize>(grid: Grid<D>) {
+    let mut terms = fe::mass(&grid, 1.0);
+    terms.extend(fe::stiffness(&grid, 0.05));
+    let n = grid.nodes();
+    let b = vpm::grid::GridField::<D>::from_vec(n, Rng::new(2).vec(D * n, -1.0, 1.0));
+    let mut u = vpm::grid::GridField::<D>::zeros(n);
+    CirculantOperator::new(grid.clone(), terms.clone()).unwrap().solve(&b, &mut u);
+    for ranks in 1..=4 {
+        let parts = ThreadComm::run(ranks, |comm| {
+            let s = slab(&grid, ranks, comm.rank(), Halo { lo: 0, hi: 0 });
+            let bl: Vec<f64> = (0..D).flat_map(|c| s.owned_of(b.component(c))).collect();
+            let mut ul = vec![0.0; bl.len()];
+            DistributedCirculant::new(s, terms.clone()).unwrap().solve(comm, &bl, &mut ul, D).unwrap();
+            ul
+        })
+        .unwrap();
+        let ud = crate::common::assemble(&parts, D);
+        let diff = rel_diff(&ud, u.as_slice());
+        eprintln!("solve {D} components {D}D {:?}, {ranks} ranks: max rel diff {diff:.2e}", grid.cells());
+        assert!(diff <= 1e-13, "{ranks} ranks: {diff:e}");
+    }
+}
+
+#[test]
+fn all_components_in_one_transpose_match_serial() {
+    components_match(Grid::new([7, 9], [1.0, 1.2]).unwrap());
+    components_match(Grid::new([5, 6, 7], [1.0, 1.2, 0.9]).unwrap());
+    components_match(Grid::new([13], [1.0]).unwrap());
+}
