@@ -113,3 +113,28 @@ fn all_components_in_one_transpose_match_serial() {
     components_match(Grid::new([5, 6, 7], [1.0, 1.2, 0.9]).unwrap());
     components_match(Grid::new([13], [1.0]).unwrap());
 }
+
+/// The density models' smoothing S = (I − ℓ²Δ_h)⁻¹ through the distributed solve, from the
+/// serial smoothing's own operator.
+#[test]
+fn density_smoothing_matches_serial_on_1_to_4_ranks() {
+    let grid = Grid::new([10, 9, 7], [1.0, 0.9, 0.7]).unwrap();
+    let mut smooth = vpm::linalg::smoothing::Smoothing::new(&grid, 0.15).unwrap();
+    let terms = smooth.operator().expect("ℓ > 0 has an operator").terms().to_vec();
+    let f = Rng::new(9).vec(grid.nodes(), 0.5, 1.5);
+    let mut sf = vec![0.0; f.len()];
+    smooth.apply(&f, &mut sf);
+    for ranks in 1..=4 {
+        let parts = ThreadComm::run(ranks, |comm| {
+            let s = slab(&grid, ranks, comm.rank(), Halo { lo: 0, hi: 0 });
+            let fl = s.owned_of(&f);
+            let mut out = vec![0.0; fl.len()];
+            DistributedCirculant::new(s, terms.clone()).unwrap().solve_scalar(comm, &fl, &mut out).unwrap();
+            out
+        })
+        .unwrap();
+        let diff = rel_diff(&parts.concat(), &sf);
+        eprintln!("smoothing 3D {:?}, {ranks} ranks: max rel diff {diff:.2e}", grid.cells());
+        assert!(diff <= 1e-13, "{ranks} ranks: {diff:e}");
+    }
+}

@@ -50,6 +50,13 @@ impl<const D: usize> Smoothing<D> {
         self.ell
     }
 
+    /// The operator $I - \ell^2 \Delta_h$ that [`apply`](Self::apply) inverts (`None` for
+    /// $\ell = 0$): its [`terms`](CirculantOperator::terms) build the same solve on a
+    /// decomposed grid (`vpm-distributed`).
+    pub fn operator(&self) -> Option<&CirculantOperator<D>> {
+        self.op.as_ref()
+    }
+
     /// `out = S f`.
     pub fn apply(&mut self, f: &[f64], out: &mut [f64]) {
         match &mut self.op {
