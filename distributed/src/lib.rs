@@ -22,6 +22,29 @@
 //! - [`selftest`]: those checks against the serial passes over any communicator (the MPI
 //!   example runs them under `mpirun`).
 //!
+//! ```
+//! use vpm::grid::Grid;
+//! use vpm::linalg::fe;
+//! use vpm_distributed::{reduce, Communicator, DistributedCirculant, Halo, Slab, ThreadComm};
+//!
+//! // Three in-process ranks: each owns a slab of the 8 × 7 grid's planes (3, 2, 2 of 7) and
+//! // solves (M + 0.01 K) u = b on it; the energy ½ b·u is the same bits on every rank.
+//! let grid = Grid::new([8, 7], [1.0, 1.0]).unwrap();
+//! let energies = ThreadComm::run(3, |comm| {
+//!     let slab = Slab::for_comm(grid.clone(), comm, Halo { lo: 1, hi: 2 }).unwrap();
+//!     let mut terms = fe::mass(&grid, 1.0);
+//!     terms.extend(fe::stiffness(&grid, 0.01));
+//!     let b = vec![1.0; slab.owned_nodes()];
+//!     let mut u = vec![0.0; b.len()];
+//!     DistributedCirculant::new(slab, terms).unwrap().solve_scalar(comm, &b, &mut u).unwrap();
+//!     reduce::grid_energy(comm, &b, &u).unwrap()
+//! })
+//! .unwrap();
+//! // b = 1 is the constant mode: u = b / (h₀ h₁ · 1), energy ½ n_g / (h₀ h₁) = ½ · 56 · 56.
+//! assert!((energies[0] - 0.5 * 56.0 * 56.0).abs() < 1e-9);
+//! assert!(energies.iter().all(|e| e.to_bits() == energies[0].to_bits()));
+//! ```
+//!
 //! Not here yet: the `vpm run` driver on top of these (the schemes' stages, the solvers'
 //! inner products, outputs and checkpoints per rank).
 #![forbid(unsafe_code)]

@@ -103,25 +103,30 @@ pub fn spread_check<C: Communicator + ?Sized, const D: usize>(
     }
 }
 
-/// The distributed solve of $H = M + 0.04 K$ against the serial solve.
+/// The distributed solve of $H = M + 0.04 K$ of all `D` components of a field at once
+/// against the serial solve.
 pub fn solve_check<C: Communicator + ?Sized, const D: usize>(
     comm: &C,
     grid: Grid<D>,
 ) -> Result<String, String> {
     let mut terms = fe::mass(&grid, 1.0);
     terms.extend(fe::stiffness(&grid, 0.04));
-    let b: Vec<f64> = uniform(11, grid.nodes()).iter().map(|x| 2.0 * x - 1.0).collect();
+    let n = grid.nodes();
+    let b = GridField::<D>::from_vec(n, uniform(11, D * n).iter().map(|x| 2.0 * x - 1.0).collect());
     let mut op = CirculantOperator::new(grid.clone(), terms.clone()).map_err(|e| e.to_string())?;
-    let mut u = vec![0.0; grid.nodes()];
-    op.solve_scalar(&b, &mut u);
+    let mut u = GridField::<D>::zeros(n);
+    op.solve(&b, &mut u);
     let s = Slab::for_comm(grid.clone(), comm, Halo { lo: 0, hi: 0 }).map_err(|e| e.to_string())?;
-    let bl = s.owned_of(&b);
+    let bl: Vec<f64> = b.as_slice().chunks_exact(n).flat_map(|bc| s.owned_of(bc)).collect();
     let mut ul = vec![0.0; bl.len()];
-    let mut solver = DistributedCirculant::new(s, terms).map_err(|e| e.to_string())?;
-    solver.solve_scalar(comm, &bl, &mut ul).map_err(|e| e.to_string())?;
-    let ud = comm.all_gather(&ul).map_err(|e| e.to_string())?.concat();
-    let d = rel_diff(&ud, &u);
-    let line = format!("solve {D}D {:?}: max rel diff {d:.2e}, bitwise {}", grid.cells(), ud == u);
+    let mut solver = DistributedCirculant::new(s.clone(), terms).map_err(|e| e.to_string())?;
+    solver.solve(comm, &bl, &mut ul, D).map_err(|e| e.to_string())?;
+    let local = s.local_from_owned(&ul, D).map_err(|e| e.to_string())?;
+    let ud = assemble(comm, &s, &local, D)?;
+    let d = rel_diff(&ud, u.as_slice());
+    let bitwise = ud == u.as_slice();
+    let line =
+        format!("solve of {D} components {D}D {:?}: max rel diff {d:.2e}, bitwise {bitwise}", grid.cells());
     if d <= 1e-13 {
         Ok(line)
     } else {

@@ -91,3 +91,16 @@ fn selftest_passes_on_1_to_4_thread_ranks() {
         }
     }
 }
+
+/// A rank that dies (panics) mid-run: the others get an error instead of hanging, and the
+/// run reports the dead rank.
+#[test]
+fn a_panicking_rank_ends_the_run_with_an_error() {
+    let got = ThreadComm::run(3, |c| {
+        if c.rank() == 1 {
+            panic!("rank 1 dies (expected in this test)");
+        }
+        c.barrier()
+    });
+    assert_eq!(got.err(), Some(CommError::Panicked { rank: 1 }));
+}
