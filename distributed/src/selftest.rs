@@ -7,7 +7,7 @@
 //! - spread + halo sum, and halo fill + interpolation, 2D and 3D, ≤ 1e-13 relative;
 //! - the distributed solve of $H = M + \alpha^2 K$, 2D and 3D, ≤ 1e-13 relative;
 //! - 25 steps with migration, gathered in input order, bit for bit the serial arrays;
-//! - reductions bit-identical on every rank.
+//! - reductions bit-identical on every rank, and the exact sum equal to the one-rank sum.
 
 use vpm::basis::BSpline3;
 use vpm::distribution::{BSplineDistribution, VpmDistribution};
@@ -15,10 +15,10 @@ use vpm::grid::{Grid, GridField};
 use vpm::linalg::circulant::CirculantOperator;
 use vpm::linalg::fe;
 
-use crate::comm::Communicator;
+use crate::comm::{Communicator, SelfComm};
 use crate::fft::DistributedCirculant;
 use crate::migrate::{gather, migrate, owner, Particles};
-use crate::slab::{Halo, Slab};
+use crate::slab::{block_start, Halo, Slab};
 use crate::{reduce, spread};
 
 /// Uniform numbers in [0, 1) from a seed (xorshift64*), the same on every rank.
@@ -203,12 +203,20 @@ pub fn reduce_check<C: Communicator + ?Sized>(comm: &C) -> Result<String, String
     let vals: Vec<f64> = vals.into_iter().collect::<Result<_, _>>().map_err(|e| e.to_string())?;
     let all = comm.all_gather(&vals).map_err(|e| e.to_string())?;
     let same = all.iter().all(|v| v.iter().zip(&vals).all(|(a, b)| a.to_bits() == b.to_bits()));
+    // The exact sum of one data set split over the ranks equals the one-rank value bit for bit.
+    let n = 999;
+    let data: Vec<f64> =
+        uniform(50, n).iter().enumerate().map(|(i, x)| (x - 0.5) * 10f64.powi(i as i32 % 40 - 20)).collect();
+    let (lo, hi) = (block_start(n, comm.size(), comm.rank()), block_start(n, comm.size(), comm.rank() + 1));
+    let exact = reduce::sum_exact(comm, &data[lo..hi]).map_err(|e| e.to_string())?;
+    let serial = reduce::sum_exact(&SelfComm, &data).map_err(|e| e.to_string())?;
+    let exact_same = exact.to_bits() == serial.to_bits();
     let line = format!(
-        "reductions on {} ranks: bit-identical on every rank {same} (dot {:.15e})",
+        "reductions on {} ranks: bit-identical on every rank {same} (dot {:.15e}); exact sum equals the one-rank sum bit for bit {exact_same}",
         comm.size(),
         vals[0]
     );
-    if same {
+    if same && exact_same {
         Ok(line)
     } else {
         Err(line)

@@ -87,3 +87,38 @@ fn nan_wins_the_max() {
     .unwrap();
     assert_eq!(got, vec![[1.0, 0.0], [1.0, 0.0]]);
 }
+
+/// The exact sum is one number for any split of the values: bit for bit on 1–4 ranks, on
+/// values spread over 60 orders of magnitude with cancellation.
+#[test]
+fn exact_sum_is_the_same_bits_on_any_rank_count() {
+    let mut rng = Rng::new(17);
+    let n = 2000;
+    let x: Vec<f64> = (0..n)
+        .map(|i| {
+            let m = 2.0 * rng.uniform() - 1.0;
+            let e = (60.0 * rng.uniform()) as i32 - 30;
+            m * 10f64.powi(e) * if i % 7 == 0 { -1.0 } else { 1.0 }
+        })
+        .collect();
+    let serial = reduce::sum_exact(&vpm_distributed::SelfComm, &x).unwrap();
+    for ranks in 1..=4 {
+        let got = ThreadComm::run(ranks, |c| {
+            let (lo, hi) = (block_start(n, ranks, c.rank()), block_start(n, ranks, c.rank() + 1));
+            // Reverse each rank's part too: the order must not matter.
+            let mine: Vec<f64> = x[lo..hi].iter().rev().copied().collect();
+            reduce::sum_exact(c, &mine).unwrap()
+        })
+        .unwrap();
+        assert!(got.iter().all(|g| g.to_bits() == serial.to_bits()), "{ranks} ranks: {got:?} vs {serial}");
+    }
+    // Cancellation a plain sum gets wrong, and a tie rounded to even.
+    let c = vpm_distributed::SelfComm;
+    assert_eq!(reduce::sum_exact(&c, &[1e16, 1.0, -1e16]).unwrap(), 1.0);
+    assert_eq!(reduce::sum_exact(&c, &[1.0, 1e100, 1.0, -1e100]).unwrap(), 2.0);
+    assert_eq!(reduce::sum_exact(&c, &[1.0, 2f64.powi(-53), 2f64.powi(-105)]).unwrap(), 1.0 + f64::EPSILON);
+    assert_eq!(reduce::sum_exact(&c, &[1.0, 2f64.powi(-53)]).unwrap(), 1.0, "a tie rounds to even");
+    assert_eq!(reduce::sum_exact(&c, &[]).unwrap(), 0.0);
+    assert!(reduce::sum_exact(&c, &[1.0, f64::NAN]).unwrap().is_nan());
+    assert_eq!(reduce::sum_exact(&c, &[1.0, f64::INFINITY]).unwrap(), f64::INFINITY);
+}
