@@ -259,7 +259,9 @@ impl<const D: usize> DistributedCirculant<D> {
     }
 
     /// Plane spectra of the owned planes (`comps` fields, component-major) → this rank's
-    /// complete lines along the last axis (component-major too).
+    /// complete lines along the last axis (component-major too). The messages of all ranks,
+    /// concatenated, are per component the `n_{D-1} × width` matrix of this rank's spectrum
+    /// indices over all planes; a cache-blocked transpose turns it into the lines.
     fn transpose_to_lines<C: Communicator + ?Sized>(
         &self,
         comm: &C,
@@ -270,9 +272,12 @@ impl<const D: usize> DistributedCirculant<D> {
         let send: Vec<Vec<f64>> = (0..ranks)
             .map(|q| {
                 let (lo, hi) = (block_start(m, ranks, q), block_start(m, ranks, q + 1));
-                let mut buf = Vec::with_capacity(2 * (hi - lo) * spec.len() / m.max(1));
+                let mut buf = Vec::with_capacity(2 * (hi - lo) * (spec.len() / m.max(1)));
                 for plane in spec.chunks_exact(m) {
-                    buf.extend(plane[lo..hi].iter().flat_map(|z| [z.re, z.im]));
+                    for z in &plane[lo..hi] {
+                        buf.push(z.re);
+                        buf.push(z.im);
+                    }
                 }
                 buf
             })
@@ -281,23 +286,31 @@ impl<const D: usize> DistributedCirculant<D> {
         let (j_lo, j_hi) = self.my_lines();
         let width = j_hi - j_lo;
         let mut lines = vec![Complex64::default(); comps * width * n_last];
-        for (s, buf) in got.iter().enumerate() {
-            let p0 = block_start(n_last, ranks, s);
-            let planes = block_start(n_last, ranks, s + 1) - p0;
-            let expected = 2 * comps * planes * width;
-            if buf.len() != expected {
-                return Err(
-                    CommError::BadLength { what: "transpose message", expected, got: buf.len() }.into()
-                );
-            }
-            // Chunk i: component i / planes, plane p0 + i % planes of rank s.
-            for (i, chunk) in buf.chunks_exact((2 * width).max(1)).take(comps * planes).enumerate() {
-                let (c, p) = (i / planes, i % planes);
-                let line0 = c * width * n_last;
-                for (jl, z) in chunk.chunks_exact(2).enumerate() {
-                    lines[line0 + jl * n_last + p0 + p] = Complex64::new(z[0], z[1]);
+        if width == 0 {
+            return Ok(lines);
+        }
+        let mut mat = vec![Complex64::default(); width * n_last];
+        for c in 0..comps {
+            for (s, buf) in got.iter().enumerate() {
+                let p0 = block_start(n_last, ranks, s);
+                let planes = block_start(n_last, ranks, s + 1) - p0;
+                let expected = 2 * comps * planes * width;
+                if buf.len() != expected {
+                    return Err(
+                        CommError::BadLength { what: "transpose message", expected, got: buf.len() }.into()
+                    );
+                }
+                let part = &buf[2 * c * planes * width..2 * (c + 1) * planes * width];
+                for (x, z) in mat[p0 * width..(p0 + planes) * width].iter_mut().zip(part.chunks_exact(2)) {
+                    *x = Complex64::new(z[0], z[1]);
                 }
             }
+            transpose::transpose(
+                &mat,
+                &mut lines[c * width * n_last..(c + 1) * width * n_last],
+                width,
+                n_last,
+            );
         }
         Ok(lines)
     }
@@ -313,16 +326,22 @@ impl<const D: usize> DistributedCirculant<D> {
         let (ranks, m, n_last) = (self.slab.ranks(), self.m, self.slab.planes());
         let (j_lo, j_hi) = self.my_lines();
         let width = j_hi - j_lo;
+        // Per component, the `n_{D-1} × width` matrix: row p holds plane p's values.
+        let mut mats = vec![Complex64::default(); comps * width * n_last];
+        if width > 0 {
+            for (cl, mat) in lines.chunks_exact(width * n_last).zip(mats.chunks_exact_mut(width * n_last)) {
+                transpose::transpose(cl, mat, n_last, width);
+            }
+        }
         let send: Vec<Vec<f64>> = (0..ranks)
             .map(|q| {
                 let (p0, p1) = (block_start(n_last, ranks, q), block_start(n_last, ranks, q + 1));
                 let mut buf = Vec::with_capacity(2 * comps * (p1 - p0) * width);
                 for c in 0..comps {
-                    let cl = &lines[c * width * n_last..(c + 1) * width * n_last];
-                    for p in p0..p1 {
-                        buf.extend(
-                            (0..width).flat_map(|jl| [cl[jl * n_last + p].re, cl[jl * n_last + p].im]),
-                        );
+                    let rows = &mats[c * width * n_last + p0 * width..c * width * n_last + p1 * width];
+                    for z in rows {
+                        buf.push(z.re);
+                        buf.push(z.im);
                     }
                 }
                 buf
@@ -331,13 +350,16 @@ impl<const D: usize> DistributedCirculant<D> {
         let got = comm.all_to_all_v(&send)?;
         for (s, buf) in got.iter().enumerate() {
             let (lo, hi) = (block_start(m, ranks, s), block_start(m, ranks, s + 1));
-            let expected = 2 * (hi - lo) * spec.len() / m.max(1);
+            let expected = 2 * (hi - lo) * (spec.len() / m.max(1));
             if buf.len() != expected {
                 return Err(
                     CommError::BadLength { what: "transpose message", expected, got: buf.len() }.into()
                 );
             }
-            for (plane, chunk) in spec.chunks_exact_mut(m).zip(buf.chunks_exact((2 * (hi - lo)).max(1))) {
+            if hi == lo {
+                continue;
+            }
+            for (plane, chunk) in spec.chunks_exact_mut(m).zip(buf.chunks_exact(2 * (hi - lo))) {
                 for (x, z) in plane[lo..hi].iter_mut().zip(chunk.chunks_exact(2)) {
                     *x = Complex64::new(z[0], z[1]);
                 }
