@@ -74,6 +74,17 @@ pub struct DistributedCirculant<const D: usize> {
     inv_symbol: Vec<f64>,
     /// The serial operator (1D only).
     serial: Option<CirculantOperator<D>>,
+    /// Work buffers kept between solves (no allocation of field-sized arrays per solve).
+    bufs: Buffers,
+}
+
+/// The solve's field-sized work arrays.
+#[derive(Default)]
+struct Buffers {
+    real: Vec<f64>,
+    spec: Vec<Complex64>,
+    lines: Vec<Complex64>,
+    mat: Vec<Complex64>,
 }
 
 impl<const D: usize> DistributedCirculant<D> {
@@ -95,7 +106,8 @@ impl<const D: usize> DistributedCirculant<D> {
         };
         let m0 = cells[0] / 2 + 1;
         let m = if D == 1 { 0 } else { m0 * cells[1..D - 1].iter().product::<usize>() };
-        let mut me = Self { slab, r2c, c2r, fwd, inv, m, inv_symbol: Vec::new(), serial };
+        let bufs = Buffers::default();
+        let mut me = Self { slab, r2c, c2r, fwd, inv, m, inv_symbol: Vec::new(), serial, bufs };
         if D > 1 {
             me.inv_symbol = me.line_symbols(&terms)?;
         }
@@ -176,11 +188,26 @@ impl<const D: usize> DistributedCirculant<D> {
             }
             return Ok(());
         }
-        let mut spec = self.forward_planes(b);
-        let mut lines = self.transpose_to_lines(comm, &spec, comps)?;
-        self.solve_lines(&mut lines);
-        self.transpose_from_lines(comm, &lines, &mut spec, comps)?;
-        self.inverse_planes(&mut spec, u);
+        let mut bufs = std::mem::take(&mut self.bufs);
+        let done = self.solve_in(comm, b, u, comps, &mut bufs);
+        self.bufs = bufs;
+        done
+    }
+
+    /// [`solve`](Self::solve) (2D, 3D) in the work buffers `w`.
+    fn solve_in<C: Communicator + ?Sized>(
+        &self,
+        comm: &C,
+        b: &[f64],
+        u: &mut [f64],
+        comps: usize,
+        w: &mut Buffers,
+    ) -> Result<(), SolveError> {
+        self.forward_planes(b, &mut w.real, &mut w.spec);
+        self.transpose_to_lines(comm, &w.spec, comps, (&mut w.lines, &mut w.mat))?;
+        self.solve_lines(&mut w.lines);
+        self.transpose_from_lines(comm, &w.lines, &mut w.spec, comps, &mut w.mat)?;
+        self.inverse_planes(&mut w.spec, u);
         Ok(())
     }
 
@@ -203,12 +230,13 @@ impl<const D: usize> DistributedCirculant<D> {
     }
 
     /// Real FFT along axis 0 and complex FFTs along axes 1..D-1 of every owned plane.
-    fn forward_planes(&self, b: &[f64]) -> Vec<Complex64> {
+    fn forward_planes(&self, b: &[f64], real: &mut Vec<f64>, spec: &mut Vec<Complex64>) {
         let cells = self.slab.grid().cells();
         let (n0, m0) = (cells[0], cells[0] / 2 + 1);
         let rows = b.len() / n0;
-        let mut real = b.to_vec();
-        let mut spec = vec![Complex64::default(); rows * m0];
+        real.clear();
+        real.extend_from_slice(b);
+        spec.resize(rows * m0, Complex64::default());
         let mut sc = vec![Complex64::default(); self.r2c.get_scratch_len()];
         for (row, srow) in real.chunks_exact_mut(n0).zip(spec.chunks_exact_mut(m0)) {
             // Lengths are fixed by construction: a failure here is impossible.
@@ -216,10 +244,9 @@ impl<const D: usize> DistributedCirculant<D> {
         }
         let mut stride = m0;
         for a in 1..D - 1 {
-            plane_lines(&mut spec, stride, cells[a], self.m, &*self.fwd[a - 1]);
+            plane_lines(spec, stride, cells[a], self.m, &*self.fwd[a - 1]);
             stride *= cells[a];
         }
-        spec
     }
 
     /// The inverse of [`forward_planes`](Self::forward_planes) into `u`.
@@ -267,7 +294,8 @@ impl<const D: usize> DistributedCirculant<D> {
         comm: &C,
         spec: &[Complex64],
         comps: usize,
-    ) -> Result<Vec<Complex64>, SolveError> {
+        (lines, mat): (&mut Vec<Complex64>, &mut Vec<Complex64>),
+    ) -> Result<(), SolveError> {
         let (ranks, m, n_last) = (self.slab.ranks(), self.m, self.slab.planes());
         let send: Vec<Vec<f64>> = (0..ranks)
             .map(|q| {
@@ -285,11 +313,11 @@ impl<const D: usize> DistributedCirculant<D> {
         let got = comm.all_to_all_v(&send)?;
         let (j_lo, j_hi) = self.my_lines();
         let width = j_hi - j_lo;
-        let mut lines = vec![Complex64::default(); comps * width * n_last];
+        lines.resize(comps * width * n_last, Complex64::default());
         if width == 0 {
-            return Ok(lines);
+            return Ok(());
         }
-        let mut mat = vec![Complex64::default(); width * n_last];
+        mat.resize(width * n_last, Complex64::default());
         for c in 0..comps {
             for (s, buf) in got.iter().enumerate() {
                 let p0 = block_start(n_last, ranks, s);
@@ -306,13 +334,13 @@ impl<const D: usize> DistributedCirculant<D> {
                 }
             }
             transpose::transpose(
-                &mat,
+                mat,
                 &mut lines[c * width * n_last..(c + 1) * width * n_last],
                 width,
                 n_last,
             );
         }
-        Ok(lines)
+        Ok(())
     }
 
     /// The reverse of [`transpose_to_lines`](Self::transpose_to_lines), into `spec`.
@@ -322,12 +350,13 @@ impl<const D: usize> DistributedCirculant<D> {
         lines: &[Complex64],
         spec: &mut [Complex64],
         comps: usize,
+        mats: &mut Vec<Complex64>,
     ) -> Result<(), SolveError> {
         let (ranks, m, n_last) = (self.slab.ranks(), self.m, self.slab.planes());
         let (j_lo, j_hi) = self.my_lines();
         let width = j_hi - j_lo;
         // Per component, the `n_{D-1} × width` matrix: row p holds plane p's values.
-        let mut mats = vec![Complex64::default(); comps * width * n_last];
+        mats.resize(comps * width * n_last, Complex64::default());
         if width > 0 {
             for (cl, mat) in lines.chunks_exact(width * n_last).zip(mats.chunks_exact_mut(width * n_last)) {
                 transpose::transpose(cl, mat, n_last, width);
