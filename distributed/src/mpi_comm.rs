@@ -3,7 +3,8 @@
 //!
 //! `MPI_COMM_WORLD` with the deterministic reductions of [`Communicator`] (every rank adds
 //! the gathered contributions in rank order). [`Communicator::all_to_all_v`] exchanges the
-//! counts with `MPI_Alltoall` and the data with `MPI_Alltoallv`; [`Communicator::sendrecv`]
+//! counts with `MPI_Alltoall` and the data with `MPI_Alltoallv` (a rank's part for itself is
+//! a copy, outside MPI); [`Communicator::sendrecv`]
 //! exchanges the length, then the data, with `MPI_Sendrecv`. MPI's default error handler ends
 //! the job on a transport failure; [`Communicator::abort`] prints the rank's message and calls
 //! `MPI_Abort`, which ends every rank.
@@ -73,11 +74,14 @@ impl Communicator for MpiComm {
                 got: send.len(),
             });
         }
-        let send_counts = counts(send.iter().map(Vec::len))?;
+        // The part for this rank itself is copied here, not sent through MPI.
+        let me = self.rank();
+        let send_counts = counts(send.iter().enumerate().map(|(r, b)| if r == me { 0 } else { b.len() }))?;
         let mut recv_counts = vec![0 as Count; size];
         self.world.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
         let (sd, rd) = (displacements(&send_counts), displacements(&recv_counts));
-        let flat: Vec<f64> = send.concat();
+        let flat: Vec<f64> =
+            send.iter().enumerate().filter(|&(r, _)| r != me).flat_map(|(_, b)| b.iter().copied()).collect();
         let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
         let mut recv = vec![0.0; total];
         {
@@ -85,7 +89,20 @@ impl Communicator for MpiComm {
             let mut rp = PartitionMut::new(&mut recv[..], &recv_counts[..], &rd[..]);
             self.world.all_to_all_varcount_into(&sp, &mut rp);
         }
-        Ok(rd.iter().zip(&recv_counts).map(|(&d, &c)| recv[d as usize..(d + c) as usize].to_vec()).collect())
+        Ok(rd
+            .iter()
+            .zip(&recv_counts)
+            .enumerate()
+            .map(
+                |(r, (&d, &c))| {
+                    if r == me {
+                        send[me].clone()
+                    } else {
+                        recv[d as usize..(d + c) as usize].to_vec()
+                    }
+                },
+            )
+            .collect())
     }
     fn sendrecv(&self, send: &[f64], dest: usize, source: usize) -> Result<Vec<f64>, CommError> {
         let size = self.size();
@@ -93,6 +110,9 @@ impl Communicator for MpiComm {
             if r >= size {
                 return Err(CommError::BadRank { rank: r, size });
             }
+        }
+        if dest == self.rank() && source == dest {
+            return Ok(send.to_vec());
         }
         let (to, from) = (self.world.process_at_rank(dest as i32), self.world.process_at_rank(source as i32));
         let n = counts(std::iter::once(send.len()))?[0];
