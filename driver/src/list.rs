@@ -114,6 +114,10 @@ pub fn list(program: Program) {
         "  {:<22} the exact kernel for pairs closer than discretization.cutoff cells (default 4), switched off smoothly from discretization.switch_from (default 2); P.J kept exactly (epdiff-h1 in 1D)",
         "p3m"
     );
+    println!(
+        "  {:<22} discretization.near_form = \"pair\" (default: S(G - K_h) per pair) or \"grid\" (the switched mesh kernel on the grid, one FFT solve with a modified symbol; only S G per particle; 1D, refused where the total kernel is not positive)",
+        ""
+    );
     println!("models (model.name; their keys as model.<key>):");
     for m in program.models {
         println!("  {:<22} {}", m.name(), m.about());

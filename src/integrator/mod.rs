@@ -13,7 +13,7 @@ pub use error::{IntegratorError, StepError};
 use crate::distribution::VpmDistribution;
 use crate::grid::GridField;
 use crate::lagrangian::FluidLagrangian;
-use crate::nearfield::NearField;
+use crate::nearfield::{NearField, NearForm};
 use crate::predictor::{GuessHistory, Predictor};
 use crate::scheme::{ConstraintSample, Scheme};
 use crate::solver::{self, FixedPointProblem, SolveError, SolveInfo, SolverParams, SolverWorkspace};
@@ -260,7 +260,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             self.fast_stage(index, sample, tau, state)?
         };
         let ParticleState { q, p, .. } = state;
-        if let Some(records) = self.records.as_mut() {
+        if self.records.is_some() {
             let (pi, u) = match sample {
                 _ if generic => (self.ws.gx[n..].to_vec(), self.generic.u.clone()),
                 ConstraintSample::Left => (self.p_next.clone(), self.buf.u.clone()),
@@ -269,18 +269,39 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
                 ConstraintSample::Right => (p.clone(), self.buf.u.clone()),
                 _ => (self.ws.gx[n..].to_vec(), self.buf.u.clone()),
             };
-            records.push(StageRecord {
-                sample: sample.clone(),
-                tau,
-                q0: q.clone(),
-                q1: self.q_next.clone(),
-                pi,
-                u,
-            });
+            // The near field's grid form leaves (H⁻¹ − C_S)b in the stage's u: the action's
+            // grid velocity is the Lagrangian's H⁻¹[Π]^G at Q̄ (C_S is in the near energy).
+            let grid_form = self.near.as_ref().is_some_and(|near| near.form() == NearForm::Grid);
+            let u = if grid_form { self.lagrangian_velocity_at(sample, q, &pi).unwrap_or(u) } else { u };
+            let record =
+                StageRecord { sample: sample.clone(), tau, q0: q.clone(), q1: self.q_next.clone(), pi, u };
+            if let Some(records) = self.records.as_mut() {
+                records.push(record);
+            }
         }
         std::mem::swap(q, &mut self.q_next);
         std::mem::swap(p, &mut self.p_next);
         Ok(info)
+    }
+
+    /// $H^{-1}[\Pi]^G$ at the stage's $\bar Q = \phi$-sample of $Q^n$ = `q0` and `q_next`
+    /// (`None` if the Lagrangian's solve fails).
+    fn lagrangian_velocity_at(
+        &mut self,
+        sample: &ConstraintSample,
+        q0: &[f64],
+        pi: &[f64],
+    ) -> Option<GridField<D>> {
+        let phi = sample.phi();
+        let mut qbar = vec![0.0; q0.len()];
+        for ((a, b), out) in q0.chunks_exact(D).zip(self.q_next.chunks_exact(D)).zip(qbar.chunks_exact_mut(D))
+        {
+            phi.sample(a, b, out);
+        }
+        self.distribution.locate(&qbar);
+        self.distribution.spread(pi, &mut self.b);
+        self.lagrangian.velocity(&self.b, &[], &mut self.u).ok()?;
+        Some(self.u.clone())
     }
 
     /// The generic discrete-action stage into `q_next`, `p_next` (and J in place).

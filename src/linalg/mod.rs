@@ -7,3 +7,4 @@ mod fft3d;
 pub mod gmres;
 pub mod small;
 pub mod smoothing;
+pub mod symbol;

@@ -29,7 +29,22 @@
 //! [`Summation`] chooses between the two: a peakon gathers hundreds of particles within
 //! the cutoff, so the pair table's cost grows with the square of the clusters, the line
 //! sums' does not.
+//!
+//! **Two forms** ([`NearForm`]). The form above, [`NearForm::Pair`], subtracts $S K_h$ pair
+//! by pair: every near sum needs the mesh windows $H^{-1}\psi(x)$ of the particles. The
+//! grid form, [`NearForm::Grid`] (`grid.rs`), switches the lattice Green's function on the
+//! nodes instead,
+//! $$K_{\text{tot}}(x, y) = \psi(x)^\top(H^{-1} - C_S)\,\psi(y) + S(\lvert x-y\rvert)\,G(x-y),
+//! \qquad (C_S)_{ij} = g_{i-j}\,S_n(\lvert i-j\rvert h),$$
+//! so the mesh part is one FFT solve with the symbol $1/\sigma_k - \hat c_k$ in place of
+//! the Lagrangian's (`GridPart::velocity`, used by every stage), and the particles sum
+//! only $S\,G$ (and the self term $G(0)$): $u_{\text{tot}} = [(H^{-1} - C_S)[P]^G]^P +
+//! \sum_b S G(\cdot - Q_b) P_b$. The stages are unchanged otherwise; the Hamiltonian is the
+//! same quadratic form in $P$, $\tfrac12\sum_{ab}P_aP_bK_{\text{tot}}(Q_a, Q_b)$, so the
+//! momentum maps and the discrete action's structure carry over. It needs 1D and a finite
+//! $G(0)$, and a positive total kernel (refused otherwise, [`NearFieldError::Indefinite`]).
 
+mod grid;
 mod kernel;
 mod line;
 mod mesh;
@@ -42,7 +57,10 @@ use std::fmt;
 use rayon::prelude::*;
 
 use crate::basis::Basis1d;
+use crate::grid::GridField;
 use crate::lagrangian::{FluidLagrangian, LagrangianError};
+use crate::linalg::symbol::SymbolError;
+use grid::GridPart;
 use line::LineSums;
 use mesh::MeshKernel;
 use pairs::{PairContext, PairTable};
@@ -71,6 +89,17 @@ pub enum Summation {
     Pairs,
 }
 
+/// Where the mesh kernel's part of the correction is taken (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NearForm {
+    /// $\delta K = S(G - K_h)$ per pair, with the particles' mesh windows.
+    #[default]
+    Pair,
+    /// $K_{\text{tot}} = K_h - K_h^S + S G$: the switched mesh kernel $K_h^S$ on the grid
+    /// (one FFT solve with a modified symbol), only $S G$ per particle. 1D, finite $G(0)$.
+    Grid,
+}
+
 /// Parameters of the correction, in cells of the grid's smallest spacing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NearFieldParams {
@@ -80,12 +109,14 @@ pub struct NearFieldParams {
     pub switch_from: f64,
     /// How the near sums are formed.
     pub summation: Summation,
+    /// Where the mesh kernel's part is taken.
+    pub form: NearForm,
 }
 
 impl Default for NearFieldParams {
     /// $r_c = 4h$, switching from $r_1 = 2h$.
     fn default() -> Self {
-        Self { cutoff: 4.0, switch_from: 2.0, summation: Summation::Auto }
+        Self { cutoff: 4.0, switch_from: 2.0, summation: Summation::Auto, form: NearForm::Pair }
     }
 }
 
@@ -104,6 +135,13 @@ pub enum NearFieldError {
     NotTranslationInvariant { deviation: f64 },
     /// The inverse Legendre solve for the lattice Green's function failed.
     Lagrangian(LagrangianError),
+    /// [`NearForm::Grid`] needs what is missing here.
+    GridFormUnsupported { reason: &'static str },
+    /// The grid form's total kernel is not positive: its smallest over its largest symbol on
+    /// the lattice of one particle per cell (`GridPart::lattice_symbol_ratio`).
+    Indefinite { ratio: f64 },
+    /// The grid form's circulant could not be built.
+    Symbol(SymbolError),
 }
 
 impl fmt::Display for NearFieldError {
@@ -127,6 +165,16 @@ impl fmt::Display for NearFieldError {
                  nodes by {deviation:e} relative)"
             ),
             NearFieldError::Lagrangian(e) => write!(f, "lattice Green's function: {e}"),
+            NearFieldError::GridFormUnsupported { reason } => {
+                write!(f, "the grid form of the near field needs {reason}")
+            }
+            NearFieldError::Indefinite { ratio } => write!(
+                f,
+                "the grid form's total kernel is not positive at this resolution and these radii \
+                 (smallest/largest symbol {ratio:.2e} on a lattice of one particle per cell): \
+                 refine the grid, widen the switch, or use the pair form"
+            ),
+            NearFieldError::Symbol(e) => write!(f, "the grid form's circulant: {e}"),
         }
     }
 }
@@ -147,6 +195,9 @@ pub struct NearField<const D: usize> {
     always: bool,
     /// Whether the last preparation was the line sums' (else the table's).
     use_line: bool,
+    /// The grid form's part on the grid, and the positions last prepared (its energy's).
+    grid: Option<GridPart>,
+    at: Vec<f64>,
 }
 
 impl<const D: usize> fmt::Debug for NearField<D> {
@@ -166,7 +217,7 @@ impl<const D: usize> NearField<D> {
         kernel: Box<dyn ExactKernel<D>>,
         params: NearFieldParams,
     ) -> Result<Self, NearFieldError> {
-        let NearFieldParams { cutoff, switch_from, summation } = params;
+        let NearFieldParams { cutoff, switch_from, summation, .. } = params;
         if !(cutoff.is_finite() && switch_from.is_finite() && 0.0 <= switch_from && switch_from < cutoff) {
             return Err(NearFieldError::InvalidParams { cutoff, switch_from });
         }
@@ -183,15 +234,78 @@ impl<const D: usize> NearField<D> {
             }
         }
         let mesh = MeshKernel::new(lag, B::weights, B::WIDTH)?;
+        let grid = match params.form {
+            NearForm::Pair => None,
+            NearForm::Grid => Some(Self::grid_part(&mesh, &*kernel, switch)?),
+        };
         let line = match (D, kernel.exponential_sum(), kernel.self_value()) {
             (1, Some(terms), Some(g0)) if summation != Summation::Pairs => {
                 let (weights, width) = mesh.basis();
-                LineSums::new(terms, g0, switch, h, mesh.green().to_vec(), weights, width)
+                let with_mesh = grid.is_none();
+                LineSums::new(terms, g0, switch, h, mesh.green().to_vec(), weights, width, with_mesh)
             }
             _ => None,
         };
         let always = summation == Summation::Line;
-        Ok(Self { kernel, params, switch, mesh, table: PairTable::default(), line, always, use_line: false })
+        let table = PairTable::default();
+        Ok(Self { kernel, params, switch, mesh, table, line, always, use_line: false, grid, at: Vec::new() })
+    }
+
+    /// The grid form's part, refused where the total kernel is not positive.
+    fn grid_part(
+        mesh: &MeshKernel<D>,
+        kernel: &dyn ExactKernel<D>,
+        switch: Switch,
+    ) -> Result<GridPart, NearFieldError> {
+        if D != 1 {
+            return Err(NearFieldError::GridFormUnsupported { reason: "a 1D grid" });
+        }
+        let g0 = kernel
+            .self_value()
+            .ok_or(NearFieldError::GridFormUnsupported { reason: "an exact kernel finite at 0" })?;
+        let along = |r: f64| -> [f64; D] { std::array::from_fn(|a| if a == 0 { r } else { 0.0 }) };
+        let g_of =
+            |r: f64| if r > 0.0 { (kernel.value(along(r)), kernel.gradient(along(r))[0]) } else { (g0, 0.0) };
+        let h = mesh.grid().min_spacing();
+        let part =
+            GridPart::new(mesh.green(), switch, h, mesh.basis(), g0, g_of).map_err(NearFieldError::Symbol)?;
+        let ratio = part.lattice_symbol_ratio().map_err(NearFieldError::Symbol)?;
+        if !(ratio > 0.0) {
+            return Err(NearFieldError::Indefinite { ratio });
+        }
+        Ok(part)
+    }
+
+    /// Where the mesh kernel's part is taken.
+    pub fn form(&self) -> NearForm {
+        self.params.form
+    }
+
+    /// In the grid form, the velocity of the mesh part, $u = (H^{-1} - C_S)\,b$, into `u`
+    /// (in place of the Lagrangian's $H^{-1}b$), and `true`; `false` (nothing done) in the
+    /// pair form.
+    pub fn grid_velocity(&self, b: &GridField<D>, u: &mut GridField<D>) -> bool {
+        match &self.grid {
+            Some(part) => {
+                for c in 0..D {
+                    part.velocity(b.component(c), u.component_mut(c));
+                }
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// In the grid form (1D), the total kernel $K_{\text{tot}}(x, y)$ of the module docs.
+    pub fn total_kernel(&self, x: f64, y: f64) -> Option<f64> {
+        let along = |r: f64| -> [f64; D] { std::array::from_fn(|a| if a == 0 { r } else { 0.0 }) };
+        self.grid.as_ref().map(|part| part.total_kernel(x, y, |d| self.kernel.value(along(d))))
+    }
+
+    /// In the grid form, the smallest over the largest symbol of the total kernel on the
+    /// lattice of one particle per cell (positive: checked at construction).
+    pub fn lattice_symbol_ratio(&self) -> Option<f64> {
+        self.grid.as_ref().and_then(|part| part.lattice_symbol_ratio().ok())
     }
 
     /// How the near sums are formed: [`Summation::Pairs`] where the line sums cannot be taken
@@ -222,6 +336,10 @@ impl<const D: usize> NearField<D> {
     /// Find the near pairs of positions `q` and their entries (kept until the next call; a
     /// call at the same positions reuses them).
     pub fn prepare(&mut self, q: &[f64]) {
+        if self.grid.is_some() {
+            self.at.clear();
+            self.at.extend_from_slice(q);
+        }
         if let Some(line) = self.line.as_mut() {
             // What was prepared at these positions is kept; otherwise the crowding decides.
             if line.is_built_at(q) {
@@ -244,7 +362,12 @@ impl<const D: usize> NearField<D> {
     }
 
     fn build(&mut self, q: &[f64], second: bool) {
-        let ctx = PairContext { mesh: &self.mesh, kernel: &*self.kernel, switch: self.switch };
+        if self.grid.is_some() {
+            self.at.clear();
+            self.at.extend_from_slice(q);
+        }
+        let exact_only = self.grid.is_some();
+        let ctx = PairContext { mesh: &self.mesh, kernel: &*self.kernel, switch: self.switch, exact_only };
         self.table.build(&ctx, q, second);
         self.use_line = false;
     }
@@ -336,15 +459,23 @@ impl<const D: usize> NearField<D> {
     }
 
     /// The correction's energy at positions `q` for momenta `p`, summed over the pair table
-    /// whatever [`Summation`] is in use (the discrete-action check's independent value).
+    /// whatever [`Summation`] is in use (the discrete-action check's independent value;
+    /// with the grid form's $-\tfrac12 b^\top C_S b$).
     pub fn pair_energy(&mut self, q: &[f64], p: &[f64]) -> f64 {
         self.build(q, false);
         self.energy(p)
     }
 
     /// The correction's energy $\tfrac12\sum_{a,b} P_a\cdot P_b\,\delta K_{ab}$ at the prepared
-    /// positions.
+    /// positions (in the grid form $\tfrac12\sum_{a,b} P_a P_b\, S G_{ab} - \tfrac12 b^\top C_S b$,
+    /// $b = [P]^G$).
     pub fn energy(&self, p: &[f64]) -> f64 {
+        let grid = self.grid.as_ref().map_or(0.0, |part| part.energy(&self.at, p));
+        grid + self.near_energy(p)
+    }
+
+    /// The near sums' part of [`energy`](Self::energy).
+    fn near_energy(&self, p: &[f64]) -> f64 {
         if let Some(line) = self.line() {
             return line.energy(p);
         }
@@ -363,3 +494,5 @@ impl<const D: usize> NearField<D> {
 
 #[cfg(test)]
 pub(crate) mod tests;
+#[cfg(test)]
+mod tests_grid;

@@ -6,7 +6,8 @@
 //! $r = |Q_a - Q_b| < r_c$ and the entry
 //! $\delta K_{ab} = S(r)\,(G(Q_a - Q_b) - K_h(Q_a, Q_b))$ with its derivatives in both
 //! arguments. The self entry is $G(0) - K_h(Q_a, Q_a)$ where $G(0)$ is finite (the exact
-//! gradient there taken as 0, its symmetric value), and 0 otherwise.
+//! gradient there taken as 0, its symmetric value), and 0 otherwise. In the grid form
+//! ([`super::NearForm::Grid`]) $K_h$ is left out of every entry: $S\,G$ and $G(0)$.
 
 use rayon::prelude::*;
 
@@ -53,6 +54,9 @@ pub(crate) struct PairContext<'a, const D: usize> {
     pub mesh: &'a MeshKernel<D>,
     pub kernel: &'a dyn ExactKernel<D>,
     pub switch: Switch,
+    /// The entries are the exact $S\,G$ alone (the grid form: $K_h$ is left out, its
+    /// switched part is on the grid).
+    pub exact_only: bool,
 }
 
 impl<const D: usize> PairTable<D> {
@@ -98,17 +102,23 @@ impl<const D: usize> PairTable<D> {
         let weights = &self.weights;
         rows.into_par_iter().enumerate().for_each_init(Window::default, |win, (a, (row, row2))| {
             let wa = &weights[a * D..a * D + D];
-            if !second {
+            if !second && !ctx.exact_only {
                 ctx.mesh.window(wa, reach, win);
             }
             let mut i = 0;
             view.visit(ctx, q, a, reach, |b, d, r| {
                 let wb = &weights[b * D..b * D + D];
-                let first = if second { None } else { ctx.mesh.pair_from_window(win, wb) };
+                let zero = MeshPair {
+                    value: 0.0,
+                    g1: [0.0; D],
+                    g2: [0.0; D],
+                    h11: [[0.0; D]; D],
+                    h21: [[0.0; D]; D],
+                };
+                let first = if second || ctx.exact_only { None } else { ctx.mesh.pair_from_window(win, wb) };
                 let m = match first {
-                    Some((value, g1)) => {
-                        MeshPair { value, g1, g2: [0.0; D], h11: [[0.0; D]; D], h21: [[0.0; D]; D] }
-                    }
+                    Some((value, g1)) => MeshPair { value, g1, ..zero },
+                    None if ctx.exact_only => zero,
                     None => ctx.mesh.pair(wa, wb, second),
                 };
                 let (e, s2) = entry(ctx, &m, (a, b), d, r, second);

@@ -174,7 +174,7 @@ fn line_setup(cells: usize, summation: Summation) -> NearField<1> {
     let mut lag = CirculantLagrangian::new(grid, t).unwrap();
     let h = 1.0 / cells as f64;
     let kernel = Exponentials { terms: vec![(1.3, 1.0 / (3.0 * h)), (0.02, -0.5 / h)] };
-    let params = NearFieldParams { cutoff: 4.0, switch_from: 2.0, summation };
+    let params = NearFieldParams { cutoff: 4.0, switch_from: 2.0, summation, ..Default::default() };
     NearField::new::<BSpline3, _>(&mut lag, Box::new(kernel), params).unwrap()
 }
 

@@ -371,7 +371,10 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
         let buf = &mut *self.buf;
         buf.located = true;
         buf.pi.copy_from_slice(xp);
-        self.lag.velocity(&buf.b, &buf.rho, &mut buf.u)?;
+        // The grid form of the near field solves with its own symbol (1/σ − Ĉ_S).
+        if !self.near.as_deref().is_some_and(|near| near.grid_velocity(&buf.b, &mut buf.u)) {
+            self.lag.velocity(&buf.b, &buf.rho, &mut buf.u)?;
+        }
         self.density_gradient();
         let (gq, gp) = gx.split_at_mut(n);
         match self.theta() {
@@ -402,7 +405,9 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
         for (a, b) in buf.db.as_mut_slice().iter_mut().zip(buf.db2.as_slice()) {
             *a += b;
         }
-        self.lag.velocity_derivative(&buf.u, &buf.rho, &buf.db, &buf.drho, &mut buf.du)?;
+        if !self.near.as_deref().is_some_and(|near| near.grid_velocity(&buf.db, &mut buf.du)) {
+            self.lag.velocity_derivative(&buf.u, &buf.rho, &buf.db, &buf.drho, &mut buf.du)?;
+        }
         self.dist.gather(&buf.du, Some(&mut buf.dv), Some(&mut buf.da));
         self.dist.gradient_position_derivative(&buf.u, &buf.dqbar, &mut buf.da2);
         if let Some(near) = self.near.as_deref_mut() {

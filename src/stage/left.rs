@@ -14,7 +14,8 @@
 //! With the near field ([`crate::nearfield`]) the positions' pairs are found once in
 //! `prepare`; each map adds $\sum_b\delta K_{ab}x_b$ to the velocity and
 //! $\sum_b x_b\otimes\nabla_1\delta K_{ab}$ to $A$ before the update, and the derivative adds
-//! the same sums of $\delta x$ (they are linear in $x$ at fixed $Q$).
+//! the same sums of $\delta x$ (they are linear in $x$ at fixed $Q$). In the near field's grid
+//! form the solve is its modified circulant ($H^{-1} - C_S$) instead of the Lagrangian's.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -104,7 +105,10 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
             self.dist.spread(x, &mut buf.b);
         }
         buf.b_next_valid = false;
-        self.lag.velocity(&buf.b, &[], &mut buf.u)?;
+        // The grid form of the near field solves with its own symbol (1/σ − Ĉ_S).
+        if !self.near.as_deref().is_some_and(|near| near.grid_velocity(&buf.b, &mut buf.u)) {
+            self.lag.velocity(&buf.b, &[], &mut buf.u)?;
+        }
         if let Some(near) = self.near.as_deref() {
             buf.near_v.iter_mut().for_each(|x| *x = 0.0);
             buf.near_a.iter_mut().for_each(|x| *x = 0.0);
@@ -164,7 +168,9 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
             buf.a_valid = true;
         }
         self.dist.spread(dx, &mut buf.db);
-        self.lag.velocity_derivative(&buf.u, &[], &buf.db, &[], &mut buf.du)?;
+        if !self.near.as_deref().is_some_and(|near| near.grid_velocity(&buf.db, &mut buf.du)) {
+            self.lag.velocity_derivative(&buf.u, &[], &buf.db, &[], &mut buf.du)?;
+        }
         self.dist.gather(&buf.du, None, Some(&mut buf.da));
         if let Some(near) = self.near.as_deref() {
             near.add(dx, None, Some(&mut buf.da));

@@ -245,7 +245,7 @@ mod tests {
     ) {
         use crate::nearfield::{NearField, NearFieldParams};
         let (mut lag, mut dist, q, p) = setup::<D>(cells);
-        let params = NearFieldParams { cutoff: 3.0, switch_from: 1.0, summation };
+        let params = NearFieldParams { cutoff: 3.0, switch_from: 1.0, summation, ..Default::default() };
         let mut near = NearField::new::<BSpline3, _>(&mut lag, kernel, params).unwrap();
         assert_eq!(near.summation(), summation);
         let n = q.len();

@@ -12,6 +12,7 @@ pub(super) fn check_correction(sc: &Scene, model: &dyn Configured, dim: usize) -
     let d = &sc.discretization;
     check_name("discretization.correction", &d.correction, &super::CORRECTIONS)?;
     check_name("discretization.summation", &d.summation, &super::SUMMATIONS)?;
+    check_name("discretization.near_form", &d.near_form, &super::NEAR_FORMS)?;
     if d.correction == "none" {
         return Ok(());
     }

@@ -120,6 +120,10 @@ pub struct Discretization {
     /// `"auto"`, `"line"` or `"pairs"`: how the near sums are formed ([`vpm::nearfield::Summation`]).
     #[serde(default = "default_summation")]
     pub summation: String,
+    /// `"pair"` or `"grid"`: where the mesh kernel's part of the correction is taken
+    /// ([`vpm::nearfield::NearForm`]).
+    #[serde(default = "default_near_form")]
+    pub near_form: String,
 }
 
 impl Default for Discretization {
@@ -130,6 +134,7 @@ impl Default for Discretization {
             cutoff: default_cutoff(),
             switch_from: default_switch_from(),
             summation: default_summation(),
+            near_form: default_near_form(),
         }
     }
 }
@@ -156,10 +161,17 @@ fn default_summation() -> String {
     "auto".into()
 }
 
+/// `discretization.near_form` values.
+pub const NEAR_FORMS: [&str; 2] = ["pair", "grid"];
+
+fn default_near_form() -> String {
+    "pair".into()
+}
+
 impl Discretization {
     /// The near field's parameters when `correction = "p3m"`.
     pub fn near_field(&self) -> Option<vpm::nearfield::NearFieldParams> {
-        use vpm::nearfield::{NearFieldParams, Summation};
+        use vpm::nearfield::{NearFieldParams, NearForm, Summation};
         let summation = match self.summation.as_str() {
             "pairs" => Summation::Pairs,
             "line" => Summation::Line,
@@ -169,6 +181,7 @@ impl Discretization {
             cutoff: self.cutoff,
             switch_from: self.switch_from,
             summation,
+            form: if self.near_form == "grid" { NearForm::Grid } else { NearForm::Pair },
         })
     }
 }

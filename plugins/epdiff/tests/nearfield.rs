@@ -4,7 +4,7 @@
 use epdiff::init::{lattice, momenta_from_profile, particle_volume, MomentumProfile};
 use epdiff::scenes::fig5_speed;
 use epdiff::{h1_lagrangian, H1Kernel1d};
-use vpm::nearfield::{NearField, NearFieldParams, Summation};
+use vpm::nearfield::{NearField, NearFieldParams, NearForm, Summation};
 use vpm::{BSpline3, BSplineDistribution, Grid, Integrator, ParticleState, Scheme, SolverKind, SolverParams};
 
 type H1Integrator = Integrator<1, vpm::CirculantLagrangian<1>, BSplineDistribution<1, BSpline3>>;
@@ -170,4 +170,131 @@ fn near_field_steps_do_not_depend_on_the_thread_count() {
         assert!(a.1.iter().zip(&b.1).all(|(x, y)| x.to_bits() == y.to_bits()), "momenta differ");
         assert_eq!(a.2.to_bits(), b.2.to_bits(), "energies differ");
     }
+}
+
+/// The grid form ([`NearForm::Grid`]) with radii in units of α (cutoff α, switch from α/2) on
+/// `cells` nodes of a ring of length `length` (α = 1; at least 8 nodes per α, where its
+/// total kernel is positive).
+fn corrected_grid(cells: usize, length: f64, scheme: &str, tol: f64, summation: Summation) -> H1Integrator {
+    let grid = Grid::new([cells], [length]).unwrap();
+    let mut lag = h1_lagrangian(&grid, 1.0).unwrap();
+    let kernel = Box::new(H1Kernel1d::new(1.0, length).unwrap());
+    let per_alpha = cells as f64 / length;
+    let params =
+        NearFieldParams { cutoff: per_alpha, switch_from: 0.5 * per_alpha, summation, form: NearForm::Grid };
+    let near = NearField::new::<BSpline3, _>(&mut lag, kernel, params).unwrap();
+    let mut solver = SolverParams::with_kind(SolverKind::FixedPoint);
+    solver.tol = tol;
+    solver.max_iter = 500;
+    let dist = BSplineDistribution::<1, BSpline3>::new(grid);
+    let mut integ = Integrator::new(lag, dist, Scheme::by_name(scheme).unwrap(), solver).unwrap();
+    integ.set_near_field(Some(near));
+    integ
+}
+
+#[test]
+fn grid_form_keeps_p_dot_j_and_the_energy_over_ten_thousand_steps() {
+    let (cells, length) = (160, 20.0);
+    for scheme in ["symplectic-euler-a", "stormer-verlet"] {
+        let mut integ = corrected_grid(cells, length, scheme, 1e-13, Summation::Line);
+        let mut s = sech2_state(cells, length);
+        let pj0 = s.p_dot_j().unwrap();
+        let e0 = integ.energy(&s).unwrap();
+        let (mut first, mut second) = (0.0f64, 0.0f64);
+        let steps = 10_000;
+        for k in 1..=steps {
+            integ.step(&mut s, 0.025).unwrap();
+            if k % 100 == 0 {
+                let rel = ((integ.energy(&s).unwrap() - e0) / e0).abs();
+                if k <= steps / 2 {
+                    first = first.max(rel);
+                } else {
+                    second = second.max(rel);
+                }
+            }
+        }
+        let pj = s.p_dot_j().unwrap();
+        let scale = pj0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let dpj = pj.iter().zip(&pj0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        println!("grid form, {scheme}: max |ΔP·J| = {dpj:e} (scale {scale:e}); energy error {first:e} then {second:e}");
+        // As for the pair form: Euler A to round-off, the generic Right stage's J update ≈ 1e-13.
+        let bound = if scheme == "symplectic-euler-a" { 1e-13 } else { 1e-12 };
+        assert!(dpj <= bound * scale, "{scheme}: P·J moved by {dpj:e} (scale {scale:e})");
+        assert!(second < 1.5 * first + 1e-12, "{scheme}: energy error {first:e} then {second:e}");
+        assert!(first < 1e-2, "{scheme}: energy error {first:e}");
+    }
+}
+
+#[test]
+fn grid_form_steps_are_symplectic_reversible_and_critical_points_of_the_action() {
+    let q = vec![1.0, 1.45, 1.9, 2.6, 3.3, 5.0];
+    let p = vec![0.4, -0.2, 0.3, 0.1, -0.25, 0.2];
+    let state = ParticleState::<1>::new(q.clone(), p.clone());
+    for scheme in ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint"] {
+        let mut integ = corrected_grid(64, 8.0, scheme, 1e-15, Summation::Line);
+        let d = vpm::symplectic::symplecticity_defect(&mut integ, &state, 0.1, 1e-6).unwrap();
+        println!("grid form, {scheme}: symplecticity defect {d:e}");
+        assert!(d <= 1e-9, "{scheme}: defect {d:e}");
+        assert!(integ.near_field().unwrap().pairs() > 6 + 4, "too few pairs to test the correction");
+    }
+    for scheme in ["stormer-verlet", "implicit-midpoint"] {
+        let mut integ = corrected_grid(64, 8.0, scheme, 1e-15, Summation::Line);
+        let mut s = state.clone();
+        for _ in 0..20 {
+            integ.step(&mut s, 0.1).unwrap();
+        }
+        for _ in 0..20 {
+            integ.step(&mut s, -0.1).unwrap();
+        }
+        let back =
+            s.q().iter().zip(&q).chain(s.p().iter().zip(&p)).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        println!("grid form, {scheme}: 20 steps forward and back: {back:e}");
+        assert!(back < 1e-12, "{scheme}: not reversible ({back:e})");
+    }
+    // The action's check sums S G over the pair table and adds −½ bᵀ C_S b (pair_energy).
+    for summation in [Summation::Line, Summation::Pairs] {
+        for scheme in ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint"] {
+            let mut integ = corrected_grid(160, 20.0, scheme, 1e-14, summation);
+            let s = sech2_state(160, 20.0);
+            let c = vpm::check_discrete_action(&mut integ, &s, 0.025, 3).unwrap();
+            println!("grid form, {scheme}, {summation:?}: {c:?}");
+            assert!(c.passes(1e-7), "{scheme}, {summation:?}: {c:?}");
+        }
+    }
+}
+
+#[test]
+fn grid_form_fig5_error_and_refusal() {
+    // The prototype (benches/peers/nearfield_proto.py, new:pre:alpha): +1.06e-3 at 8 per α;
+    // at 4 per α its total kernel is indefinite, refused with a typed error.
+    let grid = |r: usize| NearFieldParams {
+        cutoff: r as f64,
+        switch_from: 0.5 * r as f64,
+        form: NearForm::Grid,
+        ..Default::default()
+    };
+    let e8 = fig5_error(8, Some(grid(8)));
+    println!("grid form, Fig 5 speed error at 8 per α: {e8:+.4e}");
+    assert!((e8 - 1.06e-3).abs() < 0.02e-3, "{e8:e}");
+    let refused = fig5_speed(4, Some(grid(4))).unwrap_err();
+    assert!(refused.to_string().contains("not positive"), "{refused}");
+}
+
+#[test]
+fn grid_form_steps_do_not_depend_on_the_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut integ = corrected_grid(160, 20.0, "symplectic-euler-a", 1e-13, Summation::Line);
+            let mut s = sech2_state(160, 20.0);
+            for _ in 0..40 {
+                integ.step(&mut s, 0.025).unwrap();
+            }
+            (s.q().to_vec(), s.p().to_vec(), integ.energy(&s).unwrap())
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.0.iter().zip(&b.0).all(|(x, y)| x.to_bits() == y.to_bits()), "positions differ");
+    assert!(a.1.iter().zip(&b.1).all(|(x, y)| x.to_bits() == y.to_bits()), "momenta differ");
+    assert_eq!(a.2.to_bits(), b.2.to_bits(), "energies differ");
 }

@@ -54,14 +54,26 @@ pub(crate) struct LineSums {
     /// The switch's radii in cells.
     r1: f64,
     rc: f64,
+    /// The cutoff in cells, rounded up (the crowding's window).
     reach: usize,
     cells: usize,
     width: usize,
+    /// Whether $\delta K$ has the mesh kernel's part $-S K_h$ ([`super::NearForm::Pair`]);
+    /// without it ([`super::NearForm::Grid`]) the sums are the exact $S\,G$ alone.
+    mesh: bool,
+    /// Cells per bucket $B$ (1 with the mesh part; else the largest divisor of the cells not
+    /// above the switch's width, so that few buckets span the switch).
+    bucket: usize,
+    /// Buckets, `cells / bucket`.
+    buckets: usize,
+    /// The cutoff in buckets, rounded up.
+    breach: usize,
     /// The centre of a bucket's $y/h - \text{base}$ (so that $v \in [-\tfrac12, \tfrac12)$).
     centre: f64,
     green: Vec<f64>,
     weights: fn(f64) -> Weights1d,
-    /// $e^{\pm\kappa_m h o}$ for the bucket offsets $o = -(R+1)..=R+1$: `[m][o + R + 1]`.
+    /// $e^{\pm\kappa_m h B o}$ for the bucket offsets $o = -(R+1)..=R+1$ ($R$ the cutoff in
+    /// buckets): `[m][o + R + 1]`.
     shift: Vec<Vec<[f64; 2]>>,
     at: Positions,
     scratch: Mutex<Vec<f64>>,
@@ -79,7 +91,7 @@ struct Positions {
     v: Vec<f64>,
     /// The moments' position factors in sorted order, `row` per particle.
     factors: Vec<f64>,
-    /// Per particle (input order): the unwrapped base node and $v$.
+    /// Per particle (input order): the unwrapped bucket and $v$.
     home: Vec<(i64, f64)>,
     /// Per particle: $e^{-\kappa_m h v_a}$, $e^{\kappa_m h v_a}$ per term.
     own: Vec<f64>,
@@ -109,24 +121,28 @@ impl LineSums {
         green: Vec<f64>,
         weights: fn(f64) -> Weights1d,
         width: usize,
+        mesh: bool,
     ) -> Option<Self> {
         let cells = green.len();
         let reach = (switch.rc / h).ceil() as usize;
         let rates: Vec<f64> = terms.iter().flat_map(|&(_, k)| [k * h, -k * h]).collect();
-        let row = 1 + rates.len() * POW + POW * width;
-        // e^{±κ h v} and e^{±κ h o} must stay far from overflow.
-        let finite = terms.iter().all(|&(c, k)| c.is_finite() && (k * h * (reach + 3) as f64).abs() < 300.0);
-        if cells < 2 * reach + 5 || row > MAX_ROW || !finite || width > MAX_WIDTH {
+        let row = 1 + rates.len() * POW + if mesh { POW * width } else { 0 };
+        let (bucket, breach) = bucket_width(cells, reach, (switch.rc - switch.r1) / h, mesh)?;
+        // e^{±κ h v} and e^{±κ h B o} must stay far from overflow.
+        let far = (bucket * (breach + 3)) as f64;
+        let finite = terms.iter().all(|&(c, k)| c.is_finite() && (k * h * far).abs() < 300.0);
+        if row > MAX_ROW || !finite || width > MAX_WIDTH {
             return None;
         }
-        let rr = reach as i64 + 1;
+        let rr = breach as i64 + 1;
+        let hb = h * bucket as f64;
         // y/h − base is x − base(x) on a cell's worth of x; its mean is the bucket's centre.
         let centre =
             (0..10).map(|i| (i as f64 + 0.5) / 10.0).map(|x| x - weights(x).base as f64).sum::<f64>() / 10.0;
         let shift = terms
             .iter()
             .map(|&(_, k)| {
-                (-rr..=rr).map(|o| [(k * h * o as f64).exp(), (-k * h * o as f64).exp()]).collect()
+                (-rr..=rr).map(|o| [(k * hb * o as f64).exp(), (-k * hb * o as f64).exp()]).collect()
             })
             .collect();
         Some(Self {
@@ -139,6 +155,10 @@ impl LineSums {
             reach,
             cells,
             width,
+            mesh,
+            bucket,
+            buckets: cells / bucket,
+            breach,
             centre,
             green,
             weights,
@@ -172,9 +192,9 @@ impl LineSums {
         total as f64 / q.len().max(1) as f64
     }
 
-    /// Moments per particle: $\sum P$, $v^k e^{\rho v}$ per rate, $v^k w_r$.
+    /// Moments per particle: $\sum P$, $v^k e^{\rho v}$ per rate, $v^k w_r$ (with the mesh part).
     fn row(&self) -> usize {
-        1 + self.rates.len() * POW + POW * self.width
+        1 + self.rates.len() * POW + if self.mesh { POW * self.width } else { 0 }
     }
 
     fn span(&self) -> usize {
@@ -192,10 +212,14 @@ impl LineSums {
         let w: Vec<Weights1d> = q.iter().map(|x| (self.weights)(x / h)).collect();
         let at = &mut self.at;
         at.home.clear();
-        let centre = self.centre;
-        at.home.extend(q.iter().zip(&w).map(|(x, wt)| (wt.base, x / h - wt.base as f64 - centre)));
+        // v ∈ [−B/2, B/2) about the bucket's centre.
+        let (bw, centre) = (self.bucket as i64, self.centre + 0.5 * (self.bucket as f64 - 1.0));
+        at.home.extend(q.iter().zip(&w).map(|(x, wt)| {
+            let k = wt.base.div_euclid(bw);
+            (k, x / h - (k * bw) as f64 - centre)
+        }));
         // A stable counting sort by bucket, then by v within each bucket.
-        let cells = self.cells;
+        let cells = self.buckets;
         let bucket: Vec<usize> = at.home.iter().map(|h| h.0.rem_euclid(cells as i64) as usize).collect();
         at.start.clear();
         at.start.resize(cells + 1, 0);
@@ -229,6 +253,7 @@ impl LineSums {
     fn fill_factors(&mut self, w: &[Weights1d]) {
         let (row, span, width) = (self.row(), self.span(), self.width);
         let n = w.len();
+        let mesh = self.mesh;
         let (rates, terms, green, h) = (&self.rates, &self.terms, &self.green, self.h);
         let (reach, cells) = (self.reach, self.cells);
         let at = &mut self.at;
@@ -251,7 +276,7 @@ impl LineSums {
                 }
             }
             let m0 = 1 + rates.len() * POW;
-            for k in 0..POW {
+            for k in (0..POW).filter(|_| mesh) {
                 for r in 0..width {
                     f[m0 + k * width + r] = pw[k] * wt.w[r];
                 }
@@ -266,6 +291,9 @@ impl LineSums {
             .map(|j| green[(j as i64 - span as i64 + reach as i64 + 1).rem_euclid(cells as i64) as usize])
             .collect();
         at.windows.clear();
+        if !mesh {
+            return;
+        }
         at.windows.resize(n * 2 * span, 0.0);
         at.windows.par_chunks_mut(2 * span).zip(w).for_each(|(win, wt)| {
             // W_x(base − R − 1 + l) = Σ_r w_r g_{r + R + 1 − l} (translation invariance).
@@ -287,10 +315,10 @@ impl LineSums {
         let row = self.row();
         let at = &self.at;
         out.clear();
-        out.resize((p.len() + self.cells) * row, 0.0);
-        let mut chunks: Vec<(usize, &mut [f64])> = Vec::with_capacity(self.cells);
+        out.resize((p.len() + self.buckets) * row, 0.0);
+        let mut chunks: Vec<(usize, &mut [f64])> = Vec::with_capacity(self.buckets);
         let mut rest = out.as_mut_slice();
-        for c in 0..self.cells {
+        for c in 0..self.buckets {
             let len = at.start[c + 1] - at.start[c];
             let (chunk, tail) = rest.split_at_mut((len + 1) * row);
             chunks.push((c, chunk));
@@ -349,4 +377,16 @@ impl LineSums {
     pub fn pairs(&self) -> usize {
         self.at.runs.iter().filter(|r| !matches!(r.kind, Kind::Mesh)).map(|r| r.hi - r.lo).sum()
     }
+}
+
+/// Cells per bucket and the cutoff in buckets: one cell with the mesh part, else the largest
+/// divisor $B$ of `cells` not above the switch's width `w` (in cells) with at least
+/// $2\lceil R/B\rceil + 5$ buckets; `None` where not even one cell per bucket gives that.
+fn bucket_width(cells: usize, reach: usize, w: f64, mesh: bool) -> Option<(usize, usize)> {
+    let widest = if mesh { 1 } else { (w.floor() as usize).max(1) };
+    (1..=widest.min(cells))
+        .rev()
+        .filter(|b| cells % b == 0)
+        .map(|b| (b, reach.div_ceil(b)))
+        .find(|&(b, r)| cells / b >= 2 * r + 5)
 }

@@ -62,7 +62,7 @@ impl LineSums {
     /// particles come in increasing $v$, so each split of a neighbour bucket only moves
     /// forward: a sweep, not a search per particle.
     pub(super) fn fill_runs(&mut self) {
-        let cells = self.cells;
+        let cells = self.buckets;
         const CHUNK: usize = 32;
         let per: Vec<(Vec<Run>, Vec<usize>, Vec<Poly>)> = (0..cells.div_ceil(CHUNK))
             .into_par_iter()
@@ -111,8 +111,8 @@ impl LineSums {
         polys: &mut Vec<Poly>,
     ) {
         let w = self.rc - self.r1;
-        let rr = self.reach as i64 + 1;
-        let (cells, r1, rc) = (self.cells, self.r1, self.rc);
+        let rr = self.breach as i64 + 1;
+        let (cells, r1, rc, bw) = (self.buckets, self.r1, self.rc, self.bucket as f64);
         let scale = 1.0 / (w * self.h);
         let at = &self.at;
         near.clear();
@@ -123,7 +123,7 @@ impl LineSums {
         for &va in &at.v[at.start[c]..at.start[c + 1]] {
             let before = runs.len();
             for (oi, (zero, v, k)) in near.iter_mut().enumerate() {
-                let xi = va - (oi as i64 - rr) as f64;
+                let xi = va - bw * (oi as i64 - rr) as f64;
                 // k[0..6]: #(v ≤ ξ−r_c), #(v ≤ ξ−r_1), #(v < ξ), #(v ≤ ξ), #(v < ξ+r_1), #(v < ξ+r_c).
                 let limits = [
                     (xi - rc, true),
@@ -155,7 +155,9 @@ impl LineSums {
                 push(k[1], k[2], Kind::Flat { side: 0 });
                 push(k[3], k[4], Kind::Flat { side: 1 });
                 push(k[2], k[3], Kind::Zero);
-                push(k[1], k[4], Kind::Mesh);
+                if self.mesh {
+                    push(k[1], k[4], Kind::Mesh);
+                }
             }
             counts.push(runs.len() - before);
         }
@@ -166,7 +168,7 @@ impl LineSums {
         let row = self.row();
         let (span, width) = (self.span(), self.width);
         let at = &self.at;
-        let win = &at.windows[a * 2 * span..(a + 1) * 2 * span];
+        let win = if self.mesh { &at.windows[a * 2 * span..(a + 1) * 2 * span] } else { &[][..] };
         let own = &at.own[a * 2 * self.terms.len()..(a + 1) * 2 * self.terms.len()];
         let mesh0 = 1 + self.rates.len() * POW;
         let (mut val, mut grad) = (0.0, 0.0);
@@ -175,7 +177,11 @@ impl LineSums {
             let (lo, hi) = (&prefix[run.lo * row..][..row], &prefix[run.hi * row..][..row]);
             let d = |j: usize| hi[j] - lo[j];
             let oi = run.oi;
-            let (wv, wg) = (&win[oi..oi + width], &win[span + oi..span + oi + width]);
+            let (wv, wg) = if self.mesh {
+                (&win[oi..oi + width], &win[span + oi..span + oi + width])
+            } else {
+                (&[][..], &[][..])
+            };
             // The exact kernel's factor c_m e^{∓κ_m hξ} per term and side.
             let factor =
                 |m: usize, side: usize| self.terms[m].0 * own[2 * m + side] * self.shift[m][oi][side];
@@ -195,7 +201,7 @@ impl LineSums {
                         val += f * sv;
                         grad += sgn * f * sg;
                     }
-                    for r in 0..width {
+                    for r in (0..width).filter(|_| self.mesh) {
                         let (mut tv, mut tg) = (0.0, 0.0);
                         for j in 0..POW {
                             let t = d(mesh0 + j * width + r);
