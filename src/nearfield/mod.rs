@@ -44,12 +44,14 @@
 //! momentum maps and the discrete action's structure carry over. It needs 1D and a finite
 //! $G(0)$, and a positive total kernel (refused otherwise, [`NearFieldError::Indefinite`]).
 
+mod error;
 mod grid;
 mod kernel;
 mod line;
 mod mesh;
 mod pairs;
 
+pub use error::NearFieldError;
 pub use kernel::{ExactKernel, Switch};
 
 use std::fmt;
@@ -58,8 +60,7 @@ use rayon::prelude::*;
 
 use crate::basis::Basis1d;
 use crate::grid::GridField;
-use crate::lagrangian::{FluidLagrangian, LagrangianError};
-use crate::linalg::symbol::SymbolError;
+use crate::lagrangian::FluidLagrangian;
 use grid::GridPart;
 use line::LineSums;
 use mesh::MeshKernel;
@@ -119,67 +120,6 @@ impl Default for NearFieldParams {
         Self { cutoff: 4.0, switch_from: 2.0, summation: Summation::Auto, form: NearForm::Pair }
     }
 }
-
-/// Why a correction could not be set up.
-#[derive(Clone, Debug, PartialEq)]
-#[non_exhaustive]
-pub enum NearFieldError {
-    /// The radii are not finite, or not $0 \le r_1 < r_c$.
-    InvalidParams { cutoff: f64, switch_from: f64 },
-    /// The cutoff reaches half the domain along `axis` (the minimum image would be ambiguous).
-    CutoffTooLarge { axis: usize, cutoff: f64, half_length: f64 },
-    /// The Lagrangian uses a density: its velocity is not $H^{-1}b$ with a fixed $H$.
-    UsesDensity,
-    /// $H^{-1}$ is not circulant (two solves at different nodes disagree by this much,
-    /// relative).
-    NotTranslationInvariant { deviation: f64 },
-    /// The inverse Legendre solve for the lattice Green's function failed.
-    Lagrangian(LagrangianError),
-    /// [`NearForm::Grid`] needs what is missing here.
-    GridFormUnsupported { reason: &'static str },
-    /// The grid form's total kernel is not positive: its smallest over its largest symbol on
-    /// the lattice of one particle per cell (`GridPart::lattice_symbol_ratio`).
-    Indefinite { ratio: f64 },
-    /// The grid form's circulant could not be built.
-    Symbol(SymbolError),
-}
-
-impl fmt::Display for NearFieldError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            NearFieldError::InvalidParams { cutoff, switch_from } => write!(
-                f,
-                "near-field cutoff {cutoff} and switch radius {switch_from} (in cells) must be \
-                 finite with 0 <= switch < cutoff"
-            ),
-            NearFieldError::CutoffTooLarge { axis, cutoff, half_length } => write!(
-                f,
-                "near-field cutoff {cutoff} reaches half the domain ({half_length}) along axis {axis}"
-            ),
-            NearFieldError::UsesDensity => {
-                write!(f, "the near-field correction needs a Lagrangian without density (u = H⁻¹ b)")
-            }
-            NearFieldError::NotTranslationInvariant { deviation } => write!(
-                f,
-                "the near-field correction needs a circulant H (its inverse differs between \
-                 nodes by {deviation:e} relative)"
-            ),
-            NearFieldError::Lagrangian(e) => write!(f, "lattice Green's function: {e}"),
-            NearFieldError::GridFormUnsupported { reason } => {
-                write!(f, "the grid form of the near field needs {reason}")
-            }
-            NearFieldError::Indefinite { ratio } => write!(
-                f,
-                "the grid form's total kernel is not positive at this resolution and these radii \
-                 (smallest/largest symbol {ratio:.2e} on a lattice of one particle per cell): \
-                 refine the grid, widen the switch, or use the pair form"
-            ),
-            NearFieldError::Symbol(e) => write!(f, "the grid form's circulant: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for NearFieldError {}
 
 /// The correction $\delta K$ of a quadratic circulant Lagrangian on its grid, with the near
 /// pairs of the positions it was last prepared at.
@@ -242,6 +182,10 @@ impl<const D: usize> NearField<D> {
             (1, Some(terms), Some(g0)) if summation != Summation::Pairs => {
                 let (weights, width) = mesh.basis();
                 let with_mesh = grid.is_none();
+                // In the grid form the sums are S·G alone: terms below 1e-17 of G(0) over the
+                // whole cutoff are dropped (the periodic H¹ kernel's image e^{−(L−r)/α} is
+                // 1e-21 of G(0) on Fig 5), which halves the moments.
+                let terms = if with_mesh { terms } else { significant(terms, g0, switch.rc) };
                 LineSums::new(terms, g0, switch, h, mesh.green().to_vec(), weights, width, with_mesh)
             }
             _ => None,
@@ -270,7 +214,7 @@ impl<const D: usize> NearField<D> {
         let part =
             GridPart::new(mesh.green(), switch, h, mesh.basis(), g0, g_of).map_err(NearFieldError::Symbol)?;
         let ratio = part.lattice_symbol_ratio().map_err(NearFieldError::Symbol)?;
-        if !(ratio > 0.0) {
+        if ratio.is_nan() || ratio <= 0.0 {
             return Err(NearFieldError::Indefinite { ratio });
         }
         Ok(part)
@@ -489,6 +433,21 @@ impl<const D: usize> NearField<D> {
         };
         // Summed in index order (thread-count independent).
         0.5 * (0..n).map(row).sum::<f64>()
+    }
+}
+
+/// The terms $(c_m, \kappa_m)$ of an exponential sum that reach 1e-17 of $|G(0)|$ somewhere
+/// within the cutoff `rc` (all of them if none does).
+fn significant(terms: Vec<(f64, f64)>, g0: f64, rc: f64) -> Vec<(f64, f64)> {
+    let kept: Vec<(f64, f64)> = terms
+        .iter()
+        .copied()
+        .filter(|&(c, k)| c.abs() * (-k * rc).exp().max(1.0) > 1e-17 * g0.abs())
+        .collect();
+    if kept.is_empty() {
+        terms
+    } else {
+        kept
     }
 }
 

@@ -244,10 +244,21 @@ mod tests {
         summation: crate::nearfield::Summation,
     ) {
         use crate::nearfield::{NearField, NearFieldParams};
-        let (mut lag, mut dist, q, p) = setup::<D>(cells);
+        let (mut lag, dist, q, p) = setup::<D>(cells);
         let params = NearFieldParams { cutoff: 3.0, switch_from: 1.0, summation, ..Default::default() };
-        let mut near = NearField::new::<BSpline3, _>(&mut lag, kernel, params).unwrap();
+        let near = NearField::new::<BSpline3, _>(&mut lag, kernel, params).unwrap();
         assert_eq!(near.summation(), summation);
+        near_stages_with(lag, dist, &q, &p, near);
+    }
+
+    /// The checks of [`near_stages`] for a given Lagrangian, particles and near field.
+    fn near_stages_with<const D: usize>(
+        mut lag: CirculantLagrangian<D>,
+        mut dist: BSplineDistribution<D, BSpline3>,
+        q: &[f64],
+        p: &[f64],
+        mut near: crate::nearfield::NearField<D>,
+    ) {
         let n = q.len();
         let tau = 0.3;
         let mut buf = StageBuffers::<D>::new(lag.operator().grid().nodes());
@@ -255,8 +266,8 @@ mod tests {
         let mut st = LeftStage {
             lag: &mut lag,
             dist: &mut dist,
-            q0: &q,
-            p0: &p,
+            q0: q,
+            p0: p,
             tau,
             buf: &mut buf,
             near: Some(&mut near),
@@ -272,8 +283,8 @@ mod tests {
                 lag: &mut lag,
                 dist: &mut dist,
                 phi: &phi,
-                q0: &q,
-                p0: &p,
+                q0: q,
+                p0: p,
                 m: &[],
                 tau,
                 buf: &mut gbuf,
@@ -300,6 +311,36 @@ mod tests {
         // The line sums (the Left stage's map and derivative, the generic stage's map).
         let kernel = Exponentials { terms: vec![(1.0, 16.0 / 3.0), (0.01, -8.0)] };
         near_stages::<1>([16], Box::new(kernel), Summation::Line);
+    }
+
+    /// The same with the near field's grid form (its modified solve in the maps and their
+    /// derivatives, S G by the line sums and by the table): the H¹ kernel of the metric
+    /// M + α²K, α = 0.1, on 128 cells (12.8 per α, cutoff α, switch from α/2).
+    #[test]
+    fn grid_form_stage_derivatives_match_finite_differences() {
+        use crate::nearfield::{tests::Exponentials, NearField, NearFieldParams, NearForm, Summation};
+        let (alpha, cells) = (0.1, 128);
+        let c = 1.0 / (2.0 * alpha * -(-1.0f64 / alpha).exp_m1());
+        let h1 =
+            || Exponentials { terms: vec![(c, 1.0 / alpha), (c * (-1.0f64 / alpha).exp(), -1.0 / alpha)] };
+        for summation in [Summation::Line, Summation::Pairs] {
+            let grid = Grid::new([cells], [1.0]).unwrap();
+            let mut t = fe::mass(&grid, 1.0);
+            t.extend(fe::stiffness(&grid, alpha * alpha));
+            let mut lag = CirculantLagrangian::new(grid.clone(), t).unwrap();
+            let per_alpha = alpha * cells as f64;
+            let params = NearFieldParams {
+                cutoff: per_alpha,
+                switch_from: 0.5 * per_alpha,
+                summation,
+                form: NearForm::Grid,
+            };
+            let near = NearField::new::<BSpline3, _>(&mut lag, Box::new(h1()), params).unwrap();
+            // Seven particles within 1.5 α: pairs in the plateau and the switch.
+            let q: Vec<f64> = (0..7).map(|i| 0.4 + 0.15 * ((i * 7919 % 1000) as f64 / 1000.0)).collect();
+            let p: Vec<f64> = (0..7).map(|i| (((i * 104729) % 1000) as f64 / 1000.0 - 0.5) * 0.3).collect();
+            near_stages_with(lag, BSplineDistribution::new(grid), &q, &p, near);
+        }
     }
 
     #[test]

@@ -83,6 +83,12 @@ pub(crate) struct LineSums {
 #[derive(Debug, Default)]
 struct Positions {
     built_at: Vec<f64>,
+    /// Scratch kept between preparations (no large allocation per step): the weights, the
+    /// buckets and the per-chunk runs.
+    weights: Vec<Weights1d>,
+    bucket: Vec<usize>,
+    fill: Vec<usize>,
+    chunks: Vec<runs::ChunkRuns>,
     /// Bucket $\beta$ holds sorted positions `start[β]..start[β + 1]`.
     start: Vec<usize>,
     /// Sorted position → particle.
@@ -209,7 +215,9 @@ impl LineSums {
         }
         let n = q.len();
         let h = self.h;
-        let w: Vec<Weights1d> = q.iter().map(|x| (self.weights)(x / h)).collect();
+        let mut w = std::mem::take(&mut self.at.weights);
+        w.clear();
+        w.extend(q.iter().map(|x| (self.weights)(x / h)));
         let at = &mut self.at;
         at.home.clear();
         // v ∈ [−B/2, B/2) about the bucket's centre.
@@ -220,7 +228,9 @@ impl LineSums {
         }));
         // A stable counting sort by bucket, then by v within each bucket.
         let cells = self.buckets;
-        let bucket: Vec<usize> = at.home.iter().map(|h| h.0.rem_euclid(cells as i64) as usize).collect();
+        let mut bucket = std::mem::take(&mut at.bucket);
+        bucket.clear();
+        bucket.extend(at.home.iter().map(|h| h.0.rem_euclid(cells as i64) as usize));
         at.start.clear();
         at.start.resize(cells + 1, 0);
         for &b in &bucket {
@@ -229,13 +239,16 @@ impl LineSums {
         for c in 0..cells {
             at.start[c + 1] += at.start[c];
         }
-        let mut fill = at.start.clone();
+        let mut fill = std::mem::take(&mut at.fill);
+        fill.clear();
+        fill.extend_from_slice(&at.start);
         at.order.clear();
         at.order.resize(n, 0);
         for (a, &b) in bucket.iter().enumerate() {
             at.order[fill[b]] = a;
             fill[b] += 1;
         }
+        (at.bucket, at.fill) = (bucket, fill);
         let home = &at.home;
         for c in 0..cells {
             at.order[at.start[c]..at.start[c + 1]]
@@ -244,6 +257,7 @@ impl LineSums {
         at.v.clear();
         at.v.extend(at.order.iter().map(|&a| home[a].1));
         self.fill_factors(&w);
+        self.at.weights = w;
         self.fill_runs();
         self.at.built_at.clear();
         self.at.built_at.extend_from_slice(q);
@@ -314,7 +328,7 @@ impl LineSums {
     fn prefix(&self, p: &[f64], out: &mut Vec<f64>) {
         let row = self.row();
         let at = &self.at;
-        out.clear();
+        // Every row but each bucket's leading zero row is written below.
         out.resize((p.len() + self.buckets) * row, 0.0);
         let mut chunks: Vec<(usize, &mut [f64])> = Vec::with_capacity(self.buckets);
         let mut rest = out.as_mut_slice();
@@ -325,6 +339,7 @@ impl LineSums {
             rest = tail;
         }
         chunks.into_par_iter().for_each(|(c, chunk)| {
+            chunk[..row].iter_mut().for_each(|x| *x = 0.0);
             for (k, i) in (at.start[c]..at.start[c + 1]).enumerate() {
                 let pb = p[at.order[i]];
                 let f = &at.factors[i * row..(i + 1) * row];

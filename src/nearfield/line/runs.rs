@@ -29,6 +29,14 @@ pub(super) enum Kind {
     Mesh,
 }
 
+/// One chunk of buckets' runs, switch polynomials and runs per particle.
+#[derive(Debug, Default)]
+pub(super) struct ChunkRuns {
+    runs: Vec<Run>,
+    counts: Vec<usize>,
+    polys: Vec<Poly>,
+}
+
 /// $S$ and $\partial_r S$ along a run, as coefficients of $v^0 \dots v^5$.
 pub(super) type Poly = ([f64; POW], [f64; POW]);
 
@@ -64,36 +72,42 @@ impl LineSums {
     pub(super) fn fill_runs(&mut self) {
         let cells = self.buckets;
         const CHUNK: usize = 32;
-        let per: Vec<(Vec<Run>, Vec<usize>, Vec<Poly>)> = (0..cells.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|chunk| {
-                let (mut runs, mut counts, mut polys) = (Vec::new(), Vec::new(), Vec::new());
-                let mut near: Vec<(usize, &[f64], [usize; 6])> = Vec::new();
-                for c in chunk * CHUNK..((chunk + 1) * CHUNK).min(cells) {
-                    self.bucket_runs(c, &mut near, &mut runs, &mut counts, &mut polys);
-                }
-                (runs, counts, polys)
-            })
-            .collect();
+        // The chunks' storage is kept from one preparation to the next.
+        let mut per = std::mem::take(&mut self.at.chunks);
+        per.resize_with(cells.div_ceil(CHUNK), ChunkRuns::default);
+        per.par_iter_mut().enumerate().for_each(|(chunk, out)| {
+            let ChunkRuns { runs, counts, polys } = out;
+            runs.clear();
+            counts.clear();
+            polys.clear();
+            let mut near: Vec<(usize, &[f64], [usize; 6])> = Vec::new();
+            for c in chunk * CHUNK..((chunk + 1) * CHUNK).min(cells) {
+                self.bucket_runs(c, &mut near, runs, counts, polys);
+            }
+        });
         let at = &mut self.at;
         at.run_start.clear();
         at.run_start.push(0);
         at.runs.clear();
         at.polys.clear();
-        for (runs, counts, polys) in per {
+        for ChunkRuns { runs, counts, polys } in &per {
             // The chunk's polynomial indices, made global.
             let offset = at.polys.len();
-            at.runs.extend(runs.into_iter().map(|mut r| {
+            at.runs.extend(runs.iter().map(|&r| {
+                let mut r = r;
                 if let Kind::Switch { poly, .. } = &mut r.kind {
                     *poly += offset;
                 }
                 r
             }));
-            at.polys.extend(polys);
+            at.polys.extend_from_slice(polys);
+            let mut last = *at.run_start.last().unwrap_or(&0);
             for c in counts {
-                at.run_start.push(at.run_start.last().unwrap() + c);
+                last += c;
+                at.run_start.push(last);
             }
         }
+        at.chunks = per;
         at.pos.clear();
         at.pos.resize(at.order.len(), 0);
         for (i, &a) in at.order.iter().enumerate() {
