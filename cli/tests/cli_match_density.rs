@@ -71,14 +71,19 @@ fn run_shot(t: &Tmp, model: &str, p: &[f64], tag: &str) -> (f64, Vec<f64>) {
     let sp = t.write(&format!("run_{tag}.toml"), &scene);
     let out = t.path(&format!("run_{tag}"));
     ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+    let (energy, q) = energy_and_final_q(&out);
+    let (lo, hi) = q.iter().fold((1.0f64, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(lo > 0.01 && hi < 0.99, "{tag}: the shot came near the periodic boundary: [{lo}, {hi}]");
+    (energy, q)
+}
+
+/// The energy at t = 0 (`diagnostics.csv`'s first row) and `final/q.npy` of a `vpm run`.
+fn energy_and_final_q(out: &std::path::Path) -> (f64, Vec<f64>) {
     let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
     let header: Vec<&str> = diag.lines().next().unwrap().split(',').collect();
     let col = header.iter().position(|h| *h == "energy").expect("an energy column");
     let energy: f64 = diag.lines().nth(1).unwrap().split(',').nth(col).unwrap().parse().unwrap();
-    let q = npy_f64(&out.join("final/q.npy"));
-    let (lo, hi) = q.iter().fold((1.0f64, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
-    assert!(lo > 0.01 && hi < 0.99, "{tag}: the shot came near the periodic boundary: [{lo}, {hi}]");
-    (energy, q)
+    (energy, npy_f64(&out.join("final/q.npy")))
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
@@ -246,11 +251,7 @@ fn run_shot_2d(t: &Tmp, model: &str, p: &[f64], tag: &str) -> (f64, Vec<f64>) {
     let sp = t.write(&format!("run_{tag}.toml"), &scene);
     let out = t.path(&format!("run_{tag}"));
     ok(&vpm(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
-    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
-    let header: Vec<&str> = diag.lines().next().unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "energy").expect("an energy column");
-    let energy: f64 = diag.lines().nth(1).unwrap().split(',').nth(col).unwrap().parse().unwrap();
-    let q = npy_f64(&out.join("final/q.npy"));
+    let (energy, q) = energy_and_final_q(&out);
     let (lo, hi) = q.iter().fold((1.0f64, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(lo > 0.005 && hi < 0.995, "{tag}: the shot came near the periodic boundary: [{lo}, {hi}]");
     (energy, q)

@@ -39,40 +39,53 @@ fn sech2_state(cells: usize, length: f64) -> ParticleState<1> {
     ParticleState::<1>::new(q, p).with_deformation()
 }
 
+/// Run `steps` = 10⁴ steps of `dt` and check P·J (to `1e-13` of its scale with Euler A, whose
+/// Left stage conserves it to round-off; `1e-12` with Störmer–Verlet, whose Right stage runs
+/// the generic stage: its J update, a product with an inverted local matrix, accumulates
+/// ≈ 5e-13 relative over 10⁴ steps with the correction as without it — examples/nearfield_pj.rs:
+/// 7e-14 and 1.1e-13 on P·J of 0.12 — round-off, not drift) and the energy: bounded, not
+/// drifting (the second half's error not above the first half's by more than the oscillation;
+/// a secular drift would double it).
+fn check_p_dot_j_and_energy(
+    label: &str,
+    scheme: &str,
+    integ: &mut H1Integrator,
+    s: &mut ParticleState<1>,
+    dt: f64,
+) {
+    let pj0 = s.p_dot_j().unwrap();
+    let e0 = integ.energy(s).unwrap();
+    let (mut first, mut second) = (0.0f64, 0.0f64);
+    let steps = 10_000;
+    for k in 1..=steps {
+        integ.step(s, dt).unwrap();
+        if k % 100 == 0 {
+            let rel = ((integ.energy(s).unwrap() - e0) / e0).abs();
+            if k <= steps / 2 {
+                first = first.max(rel);
+            } else {
+                second = second.max(rel);
+            }
+        }
+    }
+    let pj = s.p_dot_j().unwrap();
+    let scale = pj0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let dpj = pj.iter().zip(&pj0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    println!(
+        "{label}{scheme}: max |ΔP·J| = {dpj:e} (scale {scale:e}); energy error {first:e} then {second:e}"
+    );
+    let bound = if scheme == "symplectic-euler-a" { 1e-13 } else { 1e-12 };
+    assert!(dpj <= bound * scale, "{label}{scheme}: P·J moved by {dpj:e} (scale {scale:e})");
+    assert!(second < 1.5 * first + 1e-12, "{label}{scheme}: energy error {first:e} then {second:e}");
+    assert!(first < 1e-2, "{label}{scheme}: energy error {first:e}");
+}
+
 #[test]
 fn near_field_keeps_p_dot_j_and_the_energy_over_ten_thousand_steps() {
     for scheme in ["symplectic-euler-a", "stormer-verlet"] {
         let mut integ = corrected(40, 20.0, scheme, 1e-13);
         let mut s = sech2_state(40, 20.0);
-        let pj0 = s.p_dot_j().unwrap();
-        let e0 = integ.energy(&s).unwrap();
-        let (mut first, mut second) = (0.0f64, 0.0f64);
-        let steps = 10_000;
-        for k in 1..=steps {
-            integ.step(&mut s, 0.05).unwrap();
-            if k % 100 == 0 {
-                let rel = ((integ.energy(&s).unwrap() - e0) / e0).abs();
-                if k <= steps / 2 {
-                    first = first.max(rel);
-                } else {
-                    second = second.max(rel);
-                }
-            }
-        }
-        let pj = s.p_dot_j().unwrap();
-        let scale = pj0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let dpj = pj.iter().zip(&pj0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        println!("{scheme}: max |ΔP·J| = {dpj:e} (scale {scale:e}); energy error {first:e} then {second:e}");
-        // Euler A runs the Left stage: P·J to round-off. Störmer–Verlet's Right stage runs the
-        // generic stage, whose J update (a product with an inverted local matrix) accumulates
-        // ≈ 5e-13 relative over 10⁴ steps, with the correction as without it
-        // (examples/nearfield_pj.rs: 7e-14 and 1.1e-13 on P·J of 0.12): round-off, not drift.
-        let bound = if scheme == "symplectic-euler-a" { 1e-13 } else { 1e-12 };
-        assert!(dpj <= bound * scale, "{scheme}: P·J moved by {dpj:e} (scale {scale:e})");
-        // Bounded, not drifting: the second half's error is not above the first half's by more
-        // than the oscillation (a secular drift would double it).
-        assert!(second < 1.5 * first + 1e-12, "{scheme}: energy error {first:e} then {second:e}");
-        assert!(first < 1e-2, "{scheme}: energy error {first:e}");
+        check_p_dot_j_and_energy("", scheme, &mut integ, &mut s, 0.05);
     }
 }
 
@@ -198,30 +211,7 @@ fn grid_form_keeps_p_dot_j_and_the_energy_over_ten_thousand_steps() {
     for scheme in ["symplectic-euler-a", "stormer-verlet"] {
         let mut integ = corrected_grid(cells, length, scheme, 1e-13, Summation::Line);
         let mut s = sech2_state(cells, length);
-        let pj0 = s.p_dot_j().unwrap();
-        let e0 = integ.energy(&s).unwrap();
-        let (mut first, mut second) = (0.0f64, 0.0f64);
-        let steps = 10_000;
-        for k in 1..=steps {
-            integ.step(&mut s, 0.025).unwrap();
-            if k % 100 == 0 {
-                let rel = ((integ.energy(&s).unwrap() - e0) / e0).abs();
-                if k <= steps / 2 {
-                    first = first.max(rel);
-                } else {
-                    second = second.max(rel);
-                }
-            }
-        }
-        let pj = s.p_dot_j().unwrap();
-        let scale = pj0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let dpj = pj.iter().zip(&pj0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        println!("grid form, {scheme}: max |ΔP·J| = {dpj:e} (scale {scale:e}); energy error {first:e} then {second:e}");
-        // As for the pair form: Euler A to round-off, the generic Right stage's J update ≈ 1e-13.
-        let bound = if scheme == "symplectic-euler-a" { 1e-13 } else { 1e-12 };
-        assert!(dpj <= bound * scale, "{scheme}: P·J moved by {dpj:e} (scale {scale:e})");
-        assert!(second < 1.5 * first + 1e-12, "{scheme}: energy error {first:e} then {second:e}");
-        assert!(first < 1e-2, "{scheme}: energy error {first:e}");
+        check_p_dot_j_and_energy("grid form, ", scheme, &mut integ, &mut s, 0.025);
     }
 }
 
