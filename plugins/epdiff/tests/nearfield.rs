@@ -89,21 +89,26 @@ fn near_field_keeps_p_dot_j_and_the_energy_over_ten_thousand_steps() {
     }
 }
 
-#[test]
-fn near_field_steps_are_symplectic_and_the_symmetric_ones_reversible() {
-    // A few particles within the cutoff of each other (pairs in the switch and the plateau).
-    let q = vec![1.0, 1.45, 1.9, 2.6, 3.3, 5.0];
-    let p = vec![0.4, -0.2, 0.3, 0.1, -0.25, 0.2];
-    let state = ParticleState::<1>::new(q.clone(), p.clone());
+/// Every scheme's symplecticity defect (≤ 1e-9) from the state (`q`, `p`), with more than
+/// `min_pairs` near pairs; Störmer–Verlet and midpoint back to the start (≤ 1e-12) after 20
+/// steps forward and 20 back.
+fn check_symplectic_and_reversible(
+    label: &str,
+    q: &[f64],
+    p: &[f64],
+    min_pairs: usize,
+    integrator: impl Fn(&str) -> H1Integrator,
+) {
+    let state = ParticleState::<1>::new(q.to_vec(), p.to_vec());
     for scheme in ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint"] {
-        let mut integ = corrected(32, 8.0, scheme, 1e-15);
+        let mut integ = integrator(scheme);
         let d = vpm::symplectic::symplecticity_defect(&mut integ, &state, 0.1, 1e-6).unwrap();
-        println!("{scheme}: symplecticity defect {d:e}");
-        assert!(d <= 1e-9, "{scheme}: defect {d:e}");
-        assert!(integ.near_field().unwrap().pairs() > 6 + 8, "too few pairs to test the correction");
+        println!("{label}{scheme}: symplecticity defect {d:e}");
+        assert!(d <= 1e-9, "{label}{scheme}: defect {d:e}");
+        assert!(integ.near_field().unwrap().pairs() > min_pairs, "too few pairs to test the correction");
     }
     for scheme in ["stormer-verlet", "implicit-midpoint"] {
-        let mut integ = corrected(32, 8.0, scheme, 1e-15);
+        let mut integ = integrator(scheme);
         let mut s = state.clone();
         for _ in 0..20 {
             integ.step(&mut s, 0.1).unwrap();
@@ -112,14 +117,20 @@ fn near_field_steps_are_symplectic_and_the_symmetric_ones_reversible() {
             integ.step(&mut s, -0.1).unwrap();
         }
         let back =
-            s.q().iter().zip(&q).chain(s.p().iter().zip(&p)).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        println!("{scheme}: 20 steps forward and back: {back:e}");
-        assert!(back < 1e-12, "{scheme}: not reversible ({back:e})");
+            s.q().iter().zip(q).chain(s.p().iter().zip(p)).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        println!("{label}{scheme}: 20 steps forward and back: {back:e}");
+        assert!(back < 1e-12, "{label}{scheme}: not reversible ({back:e})");
     }
 }
 
-/// Fig 5's first-peakon speed error at `per_alpha` nodes per α (the shipped scene,
-/// [`epdiff::scenes::fig5_speed`]).
+#[test]
+fn near_field_steps_are_symplectic_and_the_symmetric_ones_reversible() {
+    // A few particles within the cutoff of each other (pairs in the switch and the plateau).
+    let q = vec![1.0, 1.45, 1.9, 2.6, 3.3, 5.0];
+    let p = vec![0.4, -0.2, 0.3, 0.1, -0.25, 0.2];
+    check_symplectic_and_reversible("", &q, &p, 14, |scheme| corrected(32, 8.0, scheme, 1e-15));
+}
+
 /// The discrete action with the correction's term is stationary along the corrected steps of
 /// every scheme (the check sums the correction's energy over the pair table, the stages use
 /// the line sums), with the H¹ kernel on the sech² datum.
@@ -219,28 +230,8 @@ fn grid_form_keeps_p_dot_j_and_the_energy_over_ten_thousand_steps() {
 fn grid_form_steps_are_symplectic_reversible_and_critical_points_of_the_action() {
     let q = vec![1.0, 1.45, 1.9, 2.6, 3.3, 5.0];
     let p = vec![0.4, -0.2, 0.3, 0.1, -0.25, 0.2];
-    let state = ParticleState::<1>::new(q.clone(), p.clone());
-    for scheme in ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint"] {
-        let mut integ = corrected_grid(64, 8.0, scheme, 1e-15, Summation::Line);
-        let d = vpm::symplectic::symplecticity_defect(&mut integ, &state, 0.1, 1e-6).unwrap();
-        println!("grid form, {scheme}: symplecticity defect {d:e}");
-        assert!(d <= 1e-9, "{scheme}: defect {d:e}");
-        assert!(integ.near_field().unwrap().pairs() > 6 + 4, "too few pairs to test the correction");
-    }
-    for scheme in ["stormer-verlet", "implicit-midpoint"] {
-        let mut integ = corrected_grid(64, 8.0, scheme, 1e-15, Summation::Line);
-        let mut s = state.clone();
-        for _ in 0..20 {
-            integ.step(&mut s, 0.1).unwrap();
-        }
-        for _ in 0..20 {
-            integ.step(&mut s, -0.1).unwrap();
-        }
-        let back =
-            s.q().iter().zip(&q).chain(s.p().iter().zip(&p)).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        println!("grid form, {scheme}: 20 steps forward and back: {back:e}");
-        assert!(back < 1e-12, "{scheme}: not reversible ({back:e})");
-    }
+    let grid = |scheme: &str| corrected_grid(64, 8.0, scheme, 1e-15, Summation::Line);
+    check_symplectic_and_reversible("grid form, ", &q, &p, 10, grid);
     // The action's check sums S G over the pair table and adds −½ bᵀ C_S b (pair_energy).
     for summation in [Summation::Line, Summation::Pairs] {
         for scheme in ["symplectic-euler-a", "symplectic-euler-b", "stormer-verlet", "implicit-midpoint"] {
