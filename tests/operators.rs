@@ -268,7 +268,7 @@ fn advect_points_matches<const D: usize, K: Basis1d>(cells: [usize; D]) {
     let mut rng = Rng(11);
     let nodes = grid.nodes();
     let u = GridField::<D>::from_vec(nodes, (0..D * nodes).map(|_| rng.next() - 0.5).collect());
-    let idx: Vec<usize> = (0..n).filter(|b| b % 3 != 1 && b % 7 != 0).collect();
+    let idx: Vec<u32> = (0..n as u32).filter(|b| b % 3 != 1 && b % 7 != 0).collect();
     let mut fast = BSplineDistribution::<D, K>::new(grid.clone());
     let mut plain = Plain(BSplineDistribution::<D, K>::new(grid.clone()));
     let located: Vec<f64> = st.q().iter().map(|x| (x + 0.123) % 1.0).collect();
@@ -282,7 +282,7 @@ fn advect_points_matches<const D: usize, K: Basis1d>(cells: [usize; D]) {
     assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{D}D {}: not bit for bit", K::NAME);
     let moved = (0..n).filter(|beta| a[beta * D] != -7.0).count();
     assert_eq!(moved, idx.len(), "{D}D {}: only the listed points move", K::NAME);
-    assert!(idx.iter().any(|&beta| (a[beta * D] - st.q()[beta * D]).abs() > 1e-6));
+    assert!(idx.iter().map(|&b| b as usize).any(|beta| (a[beta * D] - st.q()[beta * D]).abs() > 1e-6));
     let mut after = vec![0.0; n * D];
     fast.gather(&u, Some(&mut after), None);
     assert_eq!(before, after, "{D}D {}: the located particles changed", K::NAME);

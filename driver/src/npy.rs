@@ -44,14 +44,33 @@ pub fn write_f64(mut out: impl std::io::Write, shape: &[usize], data: &[f64]) ->
 
 /// Stream an int64 array as NPY into `out`, its values from `data` (no copy in memory).
 pub fn write_i64(
-    mut out: impl std::io::Write,
+    out: impl std::io::Write,
     shape: &[usize],
     data: impl IntoIterator<Item = i64>,
 ) -> std::io::Result<()> {
-    out.write_all(&npy_header("<i8", shape))?;
+    write_stream(out, "<i8", shape, data.into_iter().map(i64::to_le_bytes))
+}
+
+/// Stream a float64 array as NPY into `out`, its values from `data` (no copy in memory).
+pub fn write_f64_stream(
+    out: impl std::io::Write,
+    shape: &[usize],
+    data: impl IntoIterator<Item = f64>,
+) -> std::io::Result<()> {
+    write_stream(out, "<f8", shape, data.into_iter().map(f64::to_le_bytes))
+}
+
+/// The NPY header of `descr` and `shape`, then the little-endian values of `data`.
+fn write_stream(
+    mut out: impl std::io::Write,
+    descr: &str,
+    shape: &[usize],
+    data: impl Iterator<Item = [u8; 8]>,
+) -> std::io::Result<()> {
+    out.write_all(&npy_header(descr, shape))?;
     let mut count = 0usize;
     for x in data {
-        out.write_all(&x.to_le_bytes())?;
+        out.write_all(&x)?;
         count += 1;
     }
     debug_assert_eq!(shape.iter().product::<usize>(), count);

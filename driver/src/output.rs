@@ -64,6 +64,14 @@ pub fn write_npy(path: &Path, shape: &[usize], data: &[f64]) -> CliResult<()> {
         .map_err(|e| write_err(path, e))
 }
 
+/// Write a float64 NPY file atomically, streamed from `data` (no copy in memory).
+pub fn write_npy_stream(path: &Path, shape: &[usize], data: impl IntoIterator<Item = f64>) -> CliResult<()> {
+    atomic_write_stream(path, false, |f| {
+        super::npy::write_f64_stream(std::io::BufWriter::new(f), shape, data)
+    })
+    .map_err(|e| write_err(path, e))
+}
+
 /// Write an int64 NPY file atomically, streamed from `data`.
 pub fn write_npy_i64(path: &Path, shape: &[usize], data: impl IntoIterator<Item = i64>) -> CliResult<()> {
     atomic_write_stream(path, false, |f| super::npy::write_i64(std::io::BufWriter::new(f), shape, data))

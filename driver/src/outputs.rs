@@ -46,16 +46,30 @@ pub struct Outputs<const D: usize> {
     /// Energy of the initial state (the guard compares every logged energy with it).
     pub e0: f64,
     pub pj_sample: Vec<usize>,
-    pub b: GridField<D>,
-    pub u: GridField<D>,
-    pub rho: Vec<f64>,
-    pub u_out: Vec<f64>,
     pub loop_q: Vec<f64>,
     pub loop_dx: Vec<f64>,
     pub vtk_steps: Vec<(u64, f64)>,
     /// The energy and the P·J drift of the last logged row (for the end-of-run summary).
     pub last_energy: f64,
     pub last_pj_drift: Option<f64>,
+}
+
+/// The grid fields of the state being written: $b$, $u$ and $\rho$ as the integrator's last
+/// [`Integrator::grid_state`] left them ([`Fields::of`]; the outputs keep no copy, which
+/// would be two grid fields of memory at the run's peak).
+#[derive(Clone, Copy)]
+pub struct Fields<'a, const D: usize> {
+    pub b: &'a GridField<D>,
+    pub u: &'a GridField<D>,
+    pub rho: &'a [f64],
+}
+
+impl<'a, const D: usize> Fields<'a, D> {
+    /// The fields of the integrator's last `grid_state` (current after [`Outputs::fields`]).
+    pub fn of<L: FluidLagrangian<D>, X: VpmDistribution<D>>(integ: &'a Integrator<D, L, X>) -> Self {
+        let (b, u, rho) = integ.last_grid_state();
+        Fields { b, u, rho }
+    }
 }
 
 /// A diagnostic that cannot fail on a well-formed run (J is tracked whenever it is needed).
@@ -129,20 +143,19 @@ pub fn diag_header(res: &Resolved, d: usize, nloops: usize) -> String {
 }
 
 impl<const D: usize> Outputs<D> {
-    /// Grid fields of `state` into `self.b`, `self.u`, `self.rho`; returns the energy.
+    /// Grid fields of `state` into the integrator's buffers (then [`Fields::of`] reads them);
+    /// returns the energy.
     pub fn fields<L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         &mut self,
         integ: &mut Integrator<D, L, X>,
         state: &ParticleState<D>,
     ) -> CliResult<f64> {
-        let (b, u, rho) = integ
+        integ
             .grid_state(state)
             .map_err(|e| CliError::run(format!("step {}: inverse Legendre map failed: {e}", state.step())))?;
-        self.b.as_mut_slice().copy_from_slice(b.as_slice());
-        self.u.as_mut_slice().copy_from_slice(u.as_slice());
-        self.rho.clear();
-        self.rho.extend_from_slice(rho);
-        Ok(integ.lagrangian().energy(&self.b, &self.u, &self.rho) + integ.near_energy(state))
+        let (b, u, rho) = integ.last_grid_state();
+        let mesh = integ.lagrangian().energy(b, u, rho);
+        Ok(mesh + integ.near_energy(state))
     }
 
     /// One row of every log at `state`.
@@ -196,7 +209,8 @@ impl<const D: usize> Outputs<D> {
             }
             log.commit()?;
         }
-        let view = View { state, grid: &self.grid, b: &self.b, u: &self.u, rho: &self.rho };
+        let Fields { b, u, rho } = Fields::of(integ);
+        let view = View { state, grid: &self.grid, b, u, rho };
         for ml in &mut self.model_logs {
             let r = ml.log.row();
             let _ = write!(r, "{},", state.step());
@@ -246,28 +260,19 @@ impl<const D: usize> Outputs<D> {
         log.commit()
     }
 
-    /// `u` in (n1, …, n_D, d) C order, from the component-major field in `self.u`.
-    fn u_array(&mut self) -> Vec<usize> {
-        let nodes = self.u.nodes();
-        self.u_out.resize(nodes * D, 0.0);
-        for k in 0..nodes {
-            let at = self.grid.c_order_index(k) * D;
-            for c in 0..D {
-                self.u_out[at + c] = self.u.component(c)[k];
+    /// The grid's flat node indices in C order (last axis fastest, NumPy's layout; the grid
+    /// stores axis 0 fastest), for streaming a field without a transposed copy.
+    fn c_order_nodes(&self) -> impl Iterator<Item = usize> + '_ {
+        let cells = self.grid.cells();
+        let strides: [usize; D] = std::array::from_fn(|a| self.grid.stride(a));
+        (0..self.grid.nodes()).map(move |mut c| {
+            let mut k = 0;
+            for a in (0..D).rev() {
+                k += (c % cells[a]) * strides[a];
+                c /= cells[a];
             }
-        }
-        let mut shape = self.grid.cells().to_vec();
-        shape.push(D);
-        shape
-    }
-
-    /// `ρ` in (n1, …, n_D) C order.
-    fn rho_array(&self) -> Vec<f64> {
-        let mut out = vec![0.0; self.rho.len()];
-        for (k, &r) in self.rho.iter().enumerate() {
-            out[self.grid.c_order_index(k)] = r;
-        }
-        out
+            k
+        })
     }
 
     fn write_particles(
@@ -294,28 +299,36 @@ impl<const D: usize> Outputs<D> {
         Ok(())
     }
 
-    /// Snapshot files of `output.fields` (the grid fields must be current).
-    pub fn snapshot(&mut self, res: &Resolved, state: &ParticleState<D>) -> CliResult<()> {
+    /// Snapshot files of `output.fields` (`fields` of `state`).
+    pub fn snapshot(&self, res: &Resolved, state: &ParticleState<D>, fields: Fields<D>) -> CliResult<()> {
         let dir = self.dir.join("snapshots");
         let tag = format!("_{}", step_tag(state.step()));
         let f = res.fields;
         self.write_particles(&dir, &tag, state, [f.q, f.p, f.j, false])?;
         if f.u {
-            self.write_u(&dir.join(format!("u{tag}.npy")))?;
+            self.write_u(&dir.join(format!("u{tag}.npy")), fields.u)?;
         }
         if f.rho {
-            self.write_rho(&dir.join(format!("rho{tag}.npy")))?;
+            self.write_rho(&dir.join(format!("rho{tag}.npy")), fields.rho)?;
         }
         Ok(())
     }
 
-    pub fn write_u(&mut self, path: &Path) -> CliResult<()> {
-        let shape = self.u_array();
-        write_npy(path, &shape, &self.u_out)
+    /// `u` as (n1, …, n_D, d) in C order, streamed from the component-major field.
+    pub fn write_u(&self, path: &Path, u: &GridField<D>) -> CliResult<()> {
+        let mut shape = self.grid.cells().to_vec();
+        shape.push(D);
+        let values = self.c_order_nodes().flat_map(|k| (0..D).map(move |c| u.component(c)[k]));
+        output::write_npy_stream(path, &shape, values)
     }
 
-    pub fn write_rho(&self, path: &Path) -> CliResult<()> {
-        write_npy(path, &self.grid.cells(), &self.rho_array())
+    /// `ρ` as (n1, …, n_D) in C order (scenes without masses are refused outputs of ρ when
+    /// they are read; a field of the wrong length is an error, not a file).
+    pub fn write_rho(&self, path: &Path, rho: &[f64]) -> CliResult<()> {
+        if rho.len() != self.grid.nodes() {
+            return Err(CliError::run(format!("{}: the model has no grid density", path.display())));
+        }
+        output::write_npy_stream(path, &self.grid.cells(), self.c_order_nodes().map(|k| rho[k]))
     }
 
     pub fn loop_snapshot(&mut self, state: &ParticleState<D>) -> CliResult<()> {
@@ -338,7 +351,7 @@ impl<const D: usize> Outputs<D> {
         Ok(())
     }
 
-    pub fn vtk(&mut self, state: &ParticleState<D>) -> CliResult<()> {
+    pub fn vtk(&mut self, state: &ParticleState<D>, fields: Fields<D>) -> CliResult<()> {
         let dir = self.dir.join("vtk");
         std::fs::create_dir_all(&dir).map_err(|e| output::write_err(&dir, e))?;
         let tag = step_tag(state.step());
@@ -350,7 +363,7 @@ impl<const D: usize> Outputs<D> {
             let path = dir.join(name);
             output::atomic_write_stream(&path, false, write).map_err(|e| output::write_err(&path, e))
         };
-        stream(&grid_name, &|f| vtk::write_image_data::<D>(f, &cells, &h, &self.u, &self.rho))?;
+        stream(&grid_name, &|f| vtk::write_image_data::<D>(f, &cells, &h, fields.u, fields.rho))?;
         let (q, p, j, m) = (state.q(), state.p(), state.j(), state.m());
         stream(&part_name, &|f| vtk::write_poly_data::<D>(f, q, p, j, m, &self.idx))?;
         self.vtk_steps.retain(|&(s, _)| s < state.step());
@@ -359,8 +372,8 @@ impl<const D: usize> Outputs<D> {
     }
 
     /// `final/`: every particle array, `index.npy` when only some were integrated, and the
-    /// grid fields (which must be current).
-    pub fn final_files(&mut self, res: &Resolved, state: &ParticleState<D>) -> CliResult<()> {
+    /// grid fields `fields` of `state`.
+    pub fn final_files(&self, res: &Resolved, state: &ParticleState<D>, fields: Fields<D>) -> CliResult<()> {
         let dir = self.dir.join("final");
         self.write_particles(&dir, "", state, [true; 4])?;
         // Streamed: a copy of 16.8M particles' images would be 400 MB at the run's peak.
@@ -371,9 +384,9 @@ impl<const D: usize> Outputs<D> {
         if let Some(images) = state.images() {
             output::write_npy_i64(&dir.join("images.npy"), &[state.len(), D], images.iter().copied())?;
         }
-        self.write_u(&dir.join("u.npy"))?;
+        self.write_u(&dir.join("u.npy"), fields.u)?;
         if res.masses {
-            self.write_rho(&dir.join("rho.npy"))?;
+            self.write_rho(&dir.join("rho.npy"), fields.rho)?;
         }
         Ok(())
     }

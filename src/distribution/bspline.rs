@@ -325,7 +325,7 @@ impl<const D: usize, K: Basis1d> VpmDistribution<D> for BSplineDistribution<D, K
         }
     }
 
-    fn advect_points(&mut self, u: &GridField<D>, tau: f64, idx: &[usize], q: &[f64], q_next: &mut [f64]) {
+    fn advect_points(&mut self, u: &GridField<D>, tau: f64, idx: &[u32], q: &[f64], q_next: &mut [f64]) {
         self.fill_gathered(u);
         let padded = (self.gathered.as_slice(), self.padded.len, &self.padded.strides);
         super::passive::advect_points::<D, K>(&self.geo, padded, tau, idx, q, q_next);

@@ -49,20 +49,21 @@ pub trait VpmDistribution<const D: usize>: Send + Sync {
         self.gather(u, Some(v), a);
     }
     /// Passive points moved by the frozen velocity `u`: $Q'_\beta = Q_\beta + \tau\,\[u\]^P(Q_\beta)$
-    /// for the particles `idx` (ascending) of `q` into `q_next` (both `n D`; the other
+    /// for the particles `idx` (ascending; `u32` so that a tracer list costs 4 bytes per
+    /// tracer) of `q` into `q_next` (both `n D`; the other
     /// entries of `q_next` are not touched), without changing the located particles. The
     /// default copies the points and [`interpolate`](Self::interpolate)s them; distributions
     /// override it with one pass that reads `q` and writes `q_next` (bit for bit the same).
-    fn advect_points(&mut self, u: &GridField<D>, tau: f64, idx: &[usize], q: &[f64], q_next: &mut [f64]) {
+    fn advect_points(&mut self, u: &GridField<D>, tau: f64, idx: &[u32], q: &[f64], q_next: &mut [f64]) {
         // In chunks, so that the copies stay bounded.
         for chunk in idx.chunks(1 << 16) {
             let mut pts = Vec::with_capacity(chunk.len() * D);
-            for &b in chunk {
+            for b in chunk.iter().map(|&b| b as usize) {
                 pts.extend_from_slice(&q[b * D..b * D + D]);
             }
             let mut v = vec![0.0; pts.len()];
             self.interpolate(u, &pts, &mut v, None);
-            for (vb, &b) in v.chunks_exact(D).zip(chunk) {
+            for (vb, b) in v.chunks_exact(D).zip(chunk.iter().map(|&b| b as usize)) {
                 for a in 0..D {
                     q_next[b * D + a] = q[b * D + a] + tau * vb[a];
                 }

@@ -22,24 +22,24 @@ pub(super) fn advect_points<const D: usize, K: Basis1d>(
     geo: &Locator<D>,
     (pu, len, strides): (&[f64], usize, &[usize; D]),
     tau: f64,
-    idx: &[usize],
+    idx: &[u32],
     q: &[f64],
     q_next: &mut [f64],
 ) {
     q_next.par_chunks_mut(D * PAR).enumerate().for_each(|(c, qn)| {
         let (lo, hi) = (c * PAR, c * PAR + qn.len() / D);
-        let (from, to) = (idx.partition_point(|&b| b < lo), idx.partition_point(|&b| b < hi));
+        let (from, to) = (crate::stage::range_start(idx, lo), crate::stage::range_start(idx, hi));
         if from == to {
             return;
         }
         let mut pts = vec![0.0; BATCH.min(to - from) * D];
         for part in idx[from..to].chunks(BATCH) {
-            for (x, &beta) in pts.chunks_exact_mut(D).zip(part) {
+            for (x, beta) in pts.chunks_exact_mut(D).zip(part.iter().map(|&b| b as usize)) {
                 x.copy_from_slice(&q[beta * D..beta * D + D]);
             }
             for_stencils::<D, K, false>(geo, &pts[..part.len() * D], 0, |i, s| {
                 let (v, _) = gather_one::<D, true, false>(pu, len, s, K::WIDTH, strides);
-                let beta = part[i];
+                let beta = part[i] as usize;
                 let l = beta - lo;
                 for a in 0..D {
                     qn[l * D + a] = q[beta * D + a] + tau * v[a];

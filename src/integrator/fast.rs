@@ -116,7 +116,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             self.last_pi.clear();
             self.last_pi.resize(n, 0.0);
             let pi_a = if midpoint { &self.ws.gx[na..] } else { &pa[..] };
-            for (i, &beta) in active.iter().enumerate() {
+            for (i, beta) in active.iter().map(|&b| b as usize).enumerate() {
                 self.last_pi[beta * D..beta * D + D].copy_from_slice(&pi_a[i * D..i * D + D]);
             }
         }

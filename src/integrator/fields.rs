@@ -48,6 +48,14 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         Ok((&self.b, &self.u, &self.rho))
     }
 
+    /// $b$, $u$ and $\rho$ as the last [`grid_state`](Self::grid_state),
+    /// [`grid_fields`](Self::grid_fields) or [`energy`](Self::energy) left them, without
+    /// recomputing: for a caller that writes several outputs of the state it just asked
+    /// about (and so needs no copy of its own). A step may overwrite them.
+    pub fn last_grid_state(&self) -> (&GridField<D>, &GridField<D>, &[f64]) {
+        (&self.b, &self.u, &self.rho)
+    }
+
     /// The grid density $\rho = \[m\]^G/V$ of a state (empty when the Lagrangian does not use
     /// it or the state has no masses).
     pub fn grid_density(&mut self, state: &ParticleState<D>) -> &[f64] {

@@ -16,7 +16,7 @@ pub(crate) use generic::{GenericBuffers, GenericStage};
 pub(crate) use left::LeftStage;
 pub(crate) use midpoint::MidpointStage;
 pub(crate) use right::RightStage;
-pub(crate) use tracers::{original_indices, TracerSplit};
+pub(crate) use tracers::{original_indices, range_start, TracerSplit};
 
 use crate::grid::GridField;
 use crate::linalg::small::{inverse, mat, store_mat, Mat};

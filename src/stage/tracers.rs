@@ -31,9 +31,10 @@ const PAR: usize = 4096;
 /// ones. Buffers are kept between steps (no allocation once sized).
 #[derive(Debug, Default)]
 pub(crate) struct TracerSplit<const D: usize> {
-    /// Indices of the active particles, in order.
-    pub active: Vec<usize>,
-    passive: Vec<usize>,
+    /// Indices of the active particles, in order (`u32`: 4 bytes per particle, not 8; a
+    /// state of more than `u32::MAX` particles is not split).
+    pub active: Vec<u32>,
+    passive: Vec<u32>,
     /// Compact active positions, momenta and (when tracked) deformation gradients.
     pub q: Vec<f64>,
     pub p: Vec<f64>,
@@ -60,7 +61,11 @@ impl<const D: usize> TracerSplit<D> {
         }
         self.active.clear();
         self.passive.clear();
-        for (beta, pb) in p.chunks_exact(D).enumerate() {
+        if u32::try_from(p.len() / D).is_err() {
+            // Indices would not fit: solve for every particle (the same trajectory, slower).
+            return false;
+        }
+        for (beta, pb) in (0u32..).zip(p.chunks_exact(D)) {
             if pb.iter().all(|&x| x == 0.0) {
                 self.passive.push(beta);
             } else {
@@ -73,7 +78,10 @@ impl<const D: usize> TracerSplit<D> {
     /// Whether the current split (a partition of the same particle count) classifies `p`
     /// as [`select`](Self::select) would.
     fn holds(&self, p: &[f64]) -> bool {
-        let moving = |b: &usize| p[b * D..b * D + D].iter().any(|&x| x != 0.0);
+        let moving = |&b: &u32| {
+            let b = b as usize;
+            p[b * D..b * D + D].iter().any(|&x| x != 0.0)
+        };
         self.active.par_iter().with_min_len(4096).all(moving)
             && self.passive.par_iter().with_min_len(4096).all(|b| !moving(b))
     }
@@ -83,14 +91,14 @@ impl<const D: usize> TracerSplit<D> {
         let n = self.active.len();
         self.q.clear();
         self.p.clear();
-        for &beta in &self.active {
+        for beta in self.active.iter().map(|&b| b as usize) {
             self.q.extend_from_slice(&q[beta * D..beta * D + D]);
             self.p.extend_from_slice(&p[beta * D..beta * D + D]);
         }
         self.j.clear();
         if let Some(j) = j {
             let dd = D * D;
-            for &beta in &self.active {
+            for beta in self.active.iter().map(|&b| b as usize) {
                 self.j.extend_from_slice(&j[beta * dd..beta * dd + dd]);
             }
         }
@@ -100,13 +108,13 @@ impl<const D: usize> TracerSplit<D> {
 
     /// Write the solved active particles back into the full arrays `q_next`, `p_next`, `j`.
     pub fn expand(&self, q_next: &mut [f64], p_next: &mut [f64], j: Option<&mut [f64]>) {
-        for (i, &beta) in self.active.iter().enumerate() {
+        for (i, beta) in self.active.iter().map(|&b| b as usize).enumerate() {
             q_next[beta * D..beta * D + D].copy_from_slice(&self.q_next[i * D..i * D + D]);
             p_next[beta * D..beta * D + D].copy_from_slice(&self.p_next[i * D..i * D + D]);
         }
         if let Some(j) = j {
             let dd = D * D;
-            for (i, &beta) in self.active.iter().enumerate() {
+            for (i, beta) in self.active.iter().map(|&b| b as usize).enumerate() {
                 j[beta * dd..beta * dd + dd].copy_from_slice(&self.j[i * dd..i * dd + dd]);
             }
         }
@@ -139,14 +147,14 @@ impl<const D: usize> TracerSplit<D> {
             let m = chunk.len();
             self.tq.resize(m * D, 0.0);
             self.tq.par_chunks_mut(D * PAR).zip(chunk.par_chunks(PAR)).for_each(|(tq, idx)| {
-                for (t, &beta) in tq.chunks_exact_mut(D).zip(idx) {
+                for (t, beta) in tq.chunks_exact_mut(D).zip(idx.iter().map(|&b| b as usize)) {
                     t.copy_from_slice(&q[beta * D..beta * D + D]);
                 }
             });
             self.tv.resize(m * D, 0.0);
             self.ta.resize(m * dd, 0.0);
             dist.interpolate(u, &self.tq, &mut self.tv, Some(&mut self.ta));
-            for (i, &beta) in chunk.iter().enumerate() {
+            for (i, beta) in chunk.iter().map(|&b| b as usize).enumerate() {
                 let step = Mat::<D>::identity() + mat::<D>(&self.ta[i * dd..]) * tau;
                 let jm = step * mat::<D>(&j[beta * dd..]);
                 store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
@@ -177,7 +185,7 @@ impl<const D: usize> TracerSplit<D> {
     ) -> Result<usize, (usize, f64)> {
         let m = self.passive.len();
         self.tq.clear();
-        for &beta in &self.passive {
+        for beta in self.passive.iter().map(|&b| b as usize) {
             self.tq.extend_from_slice(&q[beta * D..beta * D + D]);
         }
         self.tv.resize(m * D, 0.0);
@@ -260,12 +268,12 @@ impl<const D: usize> TracerSplit<D> {
                     .ok_or((sweeps, f64::INFINITY))?;
                 store_mat(&(left * (Mat::<D>::identity() + a * ((1.0 - theta) * tau))), ta);
             }
-            for (i, &beta) in self.passive.iter().enumerate() {
+            for (i, beta) in self.passive.iter().map(|&b| b as usize).enumerate() {
                 let jm = mat::<D>(&self.ta[i * dd..]) * mat::<D>(&j[beta * dd..]);
                 store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
             }
         }
-        for (i, &beta) in self.passive.iter().enumerate() {
+        for (i, beta) in self.passive.iter().map(|&b| b as usize).enumerate() {
             q_next[beta * D..beta * D + D].copy_from_slice(&x[i * D..i * D + D]);
             p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
         }
@@ -275,11 +283,11 @@ impl<const D: usize> TracerSplit<D> {
 
 /// `dst[β] = src[β]` (rows of `D`) for the particles `idx` (ascending), in parallel over
 /// disjoint ranges of particles.
-fn copy_rows<const D: usize>(idx: &[usize], src: &[f64], dst: &mut [f64]) {
+fn copy_rows<const D: usize>(idx: &[u32], src: &[f64], dst: &mut [f64]) {
     dst.par_chunks_mut(D * PAR).enumerate().for_each(|(c, out)| {
         let (lo, hi) = (c * PAR, c * PAR + out.len() / D);
-        let (from, to) = (idx.partition_point(|&b| b < lo), idx.partition_point(|&b| b < hi));
-        for &beta in &idx[from..to] {
+        let (from, to) = (range_start(idx, lo), range_start(idx, hi));
+        for beta in idx[from..to].iter().map(|&b| b as usize) {
             let l = beta - lo;
             out[l * D..l * D + D].copy_from_slice(&src[beta * D..beta * D + D]);
         }
@@ -289,7 +297,7 @@ fn copy_rows<const D: usize>(idx: &[usize], src: &[f64], dst: &mut [f64]) {
 /// $Q'_\beta = Q_\beta + \tau v_i$, $P'_\beta = P_\beta$ for the tracers `idx` (ascending,
 /// `v` in their order), in parallel over disjoint ranges of particles.
 fn move_tracers<const D: usize>(
-    idx: &[usize],
+    idx: &[u32],
     v: &[f64],
     tau: f64,
     q: &[f64],
@@ -300,8 +308,8 @@ fn move_tracers<const D: usize>(
     q_next.par_chunks_mut(D * PAR).zip(p_next.par_chunks_mut(D * PAR)).enumerate().for_each(
         |(c, (qn, pn))| {
             let (lo, hi) = (c * PAR, c * PAR + qn.len() / D);
-            let (from, to) = (idx.partition_point(|&b| b < lo), idx.partition_point(|&b| b < hi));
-            for (k, &beta) in idx[from..to].iter().enumerate() {
+            let (from, to) = (range_start(idx, lo), range_start(idx, hi));
+            for (k, beta) in idx[from..to].iter().map(|&b| b as usize).enumerate() {
                 let (i, l) = (from + k, beta - lo);
                 for a in 0..D {
                     qn[l * D + a] = q[beta * D + a] + tau * v[i * D + a];
@@ -312,15 +320,20 @@ fn move_tracers<const D: usize>(
     );
 }
 
+/// The first position in `idx` (ascending) whose particle is not below `lo`.
+pub(crate) fn range_start(idx: &[u32], lo: usize) -> usize {
+    idx.partition_point(|&b| (b as usize) < lo)
+}
+
 /// An error of the compact solve over the particles `active`, with the particle indices
 /// of the full state.
-pub(crate) fn original_indices(active: &[usize], e: SolveError) -> SolveError {
+pub(crate) fn original_indices(active: &[u32], e: SolveError) -> SolveError {
     match e {
         SolveError::Map { solver, iterations, error: MapError::SingularLocal { particle } } => {
             SolveError::Map {
                 solver,
                 iterations,
-                error: MapError::SingularLocal { particle: active[particle] },
+                error: MapError::SingularLocal { particle: active[particle] as usize },
             }
         }
         other => other,

@@ -13,7 +13,7 @@ use crate::diag::Loop;
 use crate::error::{CliError, CliResult};
 use crate::model::{Configured, DynLagrangian, ModelFor, RunLog};
 use crate::output::{self, step_tag, write_file};
-use crate::outputs::Outputs;
+use crate::outputs::{Fields, Outputs};
 use crate::progress::{Progress, RunInfo};
 use crate::scene::Resolved;
 
@@ -52,9 +52,9 @@ fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
     out.energy_row(integ, state)?;
     if is_out {
         out.row(res, integ, state, info)?;
-        out.snapshot(res, state)?;
+        out.snapshot(res, state, Fields::of(integ))?;
         if res.scene.output.vtk {
-            out.vtk(state)?;
+            out.vtk(state, Fields::of(integ))?;
         }
         if verbose {
             eprintln!(
@@ -72,10 +72,10 @@ fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         }
         let snap = out.dir.join("snapshots");
         if res.needs_u_plot_snapshots() {
-            out.write_u(&snap.join(format!("u_{}.npy", step_tag(s))))?;
+            out.write_u(&snap.join(format!("u_{}.npy", step_tag(s))), Fields::of(integ).u)?;
         }
         if res.has_plot("rho") || res.has_plot("density") {
-            out.write_rho(&snap.join(format!("rho_{}.npy", step_tag(s))))?;
+            out.write_rho(&snap.join(format!("rho_{}.npy", step_tag(s))), Fields::of(integ).rho)?;
         }
     }
     if cadence.loop_plot.binary_search(&s).is_ok() {
@@ -85,7 +85,7 @@ fn emit<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>>(
         if !fields_current {
             out.fields(integ, state)?;
         }
-        out.final_files(res, state)?;
+        out.final_files(res, state, Fields::of(integ))?;
     }
     if s % res.checkpoint_every == 0 || s == res.steps {
         out.checkpoint(state, integ.guess_history(), hash, elapsed)?;
@@ -239,10 +239,6 @@ where
         p0,
         e0,
         pj_sample,
-        b: GridField::zeros(nodes),
-        u: GridField::zeros(nodes),
-        rho: Vec::new(),
-        u_out: Vec::new(),
         loop_q: Vec::new(),
         loop_dx: Vec::new(),
         vtk_steps: Vec::new(),
