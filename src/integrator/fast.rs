@@ -24,7 +24,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         let midpoint = matches!(sample, ConstraintSample::Midpoint);
         // With the near field every particle feels the carriers' exact kernel: no split.
         let plain = self.near.is_none() && !matches!(sample, ConstraintSample::Custom(_));
-        if plain && self.tracers.select(&state.p) {
+        if plain && self.tracers.select(&state.p, &mut self.p_next) {
             // Zero-momentum particles are passive tracers: solve for the others only.
             return match sample {
                 ConstraintSample::Left => self.left_with_tracers(index, tau, state),
@@ -82,7 +82,7 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
             .map_err(|e| original_indices(active, e))?;
         let (qn, pn) = (&mut self.q_next, &mut self.p_next);
         tr.expand(qn, pn, j.as_deref_mut());
-        tr.advect(dist, &buf.u, tau, q, p, qn, pn, j.as_deref_mut());
+        tr.advect(dist, &buf.u, tau, q, qn, j.as_deref_mut());
         Ok(info)
     }
 
@@ -126,12 +126,9 @@ impl<const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> Integrator<D,
         let h = dist.grid().min_spacing();
         let (qn, pn) = (&mut self.q_next, &mut self.p_next);
         let (tol, max_iter, kind) = (self.solver.tol, self.solver.max_iter, self.solver.kind);
-        tr.advect_implicit(dist, &buf.u, tau, theta, (tol, max_iter, h), q, p, qn, pn, j.as_deref_mut())
-            .map_err(|(iterations, residual)| SolveError::NotConverged {
-                solver: kind,
-                iterations,
-                residual,
-            })?;
+        tr.advect_implicit(dist, &buf.u, tau, theta, (tol, max_iter, h), q, qn, j.as_deref_mut()).map_err(
+            |(iterations, residual)| SolveError::NotConverged { solver: kind, iterations, residual },
+        )?;
         tr.expand(qn, pn, j.as_deref_mut());
         Ok(info)
     }

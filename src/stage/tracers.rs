@@ -53,15 +53,21 @@ pub(crate) struct TracerSplit<const D: usize> {
 impl<const D: usize> TracerSplit<D> {
     /// Classify the particles by momentum; true when the split pays, i.e. some particles
     /// are passive and some are active (with none active there is nothing to solve for).
-    pub fn select(&mut self, p: &[f64]) -> bool {
+    /// When it does, the tracers' momenta (zeros, bit for bit: a tracer's $P' = P$) are
+    /// already copied into `p_next`, in the same pass that checks them.
+    pub fn select(&mut self, p: &[f64], p_next: &mut [f64]) -> bool {
         // Momenta that are zero stay zero and non-zero ones stay non-zero, so the split of
         // the last step almost always holds: check it in parallel instead of rebuilding it.
-        if self.active.len() + self.passive.len() == p.len() / D && self.holds(p) {
+        let n = p.len() / D;
+        if self.active.len() + self.passive.len() == n
+            && self.active_hold(p)
+            && copy_rows_while_zero::<D>(&self.passive, p, p_next)
+        {
             return !self.active.is_empty() && !self.passive.is_empty();
         }
         self.active.clear();
         self.passive.clear();
-        if u32::try_from(p.len() / D).is_err() {
+        if u32::try_from(n).is_err() {
             // Indices would not fit: solve for every particle (the same trajectory, slower).
             return false;
         }
@@ -72,18 +78,19 @@ impl<const D: usize> TracerSplit<D> {
                 self.active.push(beta);
             }
         }
-        !self.active.is_empty() && !self.passive.is_empty()
+        let pays = !self.active.is_empty() && !self.passive.is_empty();
+        if pays {
+            copy_rows_while_zero::<D>(&self.passive, p, p_next);
+        }
+        pays
     }
 
-    /// Whether the current split (a partition of the same particle count) classifies `p`
-    /// as [`select`](Self::select) would.
-    fn holds(&self, p: &[f64]) -> bool {
-        let moving = |&b: &u32| {
+    /// Whether every active particle of the current split still carries momentum.
+    fn active_hold(&self, p: &[f64]) -> bool {
+        self.active.par_iter().with_min_len(4096).all(|&b| {
             let b = b as usize;
             p[b * D..b * D + D].iter().any(|&x| x != 0.0)
-        };
-        self.active.par_iter().with_min_len(4096).all(moving)
-            && self.passive.par_iter().with_min_len(4096).all(|b| !moving(b))
+        })
     }
 
     /// Copy the active particles into the compact buffers.
@@ -120,8 +127,8 @@ impl<const D: usize> TracerSplit<D> {
         }
     }
 
-    /// Move the tracers with the grid velocity `u`: $Q' = Q + \tau [u]^P(Q)$, $P' = P$ (zero),
-    /// $J' = (I + \tau A) J$.
+    /// Move the tracers with the grid velocity `u`: $Q' = Q + \tau [u]^P(Q)$,
+    /// $J' = (I + \tau A) J$ ($P' = P$ was written by [`select`](Self::select)).
     #[allow(clippy::too_many_arguments)]
     pub fn advect<X: VpmDistribution<D>>(
         &mut self,
@@ -129,15 +136,12 @@ impl<const D: usize> TracerSplit<D> {
         u: &GridField<D>,
         tau: f64,
         q: &[f64],
-        p: &[f64],
         q_next: &mut [f64],
-        p_next: &mut [f64],
         j: Option<&mut [f64]>,
     ) {
         let Some(j) = j else {
-            // One pass over the tracers' positions, and their (zero) momenta copied.
+            // One pass over the tracers' positions.
             dist.advect_points(u, tau, &self.passive, q, q_next);
-            copy_rows::<D>(&self.passive, p, p_next);
             return;
         };
         let dd = D * D;
@@ -159,7 +163,7 @@ impl<const D: usize> TracerSplit<D> {
                 let jm = step * mat::<D>(&j[beta * dd..]);
                 store_mat(&jm, &mut j[beta * dd..beta * dd + dd]);
             }
-            move_tracers::<D>(chunk, &self.tv, tau, q, p, q_next, p_next);
+            move_tracers::<D>(chunk, &self.tv, tau, q, q_next);
         }
     }
 }
@@ -178,9 +182,7 @@ impl<const D: usize> TracerSplit<D> {
         theta: f64,
         (tol, max_iter, h): (f64, usize, f64),
         q: &[f64],
-        p: &[f64],
         q_next: &mut [f64],
-        p_next: &mut [f64],
         j: Option<&mut [f64]>,
     ) -> Result<usize, (usize, f64)> {
         let m = self.passive.len();
@@ -194,19 +196,8 @@ impl<const D: usize> TracerSplit<D> {
         x.clear();
         x.extend_from_slice(&self.tq);
         qbar.resize(m * D, 0.0);
-        let result = self.implicit_sweeps(
-            dist,
-            u,
-            tau,
-            theta,
-            (tol, max_iter, h),
-            &mut x,
-            &mut qbar,
-            p,
-            q_next,
-            p_next,
-            j,
-        );
+        let result =
+            self.implicit_sweeps(dist, u, tau, theta, (tol, max_iter, h), &mut x, &mut qbar, q_next, j);
         self.tx = x;
         self.tbar = qbar;
         result
@@ -222,9 +213,7 @@ impl<const D: usize> TracerSplit<D> {
         (tol, max_iter, h): (f64, usize, f64),
         x: &mut [f64],
         qbar: &mut [f64],
-        p: &[f64],
         q_next: &mut [f64],
-        p_next: &mut [f64],
         j: Option<&mut [f64]>,
     ) -> Result<usize, (usize, f64)> {
         let dd = D * D;
@@ -275,49 +264,45 @@ impl<const D: usize> TracerSplit<D> {
         }
         for (i, beta) in self.passive.iter().map(|&b| b as usize).enumerate() {
             q_next[beta * D..beta * D + D].copy_from_slice(&x[i * D..i * D + D]);
-            p_next[beta * D..beta * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
         }
         Ok(sweeps)
     }
 }
 
 /// `dst[β] = src[β]` (rows of `D`) for the particles `idx` (ascending), in parallel over
-/// disjoint ranges of particles.
-fn copy_rows<const D: usize>(idx: &[u32], src: &[f64], dst: &mut [f64]) {
-    dst.par_chunks_mut(D * PAR).enumerate().for_each(|(c, out)| {
-        let (lo, hi) = (c * PAR, c * PAR + out.len() / D);
-        let (from, to) = (range_start(idx, lo), range_start(idx, hi));
-        for beta in idx[from..to].iter().map(|&b| b as usize) {
-            let l = beta - lo;
-            out[l * D..l * D + D].copy_from_slice(&src[beta * D..beta * D + D]);
-        }
-    });
+/// disjoint ranges of particles; true when every copied row is zero (all of them are
+/// copied whatever the answer).
+fn copy_rows_while_zero<const D: usize>(idx: &[u32], src: &[f64], dst: &mut [f64]) -> bool {
+    dst.par_chunks_mut(D * PAR)
+        .enumerate()
+        .map(|(c, out)| {
+            let (lo, hi) = (c * PAR, c * PAR + out.len() / D);
+            let (from, to) = (range_start(idx, lo), range_start(idx, hi));
+            let mut zero = true;
+            for beta in idx[from..to].iter().map(|&b| b as usize) {
+                let (l, row) = (beta - lo, &src[beta * D..beta * D + D]);
+                zero &= row.iter().all(|&x| x == 0.0);
+                out[l * D..l * D + D].copy_from_slice(row);
+            }
+            zero
+        })
+        .reduce(|| true, |a, b| a && b)
 }
 
-/// $Q'_\beta = Q_\beta + \tau v_i$, $P'_\beta = P_\beta$ for the tracers `idx` (ascending,
-/// `v` in their order), in parallel over disjoint ranges of particles.
-fn move_tracers<const D: usize>(
-    idx: &[u32],
-    v: &[f64],
-    tau: f64,
-    q: &[f64],
-    p: &[f64],
-    q_next: &mut [f64],
-    p_next: &mut [f64],
-) {
-    q_next.par_chunks_mut(D * PAR).zip(p_next.par_chunks_mut(D * PAR)).enumerate().for_each(
-        |(c, (qn, pn))| {
-            let (lo, hi) = (c * PAR, c * PAR + qn.len() / D);
-            let (from, to) = (range_start(idx, lo), range_start(idx, hi));
-            for (k, beta) in idx[from..to].iter().map(|&b| b as usize).enumerate() {
-                let (i, l) = (from + k, beta - lo);
-                for a in 0..D {
-                    qn[l * D + a] = q[beta * D + a] + tau * v[i * D + a];
-                }
-                pn[l * D..l * D + D].copy_from_slice(&p[beta * D..beta * D + D]);
+/// $Q'_\beta = Q_\beta + \tau v_i$ for the tracers `idx` (ascending, `v` in their order), in
+/// parallel over disjoint ranges of particles.
+fn move_tracers<const D: usize>(idx: &[u32], v: &[f64], tau: f64, q: &[f64], q_next: &mut [f64]) {
+    q_next.par_chunks_mut(D * PAR).enumerate().for_each(|qc| {
+        let (c, qn) = qc;
+        let (lo, hi) = (c * PAR, c * PAR + qn.len() / D);
+        let (from, to) = (range_start(idx, lo), range_start(idx, hi));
+        for (k, beta) in idx[from..to].iter().map(|&b| b as usize).enumerate() {
+            let (i, l) = (from + k, beta - lo);
+            for a in 0..D {
+                qn[l * D + a] = q[beta * D + a] + tau * v[i * D + a];
             }
-        },
-    );
+        }
+    });
 }
 
 /// The first position in `idx` (ascending) whose particle is not below `lo`.
@@ -348,17 +333,17 @@ mod tests {
     fn a_kept_split_is_rebuilt_when_the_momenta_change_pattern() {
         let mut split = TracerSplit::<2>::default();
         let p1 = [1.0, 0.0, 0.0, 0.0, 0.0, -2.0];
-        assert!(split.select(&p1));
+        assert!(split.select(&p1, &mut [0.0; 6]));
         assert_eq!((split.active.clone(), split.passive.clone()), (vec![0, 2], vec![1]));
         // Same pattern, other values: the split holds.
-        assert!(split.select(&[3.0, 0.0, 0.0, 0.0, 5.0, 0.0]));
+        assert!(split.select(&[3.0, 0.0, 0.0, 0.0, 5.0, 0.0], &mut [0.0; 6]));
         assert_eq!((split.active.clone(), split.passive.clone()), (vec![0, 2], vec![1]));
         // A tracer gains momentum and a carrier loses it: rebuilt.
-        assert!(split.select(&[0.0, 0.0, 0.0, 1e-300, 5.0, 0.0]));
+        assert!(split.select(&[0.0, 0.0, 0.0, 1e-300, 5.0, 0.0], &mut [0.0; 6]));
         assert_eq!((split.active.clone(), split.passive.clone()), (vec![1, 2], vec![0]));
         // Every particle active: no split; then a different count.
-        assert!(!split.select(&[1.0, 1.0, 1.0, 1.0, 1.0, 1.0]));
-        assert!(split.select(&[0.0, 0.0, 1.0, 0.0]));
+        assert!(!split.select(&[1.0, 1.0, 1.0, 1.0, 1.0, 1.0], &mut [0.0; 6]));
+        assert!(split.select(&[0.0, 0.0, 1.0, 0.0], &mut [0.0; 4]));
         assert_eq!((split.active.clone(), split.passive.clone()), (vec![1], vec![0]));
     }
 }
