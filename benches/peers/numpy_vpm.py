@@ -36,6 +36,7 @@ Commands
   python numpy_vpm.py                       # = --fig8: time the Fig 8 scene (ms per step)
   python numpy_vpm.py --selftest            # consistency and periodic-peakon checks (1D–3D)
   python numpy_vpm.py --sheet3d --cells 32  # time the 3D sheet case of benches/sheet3d_step.rs
+  python numpy_vpm.py --sheet3d --sparse    # the same with scipy.sparse particle-grid matrices
   python numpy_vpm.py --q q.npy --p p.npy --cells 64 --length 1.0 --alpha 0.1 \
       --dt 1e-3 --steps 100 --out-q qf.npy --out-p pf.npy       # 1D (2D: --cells 128 128 --length 1 1;
                                                                 # 3D: --cells 8 8 8 --length 1 1 1)
@@ -304,6 +305,46 @@ class VPM:
         return q, p, iters
 
 
+class SparseVPM(VPM):
+    """The same scheme with the particle–grid maps as scipy.sparse matrices: per step (Q is
+    fixed within the fixed point) the interpolation matrix W (n_p × n_g, 4^d entries a row,
+    W_βk = ψ_k(Q_β)) and the gradient matrices G_j (∂_j ψ_k(Q_β)) are assembled in CSR form;
+    then b = Wᵀ P, [u]^P = W u and A_ij = G_j u_i are sparse products. This is the
+    "sparse-matrix NumPy step" issue #23 names as its reference (≈ 8.6 s per step at 32³);
+    the plain class above gathers with np.take and spreads with np.bincount instead."""
+
+    def locate(self, q, grads=True):
+        from scipy import sparse
+
+        idx, w, g = super().locate(q, grads)
+        n_p, width = idx.shape
+        indptr = np.arange(0, n_p * width + 1, width)
+        cols = idx.ravel()
+
+        def csr(vals):
+            return sparse.csr_matrix((vals.ravel(), cols, indptr), shape=(n_p, self.ng))
+
+        wm = csr(w)
+        return wm, wm.T.tocsr(), None if g is None else tuple(csr(gj) for gj in g)
+
+    def spread(self, p, loc):
+        _, wt, _ = loc
+        return np.stack([wt @ p[:, c] for c in range(self.d)]).reshape((self.d,) + self.cells)
+
+    def gather(self, u, loc, want_a=True):
+        wm, _, grads = loc
+        n_p = wm.shape[0]
+        up = np.empty((n_p, self.d))
+        a = np.empty((n_p, self.d, self.d)) if want_a else None
+        for i in range(self.d):
+            ui = u[i].ravel()
+            up[:, i] = wm @ ui
+            if want_a:
+                for j in range(self.d):
+                    a[:, i, j] = grads[j] @ ui
+        return up, a
+
+
 # ------------------------------------------------------------------------------ scenes
 def fig8_scene(n=128, box=(0.25, 0.5, 0.25, 0.75)):
     """[0,1)², n² grid, 2×2 particles per cell at offsets (j + ½)/2 · h, top-hat momentum
@@ -340,11 +381,12 @@ def peak_rss_mib():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0    # KiB on Linux
 
 
-def time_sheet3d(n=32, steps=3, alpha=0.2, dt=1e-3, tol=1e-12, split=False, breakdown=True):
+def time_sheet3d(n=32, steps=3, alpha=0.2, dt=1e-3, tol=1e-12, split=False, breakdown=True,
+                 sparse=False):
     """Median wall time per step of the 3D sheet case (after one warm-up step), every
     particle moved: by the fixed point on all particles (default, the plain baseline) or,
     split=True, on the carriers with the others moved afterwards (step_split)."""
-    vpm = VPM((n, n, n), (1.0, 1.0, 1.0), alpha)
+    vpm = (SparseVPM if sparse else VPM)((n, n, n), (1.0, 1.0, 1.0), alpha)
     q, p = sheet3d_scene(n)
     step = vpm.step_split if split else vpm.step
     e0 = vpm.energy(q, p)
@@ -582,6 +624,20 @@ def selftest():
     check("3D tracer split = all particles", e <= 1e-17 and ia == ib,
           f"max |Δq|, |Δp| = {e:.1e} after 3 steps ({ia} vs {ib} iterations)")
 
+    # 10. the scipy.sparse maps (SparseVPM) = the np.take / np.bincount ones, sheet at 8³
+    try:
+        import scipy.sparse  # noqa: F401  (optional: the check is skipped without SciPy)
+        sp = SparseVPM((8, 8, 8), (1.0, 1.0, 1.0), 0.2)
+    except ImportError:
+        sp = None
+    if sp is not None:
+        qc, pc = q, p
+        for _ in range(3):
+            qc, pc, ic = sp.step(qc, pc, 1e-3)
+        e = max(np.max(np.abs(qa - qc)), np.max(np.abs(pa - pc)) / np.max(np.abs(pa)))
+        check("3D sparse-matrix maps = dense stencils", e <= 1e-13 and ia == ic,
+              f"max |Δq|, relative |Δp| = {e:.1e} after 3 steps ({ia} vs {ic} iterations)")
+
     print("ALL PASS" if ok else "SOME CHECKS FAILED")
     return 0 if ok else 1
 
@@ -597,6 +653,8 @@ def main(argv=None):
                     help="time the 3D sheet case of benches/sheet3d_step.rs (--cells N, default 32)")
     ap.add_argument("--split", action="store_true",
                     help="--sheet3d: fixed point on the carriers, then move the others")
+    ap.add_argument("--sparse", action="store_true",
+                    help="--sheet3d: the particle-grid maps as scipy.sparse matrices (SparseVPM)")
     ap.add_argument("--init", choices=["fig8", "peakon1d", "sheet3d"], help="write an initial state")
     ap.add_argument("--q", help="positions .npy, shape (n_p, d) float64")
     ap.add_argument("--p", help="momenta .npy, shape (n_p, d) float64")
@@ -619,11 +677,13 @@ def main(argv=None):
     if args.sheet3d:
         n = 32 if args.cells is None else args.cells[0]
         r = time_sheet3d(n, steps=3 if args.steps is None else max(args.steps, 1),
-                         alpha=args.alpha, dt=args.dt, tol=args.tol, split=args.split)
+                         alpha=args.alpha, dt=args.dt, tol=args.tol, split=args.split,
+                         sparse=args.sparse, breakdown=not args.sparse)
         print("scene,n_p,active,grid,mode,ms_per_step_median,iters_per_step,"
               "ns_per_particle_step,peak_rss_MiB,E0,E_end")
         print(f"sheet3d,{r['n_p']},{r['active']},{n}x{n}x{n},"
-              f"{'carriers+tracers' if args.split else 'all-particles'},{r['ms_per_step']:.1f},"
+              f"{'carriers+tracers' if args.split else 'all-particles'}{'-sparse' if args.sparse else ''},"
+              f"{r['ms_per_step']:.1f},"
               f"{'/'.join(map(str, r['iters']))},{r['ms_per_step'] * 1e6 / r['n_p']:.0f},"
               f"{r['peak_rss_mib']:.0f},{r['e0']:.12e},{r['e1']:.12e}")
         print("# per-step ms (after 1 warm-up step of " f"{r['warmup_iters']} iterations): "

@@ -9,6 +9,7 @@ of each side over the rounds and their ratio.
 
     cargo bench -p vpm --bench sheet3d_step --no-run
     python benches/tools/ab_sheet3d_numpy.py [--cells 32] [--rounds 3] [--steps 7] [--np-steps 3]
+        [--with-split] [--with-sparse]
 
 RAYON_NUM_THREADS is passed through unchanged (unset: rayon's default, one thread per core).
 """
@@ -42,21 +43,24 @@ def main():
     ap.add_argument("--np-steps", type=int, default=3, help="NumPy steps (after 1 warm-up)")
     ap.add_argument("--with-split", action="store_true",
                     help="also run the peer's --split step (fixed point on the carriers only)")
+    ap.add_argument("--with-sparse", action="store_true",
+                    help="also run the peer's --sparse step (scipy.sparse particle-grid matrices)")
     ap.add_argument("--bench", default=None, help="the Rust bench binary (default: newest)")
     ap.add_argument("--python", default=sys.executable)
     args = ap.parse_args()
     bench = args.bench or newest_bench()
     peer = os.path.join(ROOT, "benches", "peers", "numpy_vpm.py")
     print(f"# bench {bench}\n# python {args.python}")
-    np_ms, sp_ms, rs_ms = [], [], []
+    np_ms, sp_ms, sm_ms, rs_ms = [], [], [], []
+    modes = [[]] + ([["--split"]] if args.with_split else []) + ([["--sparse"]] if args.with_sparse else [])
     for r in range(args.rounds):
-        for split in ([False, True] if args.with_split else [False]):
+        for mode in modes:
             out = subprocess.run([args.python, peer, "--sheet3d", "--cells", str(args.cells),
-                                  "--steps", str(args.np_steps)] + (["--split"] if split else []),
+                                  "--steps", str(args.np_steps)] + mode,
                                  check=True, capture_output=True, text=True).stdout
             row = out.splitlines()[1].split(",")
-            (sp_ms if split else np_ms).append(float(row[5]))
-            print(f"round {r + 1} numpy{' --split' if split else ''}: {row[5]} ms/step, "
+            {(): np_ms, ("--split",): sp_ms, ("--sparse",): sm_ms}[tuple(mode)].append(float(row[5]))
+            print(f"round {r + 1} numpy{' ' + mode[0] if mode else ''}: {row[5]} ms/step, "
                   f"iterations {row[6]}, peak {row[8]} MiB")
             for line in out.splitlines()[2:]:
                 print("   " + line)
@@ -79,6 +83,11 @@ def main():
         print(f"# numpy --split ms/step: {', '.join(f'{x:.0f}' for x in sp_ms)} (median {c:.0f}); "
               f"ratio of medians {c / b:.0f}x; per round: "
               + ", ".join(f"{x / y:.0f}" for x, y in zip(sp_ms, rs_ms)))
+    if sm_ms:
+        c = statistics.median(sm_ms)
+        print(f"# numpy --sparse ms/step: {', '.join(f'{x:.0f}' for x in sm_ms)} (median {c:.0f}); "
+              f"ratio of medians {c / b:.0f}x; per round: "
+              + ", ".join(f"{x / y:.0f}" for x, y in zip(sm_ms, rs_ms)))
     return 0
 
 
