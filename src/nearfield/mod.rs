@@ -24,7 +24,9 @@
 //! Files: `kernel.rs` (the [`ExactKernel`] trait and the [`Switch`]), `mesh.rs` (the mesh
 //! kernel), `pairs.rs` (near pairs by cells, the entries of $\delta K$ and their second
 //! derivatives), `line/` (a 1D kernel that is a sum of exponentials in $O(n)$, without
-//! pairs: prefix sums of moments over particles sorted within their cells).
+//! pairs: prefix sums of moments over particles sorted within their cells; `line/exact.rs`
+//! the grid form's sums of $S\,G$ alone, with each particle's runs and coefficients folded
+//! once per step).
 //!
 //! [`Summation`] chooses between the two: a peakon gathers hundreds of particles within
 //! the cutoff, so the pair table's cost grows with the square of the clusters, the line

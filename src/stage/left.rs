@@ -12,9 +12,10 @@
 //! sweep to the minimum of memory traffic.
 //!
 //! With the near field ([`crate::nearfield`]) the positions' pairs are found once in
-//! `prepare`; each map adds $\sum_b\delta K_{ab}x_b$ to the velocity and
-//! $\sum_b x_b\otimes\nabla_1\delta K_{ab}$ to $A$ before the update, and the derivative adds
-//! the same sums of $\delta x$ (they are linear in $x$ at fixed $Q$). In the near field's grid
+//! `prepare`; each map adds $\sum_b x_b\otimes\nabla_1\delta K_{ab}$ to $A$ before the
+//! update, and the derivative adds the same sums of $\delta x$ (they are linear in $x$ at
+//! fixed $Q$). The velocity's sum $\sum_b\delta K_{ab}x_b$ is needed only for $Q'$: `finish`
+//! takes it once, at the last map's iterate (kept in `near_x`), not in every map. In the near field's grid
 //! form the solve is its modified circulant ($H^{-1} - C_S$) instead of the Lagrangian's.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -71,12 +72,18 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> StageProb
     ) -> Result<(), MapError> {
         let buf = &mut *self.buf;
         let tau = self.tau;
-        // The last map left $[u]^P(Q)$ in `buf.v`; J also needs A.
+        // The last map left $[u]^P(Q)$ (without the near field's part) in `buf.v`; J also
+        // needs A.
         if let Some(j) = j {
             self.dist.gather(&buf.u, None, Some(&mut buf.da));
             add_into(&mut buf.da, &buf.near_a);
             let da = &buf.da;
             super::left_multiply_j::<D>(j, |beta| Mat::<D>::identity() + mat::<D>(&da[beta * D * D..]) * tau);
+        }
+        if let Some(near) = self.near.as_deref() {
+            buf.near_v.iter_mut().for_each(|x| *x = 0.0);
+            near.add(&buf.near_x, Some(&mut buf.near_v), None);
+            add_into(&mut buf.v, &buf.near_v);
         }
         for ((qi, q0), vi) in q.iter_mut().zip(self.q0).zip(&buf.v) {
             *qi = q0 + tau * vi;
@@ -110,25 +117,23 @@ impl<'a, const D: usize, L: FluidLagrangian<D>, X: VpmDistribution<D>> FixedPoin
             self.lag.velocity(&buf.b, &[], &mut buf.u)?;
         }
         if let Some(near) = self.near.as_deref() {
-            buf.near_v.iter_mut().for_each(|x| *x = 0.0);
             buf.near_a.iter_mut().for_each(|x| *x = 0.0);
-            near.add(x, Some(&mut buf.near_v), Some(&mut buf.near_a));
+            near.add(x, None, Some(&mut buf.near_a));
+            buf.near_x.clear();
+            buf.near_x.extend_from_slice(x);
         }
         let tau = self.tau;
         let p0 = self.p0;
         let singular = AtomicUsize::new(usize::MAX);
-        let (near_v, near_a) = (&buf.near_v, &buf.near_a);
+        let near_a = &buf.near_a;
         self.dist.gradient_map_spread(
             &buf.u,
             |beta, v, a, out, vb| {
                 vb.copy_from_slice(v);
                 let mut total = [0.0; 9];
-                let a = if near_v.is_empty() {
+                let a = if near_a.is_empty() {
                     a
                 } else {
-                    for (c, w) in vb.iter_mut().zip(&near_v[beta * D..beta * D + D]) {
-                        *c += w;
-                    }
                     for ((t, x), w) in total.iter_mut().zip(a).zip(&near_a[beta * D * D..(beta + 1) * D * D])
                     {
                         *t = x + w;

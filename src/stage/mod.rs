@@ -63,6 +63,8 @@ pub(crate) struct StageBuffers<const D: usize> {
     /// The near field's velocity and gradient of the last map (empty without one).
     pub near_v: Vec<f64>,
     pub near_a: Vec<f64>,
+    /// The last map's iterate, where `Left` takes the near field's velocity once, in `finish`.
+    pub near_x: Vec<f64>,
 }
 
 impl<const D: usize> StageBuffers<D> {
@@ -85,6 +87,7 @@ impl<const D: usize> StageBuffers<D> {
             weights: Vec::new(),
             near_v: Vec::new(),
             near_a: Vec::new(),
+            near_x: Vec::new(),
         }
     }
 

@@ -24,6 +24,11 @@
 //! bucket. A particle costs a bounded amount of work whatever the number of its neighbours
 //! (the peakons gather hundreds within the cutoff). Each result is summed in a fixed order,
 //! so it does not depend on the thread count; it equals the pair table's to round-off.
+//!
+//! With the mesh part (the pair form) the runs are found by one sweep per bucket (`runs.rs`);
+//! without it (the grid form, $\delta K = S\,G$) each particle's runs are found by bisection
+//! into slots of fixed size, with the switch polynomials and the exponential factors folded
+//! into two coefficient vectors per run (`exact.rs`).
 
 use std::sync::Mutex;
 
@@ -33,12 +38,15 @@ use super::kernel::Switch;
 use crate::basis::{Weights1d, MAX_WIDTH};
 use runs::{Kind, Poly, Run};
 
+mod exact;
 mod runs;
 
 /// Powers $v^0 \dots v^5$ (the quintic switch).
 const POW: usize = 6;
 /// The most moments per particle a row may hold.
 const MAX_ROW: usize = 64;
+/// Particles per task of the parallel loops over particles.
+const TASK: usize = 64;
 
 /// The sorted buckets, the moments' position factors and the mesh windows at one set of
 /// positions, and the kernel's constants.
@@ -111,13 +119,16 @@ struct Positions {
     pos: Vec<usize>,
     /// The switch runs' polynomials.
     polys: Vec<Poly>,
+    /// Without the mesh part: every particle's runs and coefficients.
+    exact: exact::ExactRuns,
 }
 
 impl LineSums {
     /// The sums for $G = \sum_m c_m e^{-\kappa_m|d|}$ (`terms`) with $G(0)$ = `g0`, the
     /// switch `switch` (physical radii), on `cells` cells of width `h` with the lattice
     /// Green's function `green` and a basis of `width` weights. `None` where the grid is
-    /// too small for the buckets to be distinct, or the rates would overflow.
+    /// too small for the buckets to be distinct, the rates would overflow, or (without the
+    /// mesh part) there are more than four terms.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         terms: Vec<(f64, f64)>,
@@ -137,7 +148,7 @@ impl LineSums {
         // e^{±κ h v} and e^{±κ h B o} must stay far from overflow.
         let far = (bucket * (breach + 3)) as f64;
         let finite = terms.iter().all(|&(c, k)| c.is_finite() && (k * h * far).abs() < 300.0);
-        if row > MAX_ROW || !finite || width > MAX_WIDTH {
+        if row > MAX_ROW || !finite || width > MAX_WIDTH || (!mesh && terms.len() > exact::MAX_TERMS) {
             return None;
         }
         let rr = breach as i64 + 1;
@@ -258,7 +269,17 @@ impl LineSums {
         at.v.extend(at.order.iter().map(|&a| home[a].1));
         self.fill_factors(&w);
         self.at.weights = w;
-        self.fill_runs();
+        let at = &mut self.at;
+        at.pos.clear();
+        at.pos.resize(at.order.len(), 0);
+        for (i, &a) in at.order.iter().enumerate() {
+            at.pos[a] = i;
+        }
+        if self.mesh {
+            self.fill_runs();
+        } else {
+            self.fill_exact();
+        }
         self.at.built_at.clear();
         self.at.built_at.extend_from_slice(q);
     }
@@ -297,6 +318,11 @@ impl LineSums {
             }
         });
         at.own.clear();
+        at.windows.clear();
+        if !mesh {
+            // The exact-only runs read e^{∓κ h v_a} from the factors.
+            return;
+        }
         at.own.extend(at.home.iter().flat_map(|&(_, va)| {
             terms.iter().flat_map(move |&(_, k)| [(-k * h * va).exp(), (k * h * va).exp()])
         }));
@@ -304,10 +330,6 @@ impl LineSums {
         let local: Vec<f64> = (0..span + width)
             .map(|j| green[(j as i64 - span as i64 + reach as i64 + 1).rem_euclid(cells as i64) as usize])
             .collect();
-        at.windows.clear();
-        if !mesh {
-            return;
-        }
         at.windows.resize(n * 2 * span, 0.0);
         at.windows.par_chunks_mut(2 * span).zip(w).for_each(|(win, wt)| {
             // W_x(base − R − 1 + l) = Σ_r w_r g_{r + R + 1 − l} (translation invariance).
@@ -361,19 +383,34 @@ impl LineSums {
         let prefix = &*prefix;
         match (v, a) {
             (Some(v), Some(a)) => {
-                v.par_iter_mut().zip(a.par_iter_mut()).enumerate().for_each(|(i, (vi, ai))| {
-                    let (x, g) = self.particle(i, prefix);
-                    *vi += x;
-                    *ai += g;
-                })
+                v.par_iter_mut().zip(a.par_iter_mut()).enumerate().with_min_len(TASK).for_each(
+                    |(i, (vi, ai))| {
+                        let (x, g) = self.sums::<true, true>(i, prefix);
+                        *vi += x;
+                        *ai += g;
+                    },
+                )
             }
-            (Some(v), None) => {
-                v.par_iter_mut().enumerate().for_each(|(i, vi)| *vi += self.particle(i, prefix).0)
-            }
-            (None, Some(a)) => {
-                a.par_iter_mut().enumerate().for_each(|(i, ai)| *ai += self.particle(i, prefix).1)
-            }
+            (Some(v), None) => v
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(TASK)
+                .for_each(|(i, vi)| *vi += self.sums::<true, false>(i, prefix).0),
+            (None, Some(a)) => a
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(TASK)
+                .for_each(|(i, ai)| *ai += self.sums::<false, true>(i, prefix).1),
             (None, None) => {}
+        }
+    }
+
+    /// The value (`V`) and the gradient (`G`) sums for particle `a` (input order).
+    fn sums<const V: bool, const G: bool>(&self, a: usize, prefix: &[f64]) -> (f64, f64) {
+        if self.mesh {
+            self.particle(a, prefix)
+        } else {
+            self.exact_particle::<V, G>(self.at.pos[a], prefix)
         }
     }
 
@@ -383,13 +420,20 @@ impl LineSums {
         let prefix = &mut *guard;
         self.prefix(p, prefix);
         let prefix = &*prefix;
-        let u: Vec<f64> = (0..p.len()).into_par_iter().map(|i| self.particle(i, prefix).0).collect();
+        let u: Vec<f64> = (0..p.len())
+            .into_par_iter()
+            .with_min_len(TASK)
+            .map(|i| self.sums::<true, false>(i, prefix).0)
+            .collect();
         // Summed in index order (thread-count independent).
         0.5 * p.iter().zip(&u).map(|(a, b)| a * b).sum::<f64>()
     }
 
     /// Number of ordered pairs within the cutoff (self pairs included).
     pub fn pairs(&self) -> usize {
+        if !self.mesh {
+            return self.exact_pairs();
+        }
         self.at.runs.iter().filter(|r| !matches!(r.kind, Kind::Mesh)).map(|r| r.hi - r.lo).sum()
     }
 }

@@ -43,24 +43,26 @@ pub(super) type Poly = ([f64; POW], [f64; POW]);
 /// Coefficients of the switch along a run, $S = \sum_k \sigma_k v^k$ where
 /// $t = t_0 + e v$, and of $\partial_r S = \sum_k \sigma'_k v^k$ (`scale` $= 1/(r_c - r_1)$
 /// in physical units, so $\partial_r S = $ `scale` $\cdot\, dS/dt$).
-fn switch_poly(t0: f64, e: f64, scale: f64) -> Poly {
-    // 1 − 10t³ + 15t⁴ − 6t⁵, shifted to t0 (repeated synthetic division), then scaled.
-    let mut c = [1.0, 0.0, 0.0, -10.0, 15.0, -6.0];
-    for i in 0..POW {
-        for j in (i..POW - 1).rev() {
-            c[j] += t0 * c[j + 1];
-        }
-    }
-    let mut s = [0.0; POW];
+pub(super) fn switch_poly(t0: f64, e: f64, scale: f64) -> Poly {
+    // The Taylor coefficients S⁽ᵏ⁾(t0)/k! of 1 − 10t³ + 15t⁴ − 6t⁵, in closed form.
+    let t = t0;
+    let c = [
+        1.0 + t * t * t * (-10.0 + t * (15.0 - 6.0 * t)),
+        t * t * (-30.0 + t * (60.0 - 30.0 * t)),
+        t * (-30.0 + t * (90.0 - 60.0 * t)),
+        -10.0 + t * (60.0 - 60.0 * t),
+        15.0 - 30.0 * t,
+        -6.0,
+    ];
+    // σ_k = c_k e^k; dS/dv = e dS/dt, so ∂_r S = scale/e · dS/dv: σ'_k = (k + 1) c_{k+1} e^k scale.
+    let (mut s, mut ds) = ([0.0; POW], [0.0; POW]);
     let mut ek = 1.0;
     for k in 0..POW {
         s[k] = c[k] * ek;
+        if k + 1 < POW {
+            ds[k] = (k + 1) as f64 * c[k + 1] * ek * scale;
+        }
         ek *= e;
-    }
-    // dS/dv = e dS/dt, so ∂_r S = scale/e · dS/dv.
-    let mut ds = [0.0; POW];
-    for k in 0..POW - 1 {
-        ds[k] = (k + 1) as f64 * s[k + 1] * scale / e;
     }
     (s, ds)
 }
@@ -108,11 +110,6 @@ impl LineSums {
             }
         }
         at.chunks = per;
-        at.pos.clear();
-        at.pos.resize(at.order.len(), 0);
-        for (i, &a) in at.order.iter().enumerate() {
-            at.pos[a] = i;
-        }
     }
 
     /// The runs of bucket `c`'s particles, in their sorted order (`near` is scratch).
