@@ -19,6 +19,11 @@
 //!   typed error; [`migrate::gather`] restores the input order;
 //! - [`reduce`]: energies, momenta, residual norms and inner products that are bit-identical
 //!   on every rank;
+//! - [`euler_a`]: the first distributed scheme step on top of these — EPDiff-H¹ with
+//!   symplectic Euler A and fixed-point iteration in 1D, 2D and 3D ([`EulerA`]): spread →
+//!   halo sum → distributed solve → halo fill → fused gather/update/spread sweep → global
+//!   residual (every rank takes the same iteration count) → $Q'$, $J'$ → migration; it agrees
+//!   with the serial `vpm::Integrator` to round-off (1e-15) on 1–3 ranks;
 //! - [`selftest`]: those checks against the serial passes over any communicator (the MPI
 //!   example runs them under `mpirun`).
 //!
@@ -45,16 +50,19 @@
 //! assert!(energies.iter().all(|e| e.to_bits() == energies[0].to_bits()));
 //! ```
 //!
-//! Not here yet: the `vpm run` driver on top of these (the schemes' stages, the solvers'
-//! inner products, outputs and checkpoints per rank).
+//! Not here yet: the other schemes (Euler B, Störmer–Verlet, midpoint, compositions) and
+//! solvers (Anderson, Newton–GMRES over [`reduce::dots`]), the density models, and the
+//! `vpm run` driver on top of these (scenes, outputs and checkpoints per rank, `mpirun`).
 #![forbid(unsafe_code)]
 #![allow(clippy::needless_range_loop)]
 
 pub mod comm;
+pub mod euler_a;
 pub mod fft;
 pub mod migrate;
 #[cfg(feature = "mpi")]
 pub mod mpi_comm;
+mod passes;
 pub mod reduce;
 pub mod selftest;
 pub mod slab;
@@ -62,6 +70,7 @@ pub mod spread;
 pub mod thread;
 
 pub use comm::{CommError, Communicator, SelfComm};
+pub use euler_a::{EulerA, EulerAError, EulerAInfo, EulerAParams};
 pub use fft::{DistributedCirculant, SolveError};
 pub use migrate::{MigrateError, Particles};
 #[cfg(feature = "mpi")]

@@ -40,25 +40,31 @@ impl fmt::Display for OutsideHalo {
 
 impl std::error::Error for OutsideHalo {}
 
-/// Node indices (local numbering per axis) and weights of one particle.
-struct Stencil<const D: usize> {
-    idx: [[usize; MAX_WIDTH]; D],
-    w: [[f64; MAX_WIDTH]; D],
+/// Node indices (local numbering per axis), weights and weight derivatives (per unit
+/// length, $\partial_a$ of the 1D factor) of one particle.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Stencil<const D: usize> {
+    pub idx: [[usize; MAX_WIDTH]; D],
+    pub w: [[f64; MAX_WIDTH]; D],
+    pub dw: [[f64; MAX_WIDTH]; D],
 }
 
 /// The stencil of particle `beta` at `q` (its `D` coordinates) on `slab`.
-fn stencil<const D: usize, K: Basis1d>(
+pub(crate) fn stencil<const D: usize, K: Basis1d>(
     slab: &Slab<D>,
     beta: usize,
     q: &[f64],
 ) -> Result<Stencil<D>, OutsideHalo> {
     let grid = slab.grid();
     let (cells, h) = (grid.cells(), grid.spacing());
-    let mut st = Stencil { idx: [[0; MAX_WIDTH]; D], w: [[0.0; MAX_WIDTH]; D] };
+    let mut st = Stencil { idx: [[0; MAX_WIDTH]; D], w: [[0.0; MAX_WIDTH]; D], dw: [[0.0; MAX_WIDTH]; D] };
     for a in 0..D {
         let x = q[a] / h[a];
         let wt = K::weights(x);
         st.w[a] = wt.w;
+        for r in 0..K::WIDTH {
+            st.dw[a][r] = wt.dw[r] / h[a];
+        }
         let n = cells[a] as i64;
         if a + 1 < D {
             for r in 0..K::WIDTH {

@@ -3,6 +3,7 @@
 
 mod comm;
 mod common;
+mod euler_a;
 mod halo;
 mod migration;
 mod reduce;
