@@ -152,6 +152,8 @@ impl From<CommError> for EulerAError {
 /// Grid and particle buffers of a step, kept between steps.
 #[derive(Default)]
 struct Work<const D: usize> {
+    /// The local places of the momentum carriers and their stencils.
+    carriers: Vec<usize>,
     sts: Vec<Stencil<D>>,
     b_local: Vec<f64>,
     b_owned: Vec<f64>,
@@ -160,7 +162,6 @@ struct Work<const D: usize> {
     x: Vec<f64>,
     gx: Vec<f64>,
     v: Vec<f64>,
-    a: Vec<f64>,
 }
 
 /// Symplectic Euler A for EPDiff-H¹ on one rank's slab, with the basis `K` (collective:
@@ -239,7 +240,7 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         let scale = self.begin(comm, parts, dt, step)?;
         let weight = if scale > 0.0 { 1.0 / scale } else { 1.0 };
         let mut info = self.solve(comm, parts, dt, weight, step)?;
-        self.finish(parts, dt);
+        self.finish(parts, dt, step)?;
         info.migrated = migrate(comm, &self.slab, parts, step).map_err(EulerAError::Migrate)?;
         self.steps = step;
         Ok(info)
@@ -278,8 +279,17 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
             let outside = (0..n).find(|&b| owner(&self.slab, parts.q[b * D + D - 1]) != Some(me));
             if let Some(b) = outside {
                 fault = Some((2, parts.index[b]));
-            } else if let Err(e) = passes::locate::<D, K>(&self.slab, &parts.q, &mut self.work.sts) {
-                fault = Some((2, parts.index[e.particle]));
+            } else {
+                let w = &mut self.work;
+                let located = passes::locate_carriers::<D, K>(
+                    &self.slab,
+                    (&parts.q, &parts.p),
+                    &mut w.carriers,
+                    &mut w.sts,
+                );
+                if let Err(e) = located {
+                    fault = Some((2, parts.index[e.particle]));
+                }
             }
         }
         let pmax = if fault.is_none() { parts.p.iter().fold(0.0f64, |m, x| m.max(x.abs())) } else { 0.0 };
@@ -314,7 +324,12 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
     ) -> Result<EulerAInfo, EulerAError> {
         let prm = self.params.clone();
         let mut info = EulerAInfo::default();
-        self.work.x.clone_from(&parts.p);
+        let w = &mut self.work;
+        w.x.clone_from(&parts.p);
+        for buf in [&mut w.gx, &mut w.v] {
+            buf.clear();
+            buf.resize(parts.p.len(), 0.0);
+        }
         self.spread_local(&parts.p);
         let (mut prev, mut first, mut stalled) = (f64::INFINITY, f64::NAN, 0);
         let mut last = None;
@@ -364,7 +379,8 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         let w = &mut self.work;
         w.b_local.clear();
         w.b_local.resize(D * self.slab.local_nodes(), 0.0);
-        passes::spread_rows(&w.sts, K::WIDTH, &passes::strides(&self.slab), c, D, &mut w.b_local);
+        let stride = passes::strides(&self.slab);
+        passes::spread_carriers::<D, K>((&w.sts, &w.carriers), &stride, c, &mut w.b_local);
     }
 
     /// Spread `c` and solve: the owned $b$ and $u$, and the halo-filled local $u$.
@@ -404,28 +420,36 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
     ) -> Result<Sweep, EulerAError> {
         self.sum_solve_fill(comm)?;
         let w = &mut self.work;
-        w.gx.resize(p0.len(), 0.0);
-        w.v.resize(p0.len(), 0.0);
         w.b_local.iter_mut().for_each(|b| *b = 0.0);
         let stride = passes::strides(&self.slab);
-        let inp = SweepInput { sts: &w.sts, width: K::WIDTH, stride, p0, tau, weight };
-        Ok(passes::map_sweep(&inp, &w.u_local, &w.x, (&mut w.gx, &mut w.v, &mut w.b_local)))
+        let (sts, carriers) = (&w.sts, &w.carriers);
+        let inp = SweepInput { sts, carriers, stride, p0, tau, weight };
+        Ok(passes::map_sweep::<D, K>(&inp, &w.u_local, &w.x, (&mut w.gx, &mut w.v, &mut w.b_local)))
     }
 
-    /// $Q' = Q + \Delta t [u]^P$, $P' = G(x)$, $J' = (I + \Delta t A)J$ from the last map.
-    fn finish(&mut self, parts: &mut Particles<D>, tau: f64) {
+    /// $Q' = Q + \Delta t [u]^P$, $P' = G(x)$, $J' = (I + \Delta t A)J$ from the last map. The
+    /// tracers' stencils cannot leave the local field: [`begin`](Self::begin) checked that
+    /// every particle lies in the block, and the halos hold the basis' reach from it.
+    fn finish(&mut self, parts: &mut Particles<D>, tau: f64, step: u64) -> Result<(), EulerAError> {
         let w = &mut self.work;
         let n = parts.len();
-        if let Some(j) = parts.j.as_mut() {
-            w.a.resize(n * D * D, 0.0);
-            let stride = passes::strides(&self.slab);
-            passes::gradients(&w.sts, K::WIDTH, &stride, &w.u_local, &mut w.a);
-            passes::update_j::<D>(j, &w.a, tau);
+        let located = passes::finish_pass::<D, K>(
+            &self.slab,
+            (&parts.q, &parts.p),
+            &w.u_local,
+            tau,
+            &mut w.v,
+            parts.j.as_deref_mut(),
+        );
+        if let Err(e) = located {
+            let particle = parts.index[e.particle];
+            return Err(EulerAError::NotOwned { step, rank: self.slab.rank(), particle });
         }
         for (q, v) in parts.q.iter_mut().zip(&w.v) {
             *q += tau * v;
         }
         parts.p.copy_from_slice(&w.gx[..n * D]);
+        Ok(())
     }
 }
 

@@ -147,6 +147,36 @@ impl<const D: usize> Particles<D> {
         }
         Ok(())
     }
+    /// Keep the particles for which `keep(b)` holds, in order, in place.
+    fn retain(&mut self, keep: impl Fn(usize) -> bool) {
+        let mut to = 0;
+        for b in 0..self.len() {
+            if !keep(b) {
+                continue;
+            }
+            if to != b {
+                self.index[to] = self.index[b];
+                self.q.copy_within(b * D..b * D + D, to * D);
+                self.p.copy_within(b * D..b * D + D, to * D);
+                if let Some(j) = &mut self.j {
+                    j.copy_within(b * D * D..(b + 1) * D * D, to * D * D);
+                }
+                if let Some(m) = &mut self.mass {
+                    m[to] = m[b];
+                }
+            }
+            to += 1;
+        }
+        self.index.truncate(to);
+        self.q.truncate(to * D);
+        self.p.truncate(to * D);
+        if let Some(j) = &mut self.j {
+            j.truncate(to * D * D);
+        }
+        if let Some(m) = &mut self.mass {
+            m.truncate(to);
+        }
+    }
     /// The particles of `self` for which `keep(b)` holds, in order.
     fn filtered(&self, keep: impl Fn(usize) -> bool) -> Self {
         let mut out = self.empty_like();
@@ -217,11 +247,11 @@ pub fn migrate<C: Communicator + ?Sized, const D: usize>(
     }
     let from_down = comm.sendrecv(&to_up, up, down)?;
     let from_up = comm.sendrecv(&to_down, down, up)?;
-    let mut kept = parts.filtered(|b| owners[b] == me);
-    let left = parts.len() - kept.len();
-    kept.unpack(&from_down)?;
-    kept.unpack(&from_up)?;
-    *parts = kept;
+    let before = parts.len();
+    parts.retain(|b| owners[b] == me);
+    let left = before - parts.len();
+    parts.unpack(&from_down)?;
+    parts.unpack(&from_up)?;
     Ok(left)
 }
 

@@ -60,15 +60,15 @@ pub(crate) fn stencil<const D: usize, K: Basis1d>(
     let mut st = Stencil { idx: [[0; MAX_WIDTH]; D], w: [[0.0; MAX_WIDTH]; D], dw: [[0.0; MAX_WIDTH]; D] };
     for a in 0..D {
         let x = q[a] / h[a];
-        let wt = K::weights(x);
-        st.w[a] = wt.w;
+        let (base, w, dw) = K::weights_and_derivative(x);
+        st.w[a] = w;
         for r in 0..K::WIDTH {
-            st.dw[a][r] = wt.dw[r] / h[a];
+            st.dw[a][r] = dw[r] / h[a];
         }
         let n = cells[a] as i64;
         if a + 1 < D {
             for r in 0..K::WIDTH {
-                st.idx[a][r] = (wt.base + r as i64).rem_euclid(n) as usize;
+                st.idx[a][r] = (base + r as i64).rem_euclid(n) as usize;
             }
             continue;
         }
@@ -79,7 +79,7 @@ pub(crate) fn stencil<const D: usize, K: Basis1d>(
         }
         let fl = fl as i64;
         let d = signed_offset(fl.rem_euclid(n), slab);
-        let first = d + slab.halo().lo as i64 + (wt.base - fl);
+        let first = d + slab.halo().lo as i64 + (base - fl);
         if first < 0 || first + K::WIDTH as i64 > slab.local_planes() as i64 {
             return Err(outside);
         }
