@@ -15,7 +15,9 @@
 //! Data flow of one step on every rank (each line after the first a collective):
 //!
 //! 1. check the input and take the global $\max|P|$ (the residual weight $w = 1/\max|P|$);
-//!    locate each owned particle's stencil once (the positions do not move in the solve);
+//!    locate each momentum carrier's stencil once (the positions do not move in the solve);
+//!    particles with $P = 0$ are passive tracers ($G_\beta = 0$ whatever $A$ is), skipped by
+//!    the sweeps and moved in the last map's velocity in step 6, as the serial split does;
 //! 2. spread $x$ into the local field (halos included) → [`Slab::sum_halos`] → the owned
 //!    grid momentum $b = [x]^G$;
 //! 3. [`DistributedCirculant::solve`] of the `D` components (one transpose each way) → the
@@ -28,7 +30,8 @@
 //!    the serial fixed point does (plain Picard): $r \le \mathrm{tol}'$ or the contraction
 //!    bound $\theta/(1-\theta)\, r \le \mathrm{tol}'/10$, $\mathrm{tol}' = \max(\mathrm{tol},
 //!    8\varepsilon \max w|G|)$; else $x \leftarrow G(x)$ and back to 3;
-//! 6. $Q'$, $P'$, $J'$ from the last map;
+//! 6. $Q'$, $P'$, $J'$ from the last map (the tracers' $[u]^P$ and every $A$ the $J$ update
+//!    needs gathered in one pass);
 //! 7. [`migrate`]: particles that left the block go to the neighbour owning them; one that
 //!    crossed more than one slab is [`MigrateError::MovedTooFar`] on every rank.
 //!
@@ -39,19 +42,18 @@
 //! stall here is [`EulerAError::NotConverged`]).
 
 use std::fmt;
-use std::marker::PhantomData;
 
 use vpm::basis::Basis1d;
-use vpm::grid::Grid;
+use vpm::grid::{Grid, GridField};
 use vpm::linalg::fe;
+use vpm::linalg::small::{mat, store_mat, Mat};
 
 use crate::comm::{CommError, Communicator};
 use crate::fft::{DistributedCirculant, SolveError};
-use crate::migrate::{migrate, owner, MigrateError, Particles};
-use crate::passes::{self, Sweep, SweepInput};
+use crate::migrate::{migrate, MigrateError, Particles};
+use crate::passes::{LocalParticles, Sweep};
 use crate::reduce;
 use crate::slab::{Halo, Slab, SlabError};
-use crate::spread::Stencil;
 
 /// Parameters of the fixed-point solve (the serial [`vpm::SolverParams`] defaults).
 #[derive(Clone, Debug, PartialEq)]
@@ -149,19 +151,19 @@ impl From<CommError> for EulerAError {
     }
 }
 
-/// Grid and particle buffers of a step, kept between steps.
-#[derive(Default)]
-struct Work<const D: usize> {
-    /// The local places of the momentum carriers and their stencils.
-    carriers: Vec<usize>,
-    sts: Vec<Stencil<D>>,
-    b_local: Vec<f64>,
+/// Grid and particle buffers of a step, kept between steps (the carriers' arrays compact).
+struct Work<const D: usize, K: Basis1d> {
+    local: LocalParticles<D, K>,
+    b_local: GridField<D>,
+    u_local: GridField<D>,
     b_owned: Vec<f64>,
     u_owned: Vec<f64>,
-    u_local: Vec<f64>,
     x: Vec<f64>,
     gx: Vec<f64>,
     v: Vec<f64>,
+    a: Vec<f64>,
+    vt: Vec<f64>,
+    at: Vec<f64>,
 }
 
 /// Symplectic Euler A for EPDiff-H¹ on one rank's slab, with the basis `K` (collective:
@@ -171,8 +173,7 @@ pub struct EulerA<const D: usize, K: Basis1d> {
     solver: DistributedCirculant<D>,
     params: EulerAParams,
     steps: u64,
-    work: Work<D>,
-    _basis: PhantomData<K>,
+    work: Work<D, K>,
 }
 
 impl<const D: usize, K: Basis1d> EulerA<D, K> {
@@ -209,8 +210,12 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         let mut terms = fe::mass(&grid, 1.0);
         terms.extend(fe::stiffness(&grid, alpha * alpha));
         let solver = DistributedCirculant::new(slab.clone(), terms).map_err(EulerAError::Solve)?;
-        let work = Work::default();
-        Ok(Self { slab, solver, params, steps: 0, work, _basis: PhantomData })
+        let local = LocalParticles::new(&slab).map_err(|e| bad(format!("the local grid: {e}")))?;
+        let ln = slab.local_nodes();
+        let (b_local, u_local) = (GridField::zeros(ln), GridField::zeros(ln));
+        let (b_owned, u_owned, x, gx, v, a, vt, at) = Default::default();
+        let work = Work { local, b_local, u_local, b_owned, u_owned, x, gx, v, a, vt, at };
+        Ok(Self { slab, solver, params, steps: 0, work })
     }
 
     /// This rank's slab.
@@ -240,7 +245,7 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         let scale = self.begin(comm, parts, dt, step)?;
         let weight = if scale > 0.0 { 1.0 / scale } else { 1.0 };
         let mut info = self.solve(comm, parts, dt, weight, step)?;
-        self.finish(parts, dt, step)?;
+        self.finish(parts, dt);
         info.migrated = migrate(comm, &self.slab, parts, step).map_err(EulerAError::Migrate)?;
         self.steps = step;
         Ok(info)
@@ -254,7 +259,7 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         parts: &Particles<D>,
     ) -> Result<f64, EulerAError> {
         self.begin(comm, parts, 0.0, self.steps)?;
-        self.spread_solve(comm, &parts.p)?;
+        self.spread_solve(comm)?;
         let w = &self.work;
         Ok(reduce::grid_energy(comm, &w.b_owned, &w.u_owned)?)
     }
@@ -275,21 +280,8 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         if parts.q.len() != n * D || parts.p.len() != n * D || jl != n * D * D || !dt.is_finite() {
             fault = Some((1, 0));
         } else {
-            let me = self.slab.rank();
-            let outside = (0..n).find(|&b| owner(&self.slab, parts.q[b * D + D - 1]) != Some(me));
-            if let Some(b) = outside {
+            if let Err(b) = self.work.local.prepare(&self.slab, &parts.q, &parts.p) {
                 fault = Some((2, parts.index[b]));
-            } else {
-                let w = &mut self.work;
-                let located = passes::locate_carriers::<D, K>(
-                    &self.slab,
-                    (&parts.q, &parts.p),
-                    &mut w.carriers,
-                    &mut w.sts,
-                );
-                if let Err(e) = located {
-                    fault = Some((2, parts.index[e.particle]));
-                }
             }
         }
         let pmax = if fault.is_none() { parts.p.iter().fold(0.0f64, |m, x| m.max(x.abs())) } else { 0.0 };
@@ -325,16 +317,16 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         let prm = self.params.clone();
         let mut info = EulerAInfo::default();
         let w = &mut self.work;
-        w.x.clone_from(&parts.p);
+        w.x.clone_from(&w.local.p0);
         for buf in [&mut w.gx, &mut w.v] {
             buf.clear();
-            buf.resize(parts.p.len(), 0.0);
+            buf.resize(w.x.len(), 0.0);
         }
-        self.spread_local(&parts.p);
+        w.local.spread(&w.x, &mut w.b_local);
         let (mut prev, mut first, mut stalled) = (f64::INFINITY, f64::NAN, 0);
         let mut last = None;
         for it in 0..prm.max_iter {
-            let sweep = self.map(comm, &parts.p, tau, weight)?;
+            let sweep = self.map(comm, tau, weight)?;
             let mut g = [sweep.residual, sweep.scale, if sweep.singular.is_some() { 1.0 } else { 0.0 }];
             comm.all_reduce_max(&mut g)?;
             let r = g[0];
@@ -344,7 +336,8 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
                 info.initial_residual = r;
             }
             if g[2] > 0.0 {
-                let (rank, particle) = blame(comm, sweep.singular.map(|b| (1.0, parts.index[b])))?;
+                let place = sweep.singular.map(|c| (1.0, parts.index[self.work.local.carriers[c]]));
+                let (rank, particle) = blame(comm, place)?;
                 return Err(EulerAError::SingularLocal { step, rank, particle, iterations: it + 1 });
             }
             let tol = prm.tol.max(8.0 * f64::EPSILON * g[1]);
@@ -356,7 +349,7 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
             }
             let diverged = r.is_nan() || !r.is_finite() || r > 1e6 * first.max(prm.tol);
             stalled = if r >= prev { stalled + 1 } else { 0 };
-            last = worst_of(&sweep, &parts.index);
+            last = worst_of(&sweep, &self.work.local.carriers, &parts.index);
             if diverged || stalled >= prm.stall_window {
                 let (rank, particle) = blame(comm, last)?;
                 let iterations = it + 1;
@@ -374,38 +367,31 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         Err(EulerAError::NotConverged { step, rank, particle, iterations, residual })
     }
 
-    /// Zero the local grid momentum and spread the `D`-vectors `c` of the particles into it.
-    fn spread_local(&mut self, c: &[f64]) {
+    /// Spread the carriers' momenta and solve: the owned $b$ and $u$, and the halo-filled
+    /// local $u$.
+    fn spread_solve<C: Communicator + ?Sized>(&mut self, comm: &C) -> Result<(), EulerAError> {
         let w = &mut self.work;
-        w.b_local.clear();
-        w.b_local.resize(D * self.slab.local_nodes(), 0.0);
-        let stride = passes::strides(&self.slab);
-        passes::spread_carriers::<D, K>((&w.sts, &w.carriers), &stride, c, &mut w.b_local);
-    }
-
-    /// Spread `c` and solve: the owned $b$ and $u$, and the halo-filled local $u$.
-    fn spread_solve<C: Communicator + ?Sized>(&mut self, comm: &C, c: &[f64]) -> Result<(), EulerAError> {
-        self.spread_local(c);
+        w.local.spread(&w.local.p0.clone(), &mut w.b_local);
         self.sum_solve_fill(comm)
     }
 
     /// Halo sum of the local $b$, the distributed solve, the halo fill of the local $u$.
     fn sum_solve_fill<C: Communicator + ?Sized>(&mut self, comm: &C) -> Result<(), EulerAError> {
         let (slab, w) = (&self.slab, &mut self.work);
-        slab.sum_halos(comm, &mut w.b_local, D).map_err(EulerAError::Halo)?;
+        let b_local = w.b_local.as_mut_slice();
+        slab.sum_halos(comm, b_local, D).map_err(EulerAError::Halo)?;
         let (on, ln, at) = (slab.owned_nodes(), slab.local_nodes(), slab.halo().lo * slab.plane_nodes());
         w.b_owned.resize(D * on, 0.0);
         for c in 0..D {
-            w.b_owned[c * on..(c + 1) * on].copy_from_slice(&w.b_local[c * ln + at..c * ln + at + on]);
+            w.b_owned[c * on..(c + 1) * on].copy_from_slice(&b_local[c * ln + at..c * ln + at + on]);
         }
         w.u_owned.resize(D * on, 0.0);
         self.solver.solve(comm, &w.b_owned, &mut w.u_owned, D).map_err(EulerAError::Solve)?;
-        w.u_local.clear();
-        w.u_local.resize(D * ln, 0.0);
+        let u_local = w.u_local.as_mut_slice();
         for c in 0..D {
-            w.u_local[c * ln + at..c * ln + at + on].copy_from_slice(&w.u_owned[c * on..(c + 1) * on]);
+            u_local[c * ln + at..c * ln + at + on].copy_from_slice(&w.u_owned[c * on..(c + 1) * on]);
         }
-        slab.fill_halos(comm, &mut w.u_local, D).map_err(EulerAError::Halo)?;
+        slab.fill_halos(comm, u_local, D).map_err(EulerAError::Halo)?;
         Ok(())
     }
 
@@ -414,42 +400,43 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
     fn map<C: Communicator + ?Sized>(
         &mut self,
         comm: &C,
-        p0: &[f64],
         tau: f64,
         weight: f64,
     ) -> Result<Sweep, EulerAError> {
         self.sum_solve_fill(comm)?;
         let w = &mut self.work;
-        w.b_local.iter_mut().for_each(|b| *b = 0.0);
-        let stride = passes::strides(&self.slab);
-        let (sts, carriers) = (&w.sts, &w.carriers);
-        let inp = SweepInput { sts, carriers, stride, p0, tau, weight };
-        Ok(passes::map_sweep::<D, K>(&inp, &w.u_local, &w.x, (&mut w.gx, &mut w.v, &mut w.b_local)))
+        Ok(w.local.map(&w.u_local, (&w.x, tau, weight), &mut w.gx, &mut w.v, &mut w.b_local))
     }
 
-    /// $Q' = Q + \Delta t [u]^P$, $P' = G(x)$, $J' = (I + \Delta t A)J$ from the last map. The
-    /// tracers' stencils cannot leave the local field: [`begin`](Self::begin) checked that
-    /// every particle lies in the block, and the halos hold the basis' reach from it.
-    fn finish(&mut self, parts: &mut Particles<D>, tau: f64, step: u64) -> Result<(), EulerAError> {
+    /// $Q' = Q + \Delta t [u]^P$, $P' = G(x)$, $J' = (I + \Delta t A)J$ from the last map: the
+    /// carriers' velocities from the last sweep, the tracers' interpolated now.
+    fn finish(&mut self, parts: &mut Particles<D>, tau: f64) {
         let w = &mut self.work;
-        let n = parts.len();
-        let located = passes::finish_pass::<D, K>(
-            &self.slab,
-            (&parts.q, &parts.p),
-            &w.u_local,
-            tau,
-            &mut w.v,
-            parts.j.as_deref_mut(),
-        );
-        if let Err(e) = located {
-            let particle = parts.index[e.particle];
-            return Err(EulerAError::NotOwned { step, rank: self.slab.rank(), particle });
+        let (nc, nt, dd) = (w.local.carriers.len(), w.local.tracers.len(), D * D);
+        w.vt.resize(nt * D, 0.0);
+        let tracked = parts.j.is_some();
+        if tracked {
+            w.a.resize(nc * dd, 0.0);
+            w.at.resize(nt * dd, 0.0);
+            w.local.carrier_gradients(&w.u_local, &mut w.a);
         }
-        for (q, v) in parts.q.iter_mut().zip(&w.v) {
-            *q += tau * v;
+        w.local.tracer_pass(&w.u_local, &mut w.vt, tracked.then_some(&mut w.at[..]));
+        let groups = [(&w.local.carriers, &w.v, &w.a), (&w.local.tracers, &w.vt, &w.at)];
+        for (places, v, a) in groups {
+            for (i, &b) in places.iter().enumerate() {
+                for c in 0..D {
+                    parts.q[b * D + c] += tau * v[i * D + c];
+                }
+                if let Some(j) = parts.j.as_mut() {
+                    let m = Mat::<D>::identity() + mat::<D>(&a[i * dd..(i + 1) * dd]) * tau;
+                    let jb = &mut j[b * dd..(b + 1) * dd];
+                    store_mat(&(m * mat::<D>(jb)), jb);
+                }
+            }
         }
-        parts.p.copy_from_slice(&w.gx[..n * D]);
-        Ok(())
+        for (i, &b) in w.local.carriers.iter().enumerate() {
+            parts.p[b * D..b * D + D].copy_from_slice(&w.gx[i * D..i * D + D]);
+        }
     }
 }
 
@@ -467,9 +454,9 @@ fn input_fault(rank: usize, kind: f64, particle: usize, step: u64, dt: f64, n: u
 
 /// This rank's largest residual of a sweep (NaN counted as infinite) and the input index of
 /// its particle (`None` without particles).
-fn worst_of(sweep: &Sweep, index: &[usize]) -> Option<(f64, usize)> {
+fn worst_of(sweep: &Sweep, carriers: &[usize], index: &[usize]) -> Option<(f64, usize)> {
     let score = if sweep.residual.is_nan() { f64::INFINITY } else { sweep.residual };
-    index.get(sweep.worst).map(|&p| (score, p))
+    carriers.get(sweep.worst).and_then(|&b| index.get(b)).map(|&p| (score, p))
 }
 
 /// The rank (and its particle) with the largest score among the ranks that name one (the

@@ -40,35 +40,29 @@ impl fmt::Display for OutsideHalo {
 
 impl std::error::Error for OutsideHalo {}
 
-/// Node indices (local numbering per axis), weights and weight derivatives (per unit
-/// length, $\partial_a$ of the 1D factor) of one particle.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Stencil<const D: usize> {
-    pub idx: [[usize; MAX_WIDTH]; D],
-    pub w: [[f64; MAX_WIDTH]; D],
-    pub dw: [[f64; MAX_WIDTH]; D],
+/// Node indices (local numbering per axis) and weights of one particle.
+struct Stencil<const D: usize> {
+    idx: [[usize; MAX_WIDTH]; D],
+    w: [[f64; MAX_WIDTH]; D],
 }
 
 /// The stencil of particle `beta` at `q` (its `D` coordinates) on `slab`.
-pub(crate) fn stencil<const D: usize, K: Basis1d>(
+fn stencil<const D: usize, K: Basis1d>(
     slab: &Slab<D>,
     beta: usize,
     q: &[f64],
 ) -> Result<Stencil<D>, OutsideHalo> {
     let grid = slab.grid();
     let (cells, h) = (grid.cells(), grid.spacing());
-    let mut st = Stencil { idx: [[0; MAX_WIDTH]; D], w: [[0.0; MAX_WIDTH]; D], dw: [[0.0; MAX_WIDTH]; D] };
+    let mut st = Stencil { idx: [[0; MAX_WIDTH]; D], w: [[0.0; MAX_WIDTH]; D] };
     for a in 0..D {
         let x = q[a] / h[a];
-        let (base, w, dw) = K::weights_and_derivative(x);
-        st.w[a] = w;
-        for r in 0..K::WIDTH {
-            st.dw[a][r] = dw[r] / h[a];
-        }
+        let wt = K::weights(x);
+        st.w[a] = wt.w;
         let n = cells[a] as i64;
         if a + 1 < D {
             for r in 0..K::WIDTH {
-                st.idx[a][r] = (base + r as i64).rem_euclid(n) as usize;
+                st.idx[a][r] = (wt.base + r as i64).rem_euclid(n) as usize;
             }
             continue;
         }
@@ -79,7 +73,7 @@ pub(crate) fn stencil<const D: usize, K: Basis1d>(
         }
         let fl = fl as i64;
         let d = signed_offset(fl.rem_euclid(n), slab);
-        let first = d + slab.halo().lo as i64 + (base - fl);
+        let first = d + slab.halo().lo as i64 + (wt.base - fl);
         if first < 0 || first + K::WIDTH as i64 > slab.local_planes() as i64 {
             return Err(outside);
         }
