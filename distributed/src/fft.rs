@@ -419,22 +419,19 @@ fn check_terms<const D: usize>(terms: &[SeparableTerm<D>], cells: [usize; D]) ->
 }
 
 /// Transform the lines of length `n` and stride `stride` inside every plane spectrum (`m`
-/// values) of `spec` with `fft`: gather each line, transform, scatter back.
+/// values) of `spec` with `fft`: each block of `n × stride` values is transposed so that its
+/// `stride` lines are contiguous, transformed in one batched call (line by line the same
+/// arithmetic as one call per line), and transposed back.
 fn plane_lines(spec: &mut [Complex64], stride: usize, n: usize, m: usize, fft: &dyn Fft<f64>) {
-    let mut line = vec![Complex64::default(); n];
+    let block = stride * n;
+    let mut lines = vec![Complex64::default(); block];
     let mut sc = vec![Complex64::default(); fft.get_inplace_scratch_len()];
     for plane in spec.chunks_exact_mut(m) {
-        for outer in 0..m / (stride * n) {
-            for i in 0..stride {
-                let start = outer * stride * n + i;
-                for (j, x) in line.iter_mut().enumerate() {
-                    *x = plane[start + j * stride];
-                }
-                fft.process_with_scratch(&mut line, &mut sc);
-                for (j, x) in line.iter().enumerate() {
-                    plane[start + j * stride] = *x;
-                }
-            }
+        for chunk in plane.chunks_exact_mut(block) {
+            // `chunk` is n rows of `stride` values: its columns are the lines.
+            transpose::transpose(chunk, &mut lines, stride, n);
+            fft.process_with_scratch(&mut lines, &mut sc);
+            transpose::transpose(&lines, chunk, n, stride);
         }
     }
 }
