@@ -8,8 +8,9 @@
 //! local planes (the particle's cell offset from the block start, plus the lower halo). A
 //! stencil that leaves the local field (a particle farther from the block than the halo
 //! margin) is a typed error. These are the reference passes of the decomposition (plain
-//! loops); the fast padded passes of `vpm::distribution` run on the local field once the
-//! driver is wired.
+//! loops); the scheme step ([`crate::euler_a`]) runs the fast padded passes of
+//! `vpm::distribution` on the local field instead, treating the slab and its halos as a
+//! small grid of their own.
 
 use std::fmt;
 
