@@ -7,15 +7,20 @@
 //! - spread + halo sum, and halo fill + interpolation, 2D and 3D, ≤ 1e-13 relative;
 //! - the distributed solve of $H = M + \alpha^2 K$, 2D and 3D, ≤ 1e-13 relative;
 //! - 25 steps with migration, gathered in input order, bit for bit the serial arrays;
-//! - reductions bit-identical on every rank, and the exact sum equal to the one-rank sum.
+//! - reductions bit-identical on every rank, and the exact sum equal to the one-rank sum;
+//! - 10 distributed Euler-A steps of EPDiff-H¹ ([`EulerA`]), 2D and 3D, against the serial
+//!   `vpm::Integrator` (same scheme, solver and tolerance), ≤ 1e-12 relative, with the same
+//!   iteration counts on every rank and as the serial run.
 
 use vpm::basis::BSpline3;
 use vpm::distribution::{BSplineDistribution, VpmDistribution};
 use vpm::grid::{Grid, GridField};
 use vpm::linalg::circulant::CirculantOperator;
 use vpm::linalg::fe;
+use vpm::{CirculantLagrangian, Integrator, ParticleState, Predictor, Scheme, SolverParams};
 
 use crate::comm::{Communicator, SelfComm};
+use crate::euler_a::{EulerA, EulerAParams};
 use crate::fft::DistributedCirculant;
 use crate::migrate::{gather, migrate, owner, Particles};
 use crate::slab::{block_start, Halo, Slab};
@@ -223,6 +228,76 @@ pub fn reduce_check<C: Communicator + ?Sized>(comm: &C) -> Result<String, String
     }
 }
 
+/// The initial particles of [`euler_a_check`]: `n` uniform positions, momenta (× volume) of a
+/// drift along the last axis plus a swirl, so that particles cross slabs; J = I.
+fn scheme_input<const D: usize>(grid: &Grid<D>, n: usize) -> Particles<D> {
+    let (len, vol) = (grid.length(), grid.length().iter().product::<f64>() / n as f64);
+    let q: Vec<f64> = uniform(31, n * D).iter().enumerate().map(|(i, x)| x * len[i % D]).collect();
+    let noise = uniform(32, n * D);
+    let p = (0..n * D)
+        .map(|i| {
+            let (b, a) = (i / D, i % D);
+            let other = q[b * D + (a + 1) % D] / len[(a + 1) % D];
+            let drift = if a == D - 1 { 0.8 } else { 0.0 };
+            vol * (drift + 0.4 * (std::f64::consts::TAU * other).sin() + 0.1 * noise[i])
+        })
+        .collect();
+    let j = (0..n * D * D).map(|i| if i % (D * D) % (D + 1) == 0 { 1.0 } else { 0.0 }).collect();
+    Particles { index: (0..n).collect(), q, p, j: Some(j), mass: None }
+}
+
+/// `steps` distributed Euler-A steps (cubic, α = 0.1, Δt = 0.01, tol 1e-12) of `n`
+/// particles against the serial integrator, gathered in input order.
+pub fn euler_a_check<C: Communicator + ?Sized, const D: usize>(
+    comm: &C,
+    grid: Grid<D>,
+    n: usize,
+    steps: usize,
+) -> Result<String, String> {
+    let (alpha, dt, tol) = (0.1, 0.01, 1e-12);
+    let all = scheme_input(&grid, n);
+    let mut terms = fe::mass(&grid, 1.0);
+    terms.extend(fe::stiffness(&grid, alpha * alpha));
+    let lag = CirculantLagrangian::new(grid.clone(), terms).map_err(|e| e.to_string())?;
+    let dist = BSplineDistribution::<D, BSpline3>::try_new(grid.clone()).map_err(|e| e.to_string())?;
+    let solver = SolverParams { tol, predictor: Predictor::None, ..SolverParams::default() };
+    let mut integ =
+        Integrator::new(lag, dist, Scheme::symplectic_euler_a(), solver).map_err(|e| e.to_string())?;
+    let mut st = ParticleState::new(all.q.clone(), all.p.clone()).with_deformation();
+    let mut serial_iters = Vec::new();
+    for _ in 0..steps {
+        serial_iters.push(integ.step(&mut st, dt).map_err(|e| e.to_string())?.iterations as f64);
+    }
+    let params = EulerAParams { tol, ..EulerAParams::default() };
+    let mut e = EulerA::<D, BSpline3>::new(comm, grid.clone(), alpha, params).map_err(|e| e.to_string())?;
+    let mut mine = Particles::owned_of(e.slab(), &all).map_err(|e| e.to_string())?;
+    let (mut iters, mut moved) = (Vec::new(), 0);
+    for _ in 0..steps {
+        let info = e.step(comm, &mut mine, dt).map_err(|e| e.to_string())?;
+        iters.push(info.iterations as f64);
+        moved += info.migrated;
+    }
+    let moved = reduce::sum(comm, moved as f64).map_err(|e| e.to_string())?;
+    let back = gather(comm, &mine, n).map_err(|e| e.to_string())?;
+    let same_iters = comm.all_gather(&iters).map_err(|e| e.to_string())?.iter().all(|v| v == &serial_iters);
+    let (sj, bj) = (st.j().unwrap_or(&[]), back.j.as_deref().unwrap_or(&[]));
+    let d = [rel_diff(&back.q, st.q()), rel_diff(&back.p, st.p()), rel_diff(bj, sj)];
+    let line = format!(
+        "euler-a {D}D {:?}, {n} particles, {steps} steps on {} ranks: max rel diff Q {:.1e} P {:.1e} J {:.1e}, \
+         {moved} migrations, iterations equal on every rank and to serial {same_iters}",
+        grid.cells(),
+        comm.size(),
+        d[0],
+        d[1],
+        d[2]
+    );
+    if d.iter().all(|&x| x <= 1e-12) && same_iters && sj.len() == bj.len() {
+        Ok(line)
+    } else {
+        Err(line)
+    }
+}
+
 /// Every check above on the grids of the tests, in order; stops at the first failure.
 pub fn run_all<C: Communicator + ?Sized>(comm: &C) -> Result<Vec<String>, String> {
     let g2 = |c: [usize; 2]| Grid::new(c, [1.0, 0.9]).map_err(|e| e.to_string());
@@ -235,5 +310,7 @@ pub fn run_all<C: Communicator + ?Sized>(comm: &C) -> Result<Vec<String>, String
         migration_check(comm, g2([8, 10])?, 400, 25)?,
         migration_check(comm, g3([4, 5, 9])?, 300, 25)?,
         reduce_check(comm)?,
+        euler_a_check(comm, g2([16, 14])?, 900, 10)?,
+        euler_a_check(comm, g3([12, 10, 10])?, 2400, 10)?,
     ])
 }

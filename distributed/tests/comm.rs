@@ -86,7 +86,7 @@ fn selftest_passes_on_1_to_4_thread_ranks() {
         let got = ThreadComm::run(n, vpm_distributed::selftest::run_all).unwrap();
         for (r, res) in got.iter().enumerate() {
             let lines = res.as_ref().unwrap_or_else(|e| panic!("{n} ranks, rank {r}: {e}"));
-            assert_eq!(lines.len(), 7);
+            assert_eq!(lines.len(), 9);
             assert_eq!(lines, got[0].as_ref().unwrap(), "ranks disagree");
         }
     }
