@@ -279,10 +279,8 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         let jl = parts.j.as_ref().map_or(n * D * D, Vec::len);
         if parts.q.len() != n * D || parts.p.len() != n * D || jl != n * D * D || !dt.is_finite() {
             fault = Some((1, 0));
-        } else {
-            if let Err(b) = self.work.local.prepare(&self.slab, &parts.q, &parts.p) {
-                fault = Some((2, parts.index[b]));
-            }
+        } else if let Err(b) = self.work.local.prepare(&self.slab, &parts.q, &parts.p) {
+            fault = Some((2, parts.index[b]));
         }
         let pmax = if fault.is_none() { parts.p.iter().fold(0.0f64, |m, x| m.max(x.abs())) } else { 0.0 };
         let mine = match fault {

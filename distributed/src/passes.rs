@@ -83,13 +83,18 @@ impl<const D: usize, K: Basis1d> LocalParticles<D, K> {
         // The local grid's spacing and the distribution's reading of a position, q · (1/h').
         let hl = self.dist.grid().spacing()[D - 1];
         let (lo, hi) = ((slab.halo().lo as f64 + d), (slab.halo().lo as f64 + d + 1.0));
+        // (lo + s) h ≥ 0: one step of its bits is one ulp.
         let mut ql = (lo + (x - fl)) * hl;
-        // Round-off may carry it across its plane's edge: keep it inside the block.
-        while (ql * (1.0 / hl)).floor() >= hi {
-            ql = f64::from_bits(ql.to_bits() - 1);
-        }
-        while (ql * (1.0 / hl)).floor() < lo {
-            ql = f64::from_bits(ql.to_bits() + 1);
+        // Round-off may carry it across its plane's edge: keep it inside the plane.
+        for _ in 0..8 {
+            let cell = (ql * (1.0 / hl)).floor();
+            if cell >= hi && ql > 0.0 {
+                ql = f64::from_bits(ql.to_bits() - 1);
+            } else if cell < lo {
+                ql = f64::from_bits(ql.to_bits() + 1);
+            } else {
+                break;
+            }
         }
         out[D - 1] = ql;
         Some(())

@@ -111,7 +111,11 @@ fn pj_drift<const D: usize>(start: &Particles<D>, end: &Particles<D>) -> f64 {
 /// Run the serial scheme and the distributed one on 1, 2 and 3 ranks and check the
 /// acceptance's equality figures.
 fn compare<const D: usize, K: Basis1d>(grid: Grid<D>, ppc: usize, tracers: usize, dt: f64, steps: usize) {
-    let all = initial(&grid, ppc, tracers);
+    compare_from::<D, K>(grid.clone(), initial(&grid, ppc, tracers), dt, steps);
+}
+
+/// [`compare`] from the particles `all`.
+fn compare_from<const D: usize, K: Basis1d>(grid: Grid<D>, all: Particles<D>, dt: f64, steps: usize) {
     let s = serial::<D, K>(&grid, &all, dt, steps);
     let sj = s.parts.j.as_ref().unwrap();
     eprintln!(
@@ -178,6 +182,22 @@ fn euler_a_3d_quadratic_matches_serial_on_1_to_3_ranks() {
 #[test]
 fn euler_a_1d_cubic_matches_serial_on_1_to_3_ranks() {
     compare::<1, BSpline3>(Grid::new([40], [1.0]).unwrap(), 4, 0, 0.01, 20);
+}
+
+#[test]
+fn particles_exactly_on_plane_edges_match_serial() {
+    // Nodes and half nodes of a 16×14 grid (every particle starts on a plane edge or
+    // midway), with the swirling momenta of `initial`: the mapping onto a rank's local grid
+    // must keep each in its plane.
+    let grid = Grid::new([16, 14], [1.0, 0.7]).unwrap();
+    let mut all = initial(&grid, 4, 0);
+    let h = grid.spacing();
+    for (k, qb) in all.q.chunks_exact_mut(2).enumerate() {
+        let (cell, sub) = (k / 4, k % 4);
+        qb[0] = ((cell % 16) as f64 + 0.5 * (sub % 2) as f64) * h[0];
+        qb[1] = ((cell / 16) as f64 + 0.5 * (sub / 2) as f64) * h[1];
+    }
+    compare_from::<2, BSpline3>(grid, all, 0.01, 10);
 }
 
 /// A lattice of 2 × 2 particles per cell with equal momenta along the last axis: the grid
