@@ -3,9 +3,9 @@
 //!
 //! With the grid Lagrangian $L(u) = \tfrac12 u^\top H u$, $H = M + \alpha^2 K$ (P1/Q1 mass and
 //! stiffness), one step of size $\Delta t$ is
-//! $$P' = P - \Delta t\, P'\, A(Q, u), \qquad u = H^{-1} [P']^G(Q),$$
+//! $$P' = P - \Delta t\, P'\, A(Q, u), \qquad u = H^{-1} \[P'\]^G(Q),$$
 //! implicit in $P'$, then
-//! $$Q' = Q + \Delta t\, [u]^P(Q), \qquad J' = (I + \Delta t\, A) J,$$
+//! $$Q' = Q + \Delta t\, \[u\]^P(Q), \qquad J' = (I + \Delta t\, A) J,$$
 //! with $A_\beta = \sum_k u_k \otimes \nabla\psi_k(Q_\beta)$, so that $P'_\beta J'_\beta =
 //! P_\beta J_\beta$ exactly (up to the rounding of the $D \times D$ products). The fixed-point
 //! map is $G(x)_\beta = P_\beta (I + \Delta t A_\beta(x))^{-1}$ from the guess $x = P$, and
@@ -19,10 +19,10 @@
 //!    particles with $P = 0$ are passive tracers ($G_\beta = 0$ whatever $A$ is), skipped by
 //!    the sweeps and moved in the last map's velocity in step 6, as the serial split does;
 //! 2. spread $x$ into the local field (halos included) → [`Slab::sum_halos`] → the owned
-//!    grid momentum $b = [x]^G$;
+//!    grid momentum $b = \[x\]^G$;
 //! 3. [`DistributedCirculant::solve`] of the `D` components (one transpose each way) → the
 //!    owned $u$ → [`Slab::fill_halos`];
-//! 4. one fused sweep per particle: gather $[u]^P$ and $A$, $G_\beta = P_\beta(I + \Delta t
+//! 4. one fused sweep per particle: gather $\[u\]^P$ and $A$, $G_\beta = P_\beta(I + \Delta t
 //!    A_\beta)^{-1}$, the residual $w|G_\beta - x_\beta|$, and the spread of $G_\beta$ into
 //!    the next iteration's $b$;
 //! 5. the global residual $r = \max$ over ranks (a maximum is exact, so every rank holds the
@@ -30,10 +30,15 @@
 //!    the serial fixed point does (plain Picard): $r \le \mathrm{tol}'$ or the contraction
 //!    bound $\theta/(1-\theta)\, r \le \mathrm{tol}'/10$, $\mathrm{tol}' = \max(\mathrm{tol},
 //!    8\varepsilon \max w|G|)$; else $x \leftarrow G(x)$ and back to 3;
-//! 6. $Q'$, $P'$, $J'$ from the last map (the tracers' $[u]^P$ and every $A$ the $J$ update
+//! 6. $Q'$, $P'$, $J'$ from the last map (the tracers' $\[u\]^P$ and every $A$ the $J$ update
 //!    needs gathered in one pass);
 //! 7. [`migrate`]: particles that left the block go to the neighbour owning them; one that
 //!    crossed more than one slab is [`MigrateError::MovedTooFar`] on every rank.
+//!
+//! The particle passes (steps 1, 2, 4, 6) are vpm's own `BSplineDistribution` run on the
+//! rank's local field taken as a grid of its own (see `passes.rs`), so the distributed step
+//! costs one rank little more than the serial one; the grid work is the halo exchanges and
+//! the distributed solve.
 //!
 //! Every failure is typed and the same on every rank: a solve that does not converge or
 //! diverges names the step, the rank holding the largest residual and that particle's input
@@ -251,7 +256,7 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         Ok(info)
     }
 
-    /// The Hamiltonian $\tfrac12 b^\top H^{-1} b$, $b = [P]^G(Q)$, of every rank's particles:
+    /// The Hamiltonian $\tfrac12 b^\top H^{-1} b$, $b = \[P\]^G(Q)$, of every rank's particles:
     /// the same bits on every rank. Collective.
     pub fn energy<C: Communicator + ?Sized>(
         &mut self,
@@ -394,7 +399,7 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
     }
 
     /// One map $G(x)$ at `work.x` (whose spread is in `work.b_local`): the solve, then the
-    /// fused sweep, which leaves $[G(x)]^G$ in `work.b_local` for the next map.
+    /// fused sweep, which leaves $\[G(x)\]^G$ in `work.b_local` for the next map.
     fn map<C: Communicator + ?Sized>(
         &mut self,
         comm: &C,
@@ -406,7 +411,7 @@ impl<const D: usize, K: Basis1d> EulerA<D, K> {
         Ok(w.local.map(&w.u_local, (&w.x, tau, weight), &mut w.gx, &mut w.v, &mut w.b_local))
     }
 
-    /// $Q' = Q + \Delta t [u]^P$, $P' = G(x)$, $J' = (I + \Delta t A)J$ from the last map: the
+    /// $Q' = Q + \Delta t \[u\]^P$, $P' = G(x)$, $J' = (I + \Delta t A)J$ from the last map: the
     /// carriers' velocities from the last sweep, the tracers' interpolated now.
     fn finish(&mut self, parts: &mut Particles<D>, tau: f64) {
         let w = &mut self.work;

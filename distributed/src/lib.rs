@@ -11,7 +11,7 @@
 //!   owners before an interpolation; decompositions thinner than the halo are refused with
 //!   the largest rank count allowed;
 //! - [`spread`]: the B-spline spread $b_k = \sum_\beta c_\beta \psi_k(Q_\beta)$ and
-//!   interpolation $[u]^P_\beta = \sum_k u_k \psi_k(Q_\beta)$ on a rank's local field;
+//!   interpolation $\[u\]^P_\beta = \sum_k u_k \psi_k(Q_\beta)$ on a rank's local field;
 //! - [`fft`]: the circulant solve $u = H^{-1} b$ ($H = M + \alpha^2 K$) by local real FFTs and a
 //!   global transpose, with the serial solver's symbol;
 //! - [`migrate`]: particles (input index, $Q$, $P$, $J$, mass) move to the neighbour rank

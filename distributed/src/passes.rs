@@ -130,14 +130,14 @@ impl<const D: usize, K: Basis1d> LocalParticles<D, K> {
         out
     }
 
-    /// `b = [c]^G` of the carriers' vectors `c` (compact, `n_c D`) on the local grid.
+    /// `b = \[c\]^G` of the carriers' vectors `c` (compact, `n_c D`) on the local grid.
     pub fn spread(&mut self, c: &[f64], b: &mut GridField<D>) {
         self.dist.spread(c, b);
     }
 
     /// One fused sweep of the map $x \mapsto G(x)$ over the carriers (compact arrays): from
     /// the local velocity `u` (halos filled), $G_\beta = P_\beta (I + \tau A_\beta)^{-1}$ into
-    /// `gx`, $[u]^P$ into `v`, and $[G(x)]^G$ into `b_next`; then the residual against `x`.
+    /// `gx`, $\[u\]^P$ into `v`, and $\[G(x)\]^G$ into `b_next`; then the residual against `x`.
     pub fn map(
         &mut self,
         u: &GridField<D>,
@@ -181,7 +181,7 @@ impl<const D: usize, K: Basis1d> LocalParticles<D, K> {
         self.dist.gather(u, None, Some(a));
     }
 
-    /// The tracers' $[u]^P$ (compact, `n_t D`) and, with `a`, their $A$ (`n_t D²`).
+    /// The tracers' $\[u\]^P$ (compact, `n_t D`) and, with `a`, their $A$ (`n_t D²`).
     pub fn tracer_pass(&mut self, u: &GridField<D>, v: &mut [f64], a: Option<&mut [f64]>) {
         let qt = std::mem::take(&mut self.qt);
         self.dist.interpolate(u, &qt, v, a);

@@ -1,6 +1,6 @@
 //! Particle–grid passes on a rank's slab: the spread $b_k = \sum_\beta c_\beta \psi_k(Q_\beta)$
 //! into the local field (halos included) and the interpolation
-//! $[u]^P_\beta = \sum_k u_k \psi_k(Q_\beta)$ from it.
+//! $\[u\]^P_\beta = \sum_k u_k \psi_k(Q_\beta)$ from it.
 //!
 //! The weights are the basis' own [`Basis1d::weights`] of the global grid coordinate
 //! $x_a / h_a$, so a particle gets the same weights on any rank count; only the node indices
