@@ -1,6 +1,6 @@
 //! Particle–grid passes on a rank's slab: the spread $b_k = \sum_\beta c_\beta \psi_k(Q_\beta)$
 //! into the local field (halos included) and the interpolation
-//! $[u]^P_\beta = \sum_k u_k \psi_k(Q_\beta)$ from it.
+//! $\[u\]^P_\beta = \sum_k u_k \psi_k(Q_\beta)$ from it.
 //!
 //! The weights are the basis' own [`Basis1d::weights`] of the global grid coordinate
 //! $x_a / h_a$, so a particle gets the same weights on any rank count; only the node indices
@@ -8,8 +8,9 @@
 //! local planes (the particle's cell offset from the block start, plus the lower halo). A
 //! stencil that leaves the local field (a particle farther from the block than the halo
 //! margin) is a typed error. These are the reference passes of the decomposition (plain
-//! loops); the fast padded passes of `vpm::distribution` run on the local field once the
-//! driver is wired.
+//! loops); the scheme step ([`crate::euler_a`]) runs the fast padded passes of
+//! `vpm::distribution` on the local field instead, treating the slab and its halos as a
+//! small grid of their own.
 
 use std::fmt;
 
